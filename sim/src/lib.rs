@@ -1,0 +1,16 @@
+//! # striker-sim
+//!
+//! The physical ground of Striker: the Unitree G1 robot model, the rapier
+//! boxing arena, the motion library, bout metrics and MCAP recordings.
+//!
+//! ```
+//! use striker_sim::robot::{g1, Kinematics, RobotPose};
+//! let model = g1();
+//! assert_eq!(model.num_joints(), 29);
+//! let (z, q) = model.keyframe("home").unwrap();
+//! let pose = RobotPose { root_pos: [0.0, 0.0, z].into(), root_quat: Default::default(), joints: q };
+//! let links = Kinematics::new(&model).forward(&pose);
+//! assert_eq!(links.len(), model.links.len());
+//! ```
+
+pub mod robot;
