@@ -1,0 +1,510 @@
+//! The rapier implementation of [`PhysicsEngine`].
+//!
+//! Each robot is one reduced-coordinate multibody: a free base and one
+//! revolute joint per link, built as a `GenericJoint` with both local frames
+//! set (`frame1 = parent offset · R(x→axis)`, `frame2 = R(x→axis)`), so that
+//! the joint's X axis is the hinge axis. Armature is added as rotor inertia
+//! on the joint DoF; rapier's default 0.1 DoF damping is zeroed. Actuators
+//! are rapier `ForceBased` joint motors: an implicit PD
+//! `τ = kp (q* − q) − kd q̇`, clamped to the torque limit. Rapier does not
+//! report the motor torque, so [`PhysicsEngine::torques`] recomputes it from
+//! the post-step state with the same clamp.
+//!
+//! Settings that matter (see `shared/notes/rapier-g1.md`): one solver
+//! iteration (substep) with several internal PGS iterations is the fastest
+//! stable setting for the G1 at 5 ms. Colliders carry no mass (the link
+//! inertials are given explicitly). Self-contacts follow MJCF semantics:
+//! parent/child pairs and the model's listed pairs are excluded.
+
+use super::engine::{Body, ContactForce, PhysicsEngine, RobotState, WorldVariation};
+use crate::robot::{Kinematics, RobotModel, RobotPose, Shape};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use rapier3d::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::HashSet;
+
+/// Rapier solver settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RapierConfig {
+    /// Solver substeps per physics step (rapier `num_solver_iterations`). Default 1.
+    pub solver_iterations: usize,
+    /// PGS iterations inside each substep. Default 4.
+    pub internal_pgs_iterations: usize,
+    /// Contacts between links of the same robot (MJCF semantics). Default true.
+    pub self_collisions: bool,
+}
+
+impl Default for RapierConfig {
+    fn default() -> Self {
+        RapierConfig {
+            solver_iterations: 1,
+            internal_pgs_iterations: 4,
+            self_collisions: true,
+        }
+    }
+}
+
+struct RobotHandles {
+    multibody: MultibodyIndex,
+    /// Rigid body of each model link.
+    bodies: Vec<RigidBodyHandle>,
+    /// Multibody link id of each model link.
+    mb_links: Vec<usize>,
+    /// Packed DoF index of each actuated joint.
+    dofs: Vec<usize>,
+}
+
+/// Contact-pair filter for the model's excluded link pairs.
+struct Excludes(HashSet<(u128, u128)>);
+
+impl PhysicsHooks for Excludes {
+    fn filter_contact_pair(&self, ctx: &PairFilterContext) -> Option<SolverFlags> {
+        let a = ctx.colliders[ctx.collider1].user_data;
+        let b = ctx.colliders[ctx.collider2].user_data;
+        if self.0.contains(&(a.min(b), a.max(b))) {
+            None
+        } else {
+            Some(SolverFlags::COMPUTE_RIGID_IMPULSES)
+        }
+    }
+}
+
+/// Collider user data: 0 for the ground, `(robot + 1) << 32 | link` for links.
+fn tag(robot: usize, link: usize) -> u128 {
+    (((robot + 1) as u128) << 32) | link as u128
+}
+fn untag(data: u128) -> Body {
+    if data == 0 {
+        Body::Ground
+    } else {
+        Body::Link {
+            robot: (data >> 32) as usize - 1,
+            link: (data & 0xffff_ffff) as usize,
+        }
+    }
+}
+
+fn v3(v: &Vector3<f64>) -> Vector {
+    Vector::new(v.x as f32, v.y as f32, v.z as f32)
+}
+fn quat(q: &UnitQuaternion<f64>) -> Rotation {
+    Rotation::from_xyzw(q.i as f32, q.j as f32, q.k as f32, q.w as f32)
+}
+fn pose(iso: &Isometry3<f64>) -> Pose {
+    Pose::from_parts(v3(&iso.translation.vector), quat(&iso.rotation))
+}
+fn na_v(v: Vector) -> Vector3<f64> {
+    Vector3::new(v.x as f64, v.y as f64, v.z as f64)
+}
+fn na_iso(p: &Pose) -> Isometry3<f64> {
+    let r = p.rotation;
+    Isometry3::from_parts(
+        Translation3::from(na_v(p.translation)),
+        UnitQuaternion::new_unchecked(Quaternion::new(
+            r.w as f64, r.x as f64, r.y as f64, r.z as f64,
+        )),
+    )
+}
+
+/// Rapier world with N copies of a robot.
+pub struct RapierEngine {
+    model: RobotModel,
+    kin: Kinematics,
+    config: RapierConfig,
+    dt: f64,
+    world: PhysicsWorld,
+    hooks: Excludes,
+    robots: Vec<RobotHandles>,
+    targets: Vec<Vec<f64>>,
+    kp: Vec<Vec<f64>>,
+    kd: Vec<Vec<f64>>,
+    torques: Vec<Vec<f64>>,
+    contacts: Vec<ContactForce>,
+}
+
+impl RapierEngine {
+    /// Builds a world holding one robot per state in `states`.
+    pub fn new(
+        model: &RobotModel,
+        config: RapierConfig,
+        dt: f64,
+        states: &[RobotState],
+        variation: &WorldVariation,
+    ) -> Self {
+        let n = model.num_joints();
+        let mut engine = RapierEngine {
+            kin: Kinematics::new(model),
+            model: model.clone(),
+            config,
+            dt,
+            world: PhysicsWorld::new(),
+            hooks: Excludes(HashSet::new()),
+            robots: Vec::new(),
+            targets: vec![vec![0.0; n]; states.len()],
+            kp: vec![vec![0.0; n]; states.len()],
+            kd: vec![vec![0.0; n]; states.len()],
+            torques: vec![vec![0.0; n]; states.len()],
+            contacts: Vec::new(),
+        };
+        engine.build(states, variation);
+        engine
+    }
+
+    fn build(&mut self, states: &[RobotState], variation: &WorldVariation) {
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, 0.0, -9.81);
+        let ip = &mut world.integration_parameters;
+        ip.dt = self.dt as f32;
+        ip.num_solver_iterations = self.config.solver_iterations;
+        ip.num_internal_pgs_iterations = self.config.internal_pgs_iterations;
+
+        let ground = world
+            .bodies
+            .insert(RigidBodyBuilder::fixed().translation(Vector::new(0.0, 0.0, -0.5)));
+        let ground_collider = ColliderBuilder::cuboid(50.0, 50.0, 0.5)
+            .friction(variation.ground_friction as f32)
+            .friction_combine_rule(CoefficientCombineRule::Min)
+            .user_data(0);
+        world
+            .colliders
+            .insert_with_parent(ground_collider, ground, &mut world.bodies);
+
+        let parents = self.model.parents();
+        let excluded: Vec<(usize, usize)> = self
+            .model
+            .contact_excludes
+            .iter()
+            .filter_map(|[a, b]| Some((self.model.link_index(a)?, self.model.link_index(b)?)))
+            .collect();
+        let hooked: HashSet<usize> = excluded.iter().flat_map(|&(a, b)| [a, b]).collect();
+        let mut exclude_tags = HashSet::new();
+        self.robots.clear();
+        for (r, state) in states.iter().enumerate() {
+            let offsets = variation
+                .com_offsets
+                .get(r)
+                .map(Vec::as_slice)
+                .unwrap_or(&[]);
+            let rp = RobotPose {
+                root_pos: state.root_pos,
+                root_quat: state.root_quat,
+                joints: state.joint_pos.clone(),
+            };
+            let link_world = self.kin.forward(&rp);
+            let mut bodies = Vec::with_capacity(self.model.links.len());
+            for (i, link) in self.model.links.iter().enumerate() {
+                let inr = &link.inertial;
+                let mut com = Vector3::from(inr.com);
+                for (l, off) in offsets {
+                    if *l == i {
+                        com += off;
+                    }
+                }
+                let mprops = MassProperties::with_principal_inertia_frame(
+                    v3(&com),
+                    inr.mass as f32,
+                    Vector::new(
+                        inr.diag_inertia[0] as f32,
+                        inr.diag_inertia[1] as f32,
+                        inr.diag_inertia[2] as f32,
+                    ),
+                    quat(&crate::robot::quat_wxyz(inr.quat)),
+                );
+                let rb = RigidBodyBuilder::dynamic()
+                    .pose(pose(&link_world[i]))
+                    .additional_mass_properties(mprops)
+                    .can_sleep(false);
+                let h = world.bodies.insert(rb);
+                for g in &link.geoms {
+                    let builder = match g.shape {
+                        Shape::Sphere { center, radius } => ColliderBuilder::ball(radius as f32)
+                            .translation(v3(&Vector3::from(center))),
+                        Shape::Capsule { from, to, radius } => {
+                            ColliderBuilder::capsule_from_endpoints(
+                                v3(&Vector3::from(from)),
+                                v3(&Vector3::from(to)),
+                                radius as f32,
+                            )
+                        }
+                    };
+                    let mut builder = builder
+                        .density(0.0)
+                        .friction(g.friction as f32)
+                        .user_data(tag(r, i));
+                    if hooked.contains(&i) {
+                        builder = builder.active_hooks(ActiveHooks::FILTER_CONTACT_PAIRS);
+                    }
+                    world
+                        .colliders
+                        .insert_with_parent(builder, h, &mut world.bodies);
+                }
+                bodies.push(h);
+            }
+            for (i, link) in self.model.links.iter().enumerate().skip(1) {
+                let j = link
+                    .joint
+                    .as_ref()
+                    .expect("validated: non-root links have joints");
+                let axis = Vector3::from(j.axis).normalize();
+                let to_axis = Rotation::from_rotation_arc(Vector::X, v3(&axis));
+                let frame1 = pose(&link.parent_offset()) * Pose::from_rotation(to_axis);
+                let joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+                    .local_frame1(frame1)
+                    .local_frame2(Pose::from_rotation(to_axis))
+                    .limits(JointAxis::AngX, [j.range[0] as f32, j.range[1] as f32])
+                    .motor_model(JointAxis::AngX, MotorModel::ForceBased)
+                    .set_motor(JointAxis::AngX, 0.0, 0.0, 0.0, 0.0)
+                    .motor_max_force(JointAxis::AngX, j.torque_limit as f32)
+                    .contacts_enabled(false)
+                    .build();
+                let parent = parents[i].expect("validated tree");
+                world
+                    .multibody_joints
+                    .insert(bodies[parent], bodies[i], joint, true);
+            }
+            let id = *world
+                .multibody_joints
+                .rigid_body_link(bodies[0])
+                .expect("root is in a multibody");
+            let mb = world
+                .multibody_joints
+                .get_multibody_mut(id.multibody)
+                .expect("multibody exists");
+            mb.set_self_contacts_enabled(self.config.self_collisions);
+            mb.forward_kinematics(&world.bodies, true);
+            let mut mb_links = Vec::with_capacity(bodies.len());
+            for h in &bodies {
+                mb_links.push(
+                    world
+                        .multibody_joints
+                        .rigid_body_link(*h)
+                        .expect("link in multibody")
+                        .id,
+                );
+            }
+            let mb = world
+                .multibody_joints
+                .get_multibody_mut(id.multibody)
+                .expect("multibody exists");
+            let dofs: Vec<usize> = mb_links
+                .iter()
+                .skip(1)
+                .map(|&l| mb.link(l).expect("link").assembly_id())
+                .collect();
+            mb.damping_mut().fill(0.0);
+            for (k, j) in self.model.joints().enumerate() {
+                mb.armature_mut()[dofs[k]] = j.armature as f32;
+            }
+            let mut disp = vec![0.0f32; mb.ndofs()];
+            for (k, &d) in dofs.iter().enumerate() {
+                disp[d] = state.joint_pos[k] as f32;
+            }
+            mb.apply_displacements(&disp);
+            mb.forward_kinematics(&world.bodies, true);
+            // Root DoFs are the root body's COM velocity and angular velocity.
+            let root_com = link_world[0] * nalgebra::Point3::from(com_of(&self.model, 0, offsets));
+            let v_com = state.root_lin_vel
+                + state
+                    .root_ang_vel
+                    .cross(&(root_com.coords - state.root_pos));
+            let mut vel = mb.generalized_velocity_mut();
+            for a in 0..3 {
+                vel[a] = v_com[a] as f32;
+                vel[3 + a] = state.root_ang_vel[a] as f32;
+            }
+            for (k, &d) in dofs.iter().enumerate() {
+                vel[d] = state.joint_vel[k] as f32;
+            }
+            mb.update_rigid_bodies(&mut world.bodies, true);
+            for &(a, b) in &excluded {
+                let (ta, tb) = (tag(r, a), tag(r, b));
+                exclude_tags.insert((ta.min(tb), ta.max(tb)));
+            }
+            self.robots.push(RobotHandles {
+                multibody: id.multibody,
+                bodies,
+                mb_links,
+                dofs,
+            });
+        }
+        self.world = world;
+        self.hooks = Excludes(exclude_tags);
+        self.contacts.clear();
+        for t in &mut self.torques {
+            t.fill(0.0);
+        }
+        for r in 0..states.len() {
+            let (t, p, d) = (
+                self.targets[r].clone(),
+                self.kp[r].clone(),
+                self.kd[r].clone(),
+            );
+            self.apply_pd(r, &t, &p, &d);
+        }
+    }
+
+    fn apply_pd(&mut self, robot: usize, targets: &[f64], kp: &[f64], kd: &[f64]) {
+        let h = &self.robots[robot];
+        let mb = self
+            .world
+            .multibody_joints
+            .get_multibody_mut(h.multibody)
+            .expect("multibody");
+        for (k, &l) in h.mb_links.iter().skip(1).enumerate() {
+            let link = mb.link_mut(l).expect("link");
+            link.joint.data.set_motor(
+                JointAxis::AngX,
+                targets[k] as f32,
+                0.0,
+                kp[k] as f32,
+                kd[k] as f32,
+            );
+        }
+    }
+
+    fn multibody(&self, robot: usize) -> &Multibody {
+        self.world
+            .multibody_joints
+            .get_multibody(self.robots[robot].multibody)
+            .expect("multibody")
+    }
+
+    fn update_torques(&mut self) {
+        for r in 0..self.robots.len() {
+            let mb = self
+                .world
+                .multibody_joints
+                .get_multibody(self.robots[r].multibody)
+                .expect("multibody");
+            let vel = mb.generalized_velocity();
+            let out = &mut self.torques[r];
+            for (k, (j, &l)) in self
+                .model
+                .joints()
+                .zip(self.robots[r].mb_links.iter().skip(1))
+                .enumerate()
+            {
+                let q = mb.link(l).expect("link").joint().coords()[3] as f64;
+                let qd = vel[self.robots[r].dofs[k]] as f64;
+                let tau = self.kp[r][k] * (self.targets[r][k] - q) - self.kd[r][k] * qd;
+                out[k] = tau.clamp(-j.torque_limit, j.torque_limit);
+            }
+        }
+    }
+
+    fn update_contacts(&mut self) {
+        self.contacts.clear();
+        let inv_dt = 1.0 / self.dt;
+        for pair in self.world.narrow_phase.contact_pairs() {
+            if !pair.has_any_active_contact() {
+                continue;
+            }
+            let a = untag(self.world.colliders[pair.collider1].user_data);
+            let b = untag(self.world.colliders[pair.collider2].user_data);
+            let same_robot = matches!((a, b), (Body::Link { robot: ra, .. }, Body::Link { robot: rb, .. }) if ra == rb);
+            if same_robot {
+                continue;
+            }
+            let force = pair.total_impulse().length() as f64 * inv_dt;
+            if force > 0.0 {
+                let (a, b) = if a <= b { (a, b) } else { (b, a) };
+                match self.contacts.iter_mut().find(|c| c.a == a && c.b == b) {
+                    Some(c) => c.force += force,
+                    None => self.contacts.push(ContactForce { a, b, force }),
+                }
+            }
+        }
+    }
+}
+
+fn com_of(model: &RobotModel, link: usize, offsets: &[(usize, Vector3<f64>)]) -> Vector3<f64> {
+    let mut com = Vector3::from(model.links[link].inertial.com);
+    for (l, off) in offsets {
+        if *l == link {
+            com += off;
+        }
+    }
+    com
+}
+
+impl PhysicsEngine for RapierEngine {
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    fn num_robots(&self) -> usize {
+        self.robots.len()
+    }
+
+    fn reset(&mut self, states: &[RobotState], variation: &WorldVariation) {
+        assert_eq!(
+            states.len(),
+            self.robots.len(),
+            "reset with a different robot count"
+        );
+        self.build(states, variation);
+    }
+
+    fn set_pd(&mut self, robot: usize, targets: &[f64], kp: &[f64], kd: &[f64]) {
+        self.targets[robot].copy_from_slice(targets);
+        self.kp[robot].copy_from_slice(kp);
+        self.kd[robot].copy_from_slice(kd);
+        self.apply_pd(robot, targets, kp, kd);
+    }
+
+    fn step(&mut self) {
+        self.world.step_with_events(&self.hooks, &());
+        self.update_torques();
+        self.update_contacts();
+    }
+
+    fn state(&self, robot: usize, out: &mut RobotState) {
+        let h = &self.robots[robot];
+        let mb = self.multibody(robot);
+        let root = &self.world.bodies[h.bodies[0]];
+        let iso = na_iso(root.position());
+        let w = na_v(root.angvel());
+        let com = na_v(root.center_of_mass());
+        out.root_pos = iso.translation.vector;
+        out.root_quat = iso.rotation;
+        out.root_ang_vel = w;
+        out.root_lin_vel = na_v(root.linvel()) + w.cross(&(out.root_pos - com));
+        let vel = mb.generalized_velocity();
+        out.joint_pos.clear();
+        out.joint_vel.clear();
+        for (k, &l) in h.mb_links.iter().skip(1).enumerate() {
+            out.joint_pos
+                .push(mb.link(l).expect("link").joint().coords()[3] as f64);
+            out.joint_vel.push(vel[h.dofs[k]] as f64);
+        }
+    }
+
+    fn link_poses(&self, robot: usize, out: &mut Vec<Isometry3<f64>>) {
+        out.clear();
+        for h in &self.robots[robot].bodies {
+            out.push(na_iso(self.world.bodies[*h].position()));
+        }
+    }
+
+    fn torques(&self, robot: usize) -> &[f64] {
+        &self.torques[robot]
+    }
+
+    fn contacts(&self) -> &[ContactForce] {
+        &self.contacts
+    }
+
+    fn push(&mut self, robot: usize, delta_v: Vector3<f64>) {
+        let h = &self.robots[robot];
+        let mb = self
+            .world
+            .multibody_joints
+            .get_multibody_mut(h.multibody)
+            .expect("multibody");
+        let mut vel = mb.generalized_velocity_mut();
+        for a in 0..3 {
+            vel[a] += delta_v[a] as f32;
+        }
+    }
+}
