@@ -13,5 +13,7 @@
 //! assert_eq!(links.len(), model.links.len());
 //! ```
 
+pub mod arena;
+pub mod metrics;
 pub mod physics;
 pub mod robot;

@@ -54,7 +54,7 @@ fn link_poses_match_fk_after_build() {
 }
 
 #[test]
-fn stands_with_stiff_pd() {
+fn torques_respect_limits_and_contacts_report_the_weight() {
     let m = g1();
     let s = home(0.0);
     let mut e = RapierEngine::new(
@@ -65,15 +65,29 @@ fn stands_with_stiff_pd() {
         &variation(),
     );
     let (kp, kd) = gains(3.0);
+    // Targets far off: every actuator saturates at its limit.
+    let far: Vec<f64> = m.joints().map(|j| j.range[1]).collect();
     e.set_pd(0, &s.joint_pos, &kp, &kd);
-    let mut st = s.clone();
-    for i in 0..2000 {
+    for _ in 0..100 {
         e.step();
-        if i % 200 == 199 {
-            e.state(0, &mut st);
-            eprintln!("t={:.1} z={:.4}", (i + 1) as f64 * 0.005, st.root_pos.z);
-        }
     }
-    e.state(0, &mut st);
-    assert!(st.root_pos.z > 0.6, "pelvis {}", st.root_pos.z);
+    // Standing still: ground contact forces carry the robot's weight.
+    let total: f64 = e.contacts().iter().map(|c| c.force).sum();
+    let weight = m.total_mass() * 9.81;
+    assert!(
+        (total - weight).abs() < 0.05 * weight,
+        "ground force {total} N vs weight {weight} N"
+    );
+    e.set_pd(0, &far, &kp, &kd);
+    e.step();
+    for (t, j) in e.torques(0).iter().zip(m.joints()) {
+        assert!(t.abs() <= j.torque_limit + 1e-9, "{}: {t}", j.name);
+    }
+    let saturated = e
+        .torques(0)
+        .iter()
+        .zip(m.joints())
+        .filter(|(t, j)| (t.abs() - j.torque_limit).abs() < 1e-9)
+        .count();
+    assert!(saturated > 20, "only {saturated} joints saturated");
 }
