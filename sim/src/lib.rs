@@ -15,5 +15,6 @@
 
 pub mod arena;
 pub mod metrics;
+pub mod obs;
 pub mod physics;
 pub mod robot;

@@ -409,6 +409,15 @@ impl Arena {
     pub fn invalid_actions(&self) -> u64 {
         self.invalid_actions
     }
+    /// Appends robot `robot`'s proprioception and, with an opponent, the goal
+    /// observation (layout in [`crate::obs`]).
+    pub fn observe(&self, robot: usize, prev_action: &[f64], out: &mut Vec<f32>) {
+        crate::obs::write_proprio(&self.states[robot], &self.default_q, prev_action, out);
+        if self.config.robots == 2 {
+            crate::obs::write_goal(&self.rules, &self.links[robot], &self.links[1 - robot], out);
+        }
+    }
+
     /// The bout rules (link indices of fists, targets, feet).
     pub fn rules(&self) -> &BoutRules {
         &self.rules
