@@ -49,17 +49,17 @@
 //! # Ok(()) }
 //! ```
 
+mod config;
 mod error;
 mod foxglove;
 mod schema;
 mod summary;
 mod writer;
 
+pub use config::{RecorderConfig, RobotVisual};
 pub use error::RecordError;
 pub use schema::{FRAME_TRANSFORMS, LOG, SCENE_UPDATE, STEP_METRICS};
 pub use summary::{
     ChannelSummary, EventSummary, FieldStats, MAX_EVENTS, MetricsSummary, ReplaySummary, summarize,
 };
-pub use writer::{
-    Recorder, RecorderConfig, RobotVisual, TOPIC_EVENTS, TOPIC_METRICS, TOPIC_SCENE, TOPIC_TF,
-};
+pub use writer::{Recorder, TOPIC_EVENTS, TOPIC_METRICS, TOPIC_SCENE, TOPIC_TF};
