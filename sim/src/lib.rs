@@ -17,4 +17,5 @@ pub mod arena;
 pub mod metrics;
 pub mod obs;
 pub mod physics;
+pub mod record;
 pub mod robot;
