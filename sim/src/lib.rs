@@ -14,6 +14,7 @@
 //! ```
 
 pub mod arena;
+pub mod jobs;
 pub mod metrics;
 pub mod obs;
 pub mod physics;

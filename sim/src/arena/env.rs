@@ -108,6 +108,18 @@ pub struct Arena {
     steps: u64,
     invalid_actions: u64,
     targets: Vec<f64>,
+    timings: StepTimings,
+}
+
+/// Where control-step time went since construction (wall clock).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct StepTimings {
+    /// Inside the engine's physics steps, s.
+    pub physics_s: f64,
+    /// Reading states, poses, torques and contacts back from the engine, s.
+    pub readback_s: f64,
+    /// Bout rules and metrics, s.
+    pub rules_s: f64,
 }
 
 impl Arena {
@@ -167,6 +179,7 @@ impl Arena {
             steps: 0,
             invalid_actions: 0,
             targets: vec![0.0; n],
+            timings: StepTimings::default(),
             rng: ChaCha8Rng::seed_from_u64(seed),
             model: model.clone(),
             engine,
@@ -286,7 +299,10 @@ impl Arena {
                     self.engine.push(r, dv);
                 }
             }
+            let t0 = std::time::Instant::now();
             self.engine.step();
+            let t1 = std::time::Instant::now();
+            self.timings.physics_s += (t1 - t0).as_secs_f64();
             self.time += dt;
             for r in 0..self.config.robots {
                 for (acc, t) in self.torque[r].iter_mut().zip(self.engine.torques(r)) {
@@ -299,9 +315,13 @@ impl Arena {
                     None => self.contacts.push(*c),
                 }
             }
+            self.timings.readback_s += t1.elapsed().as_secs_f64();
         }
         self.steps += 1;
+        let t0 = std::time::Instant::now();
         self.refresh();
+        let t1 = std::time::Instant::now();
+        self.timings.readback_s += (t1 - t0).as_secs_f64();
         for r in 0..self.config.robots {
             if !self.states[r].is_finite() {
                 return Err(ArenaError::StateNonFinite {
@@ -404,6 +424,10 @@ impl Arena {
     /// Bout metrics of a robot so far.
     pub fn metrics(&self, robot: usize) -> BoutMetrics {
         self.metrics[robot].summary()
+    }
+    /// Cumulative wall time per part of the control step.
+    pub fn timings(&self) -> &StepTimings {
+        &self.timings
     }
     /// Actions rejected as malformed since construction.
     pub fn invalid_actions(&self) -> u64 {

@@ -12,5 +12,5 @@ mod randomize;
 
 pub use bout::{BoutEnd, BoutResult, BoutRules, EndReason, Hit, StepFrame};
 pub use config::{ArenaConfig, BoutConfig, ConfigError, PdConfig, RandomizationConfig};
-pub use env::{Arena, ArenaError, Controller, Gains, StepInfo, spawn_states};
+pub use env::{Arena, ArenaError, Controller, Gains, StepInfo, StepTimings, spawn_states};
 pub use randomize::Randomizer;

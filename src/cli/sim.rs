@@ -1,0 +1,78 @@
+//! `striker sim stand|bench`.
+
+use crate::config::Config;
+use anyhow::Result;
+use clap::Subcommand;
+use striker_sim::jobs;
+use striker_sim::robot::g1;
+
+#[derive(Subcommand, Debug)]
+pub enum SimCmd {
+    /// Hold the robots with the standing controller; report pelvis heights each second.
+    Stand {
+        #[arg(long, default_value_t = 2)]
+        robots: usize,
+        #[arg(long, default_value_t = 10.0)]
+        seconds: f64,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Physics and control steps per second on one thread, observations and contacts included.
+    Bench {
+        #[arg(long, default_value_t = 2)]
+        robots: usize,
+        #[arg(long, default_value_t = 10.0)]
+        seconds: f64,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+pub fn run(cmd: SimCmd, mut config: Config, seed: u64) -> Result<()> {
+    let model = g1();
+    match cmd {
+        SimCmd::Stand {
+            robots,
+            seconds,
+            json,
+        } => {
+            config.arena.robots = robots;
+            config.arena.validate()?;
+            let r = jobs::stand(&model, config.arena, seconds, seed)?;
+            if json {
+                return super::print_json(&r);
+            }
+            for (i, h) in r.pelvis_heights.iter().enumerate() {
+                let hs: Vec<String> = h.iter().map(|z| format!("{z:.3}")).collect();
+                println!("robot {i} pelvis z (m) per second: {}", hs.join(" "));
+            }
+            println!("upright: {}", r.upright);
+            Ok(())
+        }
+        SimCmd::Bench {
+            robots,
+            seconds,
+            json,
+        } => {
+            config.arena.robots = robots;
+            config.arena.validate()?;
+            let r = jobs::bench(&model, config.arena, seconds, seed)?;
+            if json {
+                return super::print_json(&r);
+            }
+            println!(
+                "{} robot(s), {:.0} s simulated in {:.2} s: {:.0} physics steps/s, {:.0} control steps/s",
+                r.robots, r.seconds, r.wall_s, r.physics_steps_per_s, r.control_steps_per_s
+            );
+            let p = &r.profile;
+            println!(
+                "time split: physics {:.1}%, read-back {:.1}%, rules+metrics {:.1}%, observations {:.1}%",
+                100.0 * p.step.physics_s / r.wall_s,
+                100.0 * p.step.readback_s / r.wall_s,
+                100.0 * p.step.rules_s / r.wall_s,
+                100.0 * p.observations_s / r.wall_s
+            );
+            Ok(())
+        }
+    }
+}
