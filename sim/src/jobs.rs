@@ -15,6 +15,30 @@ pub struct StandReport {
     pub pelvis_heights: Vec<Vec<f64>>,
     /// Every robot stayed above 0.6 m at every sample and no bout ended.
     pub upright: bool,
+    /// FNV-1a digest of the bits of every robot's final state: equal across
+    /// runs and processes for the same binary, seed and config.
+    pub state_digest: String,
+}
+
+/// FNV-1a over the bit patterns of robot states.
+pub fn state_digest<'a>(
+    states: impl IntoIterator<Item = &'a crate::physics::RobotState>,
+) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for s in states {
+        let values = s
+            .root_pos
+            .iter()
+            .chain(s.root_quat.coords.iter())
+            .chain(s.root_lin_vel.iter())
+            .chain(s.root_ang_vel.iter());
+        for v in values.chain(&s.joint_pos).chain(&s.joint_vel) {
+            for b in v.to_bits().to_le_bytes() {
+                h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+    }
+    format!("{h:016x}")
 }
 
 /// Holds every robot with the standing controller for `seconds`.
@@ -42,11 +66,13 @@ pub fn stand(
         }
     }
     let upright = !ended && heights.iter().flatten().all(|z| *z > 0.6);
+    let state_digest = state_digest((0..robots).map(|r| arena.state(r)));
     Ok(StandReport {
         robots,
         seconds,
         pelvis_heights: heights,
         upright,
+        state_digest,
     })
 }
 

@@ -1,0 +1,122 @@
+//! The `striker` binary end to end: robot info and FK, standing, the
+//! benchmark's report, determinism across processes, config errors.
+
+use serde_json::Value;
+use std::process::Command;
+
+fn striker(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_striker"))
+        .args(args)
+        .output()
+        .expect("run striker");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
+fn json(args: &[&str]) -> Value {
+    let (ok, out, err) = striker(args);
+    assert!(ok, "striker {args:?} failed: {err}");
+    serde_json::from_str(&out).unwrap_or_else(|e| panic!("striker {args:?}: not JSON ({e}): {out}"))
+}
+
+#[test]
+fn robot_info_lists_the_g1() {
+    let v = json(&["robot", "info", "--json"]);
+    assert_eq!(v["num_joints"], 29);
+    assert!((v["total_mass"].as_f64().unwrap() - 33.34).abs() < 0.01);
+    assert_eq!(v["joints"][0]["name"], "left_hip_pitch_joint");
+    assert_eq!(v["joints"][28]["name"], "right_wrist_yaw_joint");
+    assert_eq!(v["joints"][3]["torque_limit"], 139.0);
+    assert_eq!(v["links"].as_array().unwrap().len(), 30);
+}
+
+#[test]
+fn robot_fk_gives_every_link_pose() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("q.json");
+    let mut joints = vec![0.0; 29];
+    joints[3] = 0.5;
+    std::fs::write(&path, serde_json::json!({"root_pos": [1.0, 2.0, 0.8], "root_quat": [1, 0, 0, 0], "joints": joints}).to_string()).unwrap();
+    let v = json(&["robot", "fk", "--qpos", path.to_str().unwrap(), "--json"]);
+    let links = v.as_array().unwrap();
+    assert_eq!(links.len(), 30);
+    assert_eq!(links[0]["name"], "pelvis");
+    assert_eq!(links[0]["pos"], serde_json::json!([1.0, 2.0, 0.8]));
+    // Wrong joint count is an error naming the file.
+    std::fs::write(&path, r#"{"root_pos": [0, 0, 0.8], "joints": [0.0, 1.0]}"#).unwrap();
+    let (ok, _, err) = striker(&["robot", "fk", "--qpos", path.to_str().unwrap()]);
+    assert!(
+        !ok && err.contains("q.json") && err.contains("2 joint angles"),
+        "{err}"
+    );
+}
+
+#[test]
+fn sim_stand_keeps_both_robots_up_for_ten_seconds() {
+    let v = json(&["sim", "stand", "--robots", "2", "--seconds", "10", "--json"]);
+    assert_eq!(v["upright"], true);
+    for r in 0..2 {
+        let h = v["pelvis_heights"][r].as_array().unwrap();
+        assert_eq!(h.len(), 10);
+        assert!(h.iter().all(|z| z.as_f64().unwrap() > 0.6), "{h:?}");
+    }
+}
+
+#[test]
+fn same_seed_same_bits_across_processes() {
+    let args = [
+        "--seed",
+        "9",
+        "--set",
+        "arena.randomization.enabled=true",
+        "sim",
+        "stand",
+        "--seconds",
+        "2",
+        "--json",
+    ];
+    let (a, b) = (json(&args), json(&args));
+    assert_eq!(a["state_digest"], b["state_digest"]);
+    let other = json(&[
+        "--seed",
+        "10",
+        "--set",
+        "arena.randomization.enabled=true",
+        "sim",
+        "stand",
+        "--seconds",
+        "2",
+        "--json",
+    ]);
+    assert_ne!(
+        a["state_digest"], other["state_digest"],
+        "the seed drives randomisation"
+    );
+}
+
+#[test]
+fn sim_bench_reports_rates() {
+    let v = json(&["sim", "bench", "--robots", "2", "--seconds", "1", "--json"]);
+    assert_eq!(v["control_steps"], 50);
+    assert_eq!(v["physics_steps"], 200);
+    assert!(v["control_steps_per_s"].as_f64().unwrap() > 0.0);
+    assert!(v["profile"]["physics_s"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn bad_config_values_are_named() {
+    let (ok, _, err) = striker(&[
+        "--set",
+        "arena.decimation=0",
+        "sim",
+        "stand",
+        "--seconds",
+        "1",
+    ]);
+    assert!(!ok && err.contains("arena.decimation"), "{err}");
+    let (ok, _, err) = striker(&["--set", "arena.nope=1", "config"]);
+    assert!(!ok && err.contains("nope"), "{err}");
+}
