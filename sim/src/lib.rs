@@ -13,4 +13,5 @@
 //! assert_eq!(links.len(), model.links.len());
 //! ```
 
+pub mod motion;
 pub mod robot;
