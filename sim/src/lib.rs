@@ -3,6 +3,11 @@
 //! The physical ground of Striker: the Unitree G1 robot model, the rapier
 //! boxing arena, the motion library, bout metrics and MCAP recordings.
 //!
+//! - [`robot`]: [`robot::RobotModel`], the built-in [`robot::g1`], MJCF
+//!   import and forward kinematics.
+//! - [`motion`]: [`motion::MotionClip`]s at 50 Hz from LAFAN-style CSVs,
+//!   the built-in boxing clips, mirroring and a binary cache.
+//!
 //! ```
 //! use striker_sim::robot::{g1, Kinematics, RobotPose};
 //! let model = g1();

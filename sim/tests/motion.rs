@@ -520,3 +520,159 @@ fn punches_move_the_right_fist_the_right_way() {
     // Southpaw jab leads with the right fist.
     assert!(reach(lib.get("jab_mirror").expect("mirror"), rh).1.x >= 0.2);
 }
+
+/// Largest absolute difference between two libraries' numbers.
+fn max_diff(a: &MotionLibrary, b: &MotionLibrary) -> f64 {
+    assert_eq!(a.clips.len(), b.clips.len());
+    let mut worst = 0.0_f64;
+    for (x, y) in a.clips.iter().zip(&b.clips) {
+        assert_eq!(
+            (&x.name, x.fps, x.frames.len()),
+            (&y.name, y.fps, y.frames.len())
+        );
+        for (f, g) in x.frames.iter().zip(&y.frames) {
+            let d = [
+                (f.root_pos - g.root_pos).amax(),
+                f.root_quat.angle_to(&g.root_quat),
+                (f.root_lin_vel - g.root_lin_vel).amax(),
+                (f.root_ang_vel - g.root_ang_vel).amax(),
+            ];
+            let j = f
+                .joints
+                .iter()
+                .chain(&f.joint_vel)
+                .zip(g.joints.iter().chain(&g.joint_vel));
+            worst = d
+                .into_iter()
+                .chain(j.map(|(p, q)| (p - q).abs() / q.abs().max(1.0)))
+                .fold(worst, f64::max);
+        }
+    }
+    worst
+}
+
+#[test]
+fn cache_round_trips_within_f32_precision() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("lib.stkmot");
+    let mut lib = builtin().clone();
+    lib.clips.push(fight().slice(30.0, 40.0).expect("slice"));
+    write_cache(&lib, &path).expect("write");
+    let back = read_cache(&path).expect("read");
+    // f32 keeps 24 bits: relative 6e-8; positions of a few metres ~ 5e-7 m.
+    let d = max_diff(&lib, &back);
+    assert!(d < 1e-5, "round-trip error {d}");
+    // Loading by path recognises the cache by its magic bytes.
+    assert_eq!(MotionLibrary::load(&path, model()).expect("load"), back);
+    // Re-encoding the decoded library is stable (only the quaternion
+    // renormalisation may move the last f32 bit).
+    let again = decode_cache(&encode_cache(&back), "again").expect("re-decode");
+    assert!(max_diff(&back, &again) < 1e-6);
+}
+
+#[test]
+fn corrupt_caches_fail_cleanly_with_the_reason() {
+    let lib = MotionLibrary {
+        clips: builtin().clips[..2].to_vec(),
+    };
+    let good = encode_cache(&lib);
+    let err = |bytes: &[u8]| {
+        decode_cache(bytes, "x.stkmot")
+            .expect_err("must fail")
+            .to_string()
+    };
+    // Every truncation fails, none panics.
+    for n in (0..good.len()).step_by(97).chain([good.len() - 1]) {
+        assert!(err(&good[..n]).starts_with("x.stkmot: "), "cut at {n}");
+    }
+    assert!(err(&good[..good.len() - 20]).contains("truncated"));
+    assert!(err(b"NOTMOT\x01\0\0\0").contains("not a motion cache"));
+    let mut v = good.clone();
+    v[6] = 9;
+    assert!(err(&v).contains("version 9, this build reads version 1"));
+    // A flipped bit in a frame value is caught by the checksum.
+    let mut v = good.clone();
+    v[200] ^= 0x10;
+    assert!(
+        err(&v).contains("checksum mismatch") || err(&v).contains("frame"),
+        "{}",
+        err(&v)
+    );
+    // An absurd claimed frame count is checked against the bytes left, not allocated.
+    let name_len = lib.clips[0].name.len();
+    let frames_at = 6 + 4 + 4 + 4 + name_len + 8;
+    let mut v = good.clone();
+    v[frames_at..frames_at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+    v[frames_at + 4..frames_at + 8].copy_from_slice(&u32::MAX.to_le_bytes());
+    let e = err(&v);
+    assert!(e.contains("truncated") || e.contains("absurd"), "{e}");
+    let mut v = good.clone();
+    v[14..18].copy_from_slice(&u32::MAX.to_le_bytes());
+    assert!(err(&v).contains("truncated: clip name needs 4294967295 bytes"));
+    // Trailing junk.
+    let mut v = good[..good.len() - 8].to_vec();
+    v.extend_from_slice(&[0; 12]);
+    assert!(err(&v).starts_with("x.stkmot: corrupt motion cache"));
+    assert!(matches!(
+        read_cache(Path::new("/nonexistent/lib.stkmot")),
+        Err(MotionError::Io { .. })
+    ));
+}
+
+#[test]
+fn library_loads_a_csv_a_directory_or_rejects_other_files() {
+    let dir = motions_dir();
+    let lib = MotionLibrary::load(&dir, model()).expect("directory of CSVs");
+    let names: Vec<_> = lib.clips.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(names, ["fight1_subject2", "walk1_subject1"]);
+    assert_eq!(lib.clips[0], *fight());
+    let one = MotionLibrary::load(&dir.join("walk1_subject1.csv"), model()).expect("one CSV");
+    assert_eq!(one.clips, lib.clips[1..]);
+    let mirrored = one.with_mirrors(model());
+    assert_eq!(mirrored.clips[1].name, "walk1_subject1_mirror");
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let e = MotionLibrary::load(tmp.path(), model()).expect_err("empty dir");
+    assert!(e.to_string().contains("no .csv files"));
+    let other = tmp.path().join("notes.txt");
+    std::fs::write(&other, "hello").expect("write");
+    assert!(matches!(
+        MotionLibrary::load(&other, model()),
+        Err(MotionError::UnknownFormat { .. })
+    ));
+}
+
+#[test]
+fn inspect_summarises_ranges_paths_and_limits() {
+    let step = builtin().get("step_in").expect("step_in");
+    let s = inspect(step, model());
+    assert_eq!((s.frames, s.fps), (step.frames.len(), CONTROL_FPS));
+    assert!((s.duration_s - step.duration()).abs() < 1e-12);
+    // 0.12 m forward plus the pelvis's 1 cm dip and rise.
+    assert!(
+        (0.12..0.14).contains(&s.root_path_length_m),
+        "{}",
+        s.root_path_length_m
+    );
+    assert_eq!(s.joints.len(), 29);
+    assert_eq!(s.joints[3].joint, "left_knee_joint");
+    assert!(s.joints.iter().all(|r| r.min <= r.max));
+    // Only the legs move fast in a step.
+    let leg = ["hip", "knee", "ankle"]
+        .iter()
+        .any(|k| s.max_joint_velocity_joint.contains(k));
+    assert!(
+        s.max_joint_velocity > 0.1 && leg,
+        "{} {}",
+        s.max_joint_velocity,
+        s.max_joint_velocity_joint
+    );
+    let json = serde_json::to_value(&s).expect("serialises");
+    assert_eq!(json["name"], "step_in");
+    // The real fight clip: fast, and some frames close to a limit.
+    let f = inspect(fight(), model());
+    assert!(
+        f.max_joint_velocity > 5.0 && f.frames_near_limits > 0 && f.frames_near_limits < f.frames
+    );
+    let jab = inspect(builtin().get("jab").expect("jab"), model());
+    assert_eq!(jab.frames_near_limits, 0);
+}

@@ -34,6 +34,9 @@ pub const CACHE_MAGIC: &[u8; 6] = b"STKMOT";
 pub const CACHE_VERSION: u32 = 1;
 /// Accepted `|‖q‖ − 1|` of a stored quaternion (f32 rounding is ~1e-7).
 const CACHE_QUAT_TOLERANCE: f64 = 1e-3;
+/// f32 values per frame besides the joints: root position (3), quaternion
+/// (4), linear (3) and angular (3) velocity.
+const FIXED_FLOATS: usize = 13;
 /// Size of the trailing checksum, bytes.
 const CHECKSUM_BYTES: usize = 8;
 
@@ -126,16 +129,22 @@ impl<'a> Reader<'a> {
 
 /// Decodes cache bytes; `path` names the source in errors.
 pub fn decode_cache(bytes: &[u8], path: &str) -> Result<MotionLibrary, MotionError> {
-    let body_len = bytes.len().saturating_sub(CHECKSUM_BYTES);
+    if !bytes.starts_with(CACHE_MAGIC) {
+        return Err(MotionError::CacheCorrupt {
+            path: path.to_string(),
+            offset: 0,
+            what: "not a motion cache (magic bytes are not `STKMOT`)".into(),
+        });
+    }
+    let body_len = bytes
+        .len()
+        .saturating_sub(CHECKSUM_BYTES)
+        .max(CACHE_MAGIC.len());
     let mut r = Reader {
         bytes: &bytes[..body_len],
-        pos: 0,
+        pos: CACHE_MAGIC.len(),
         path,
     };
-    if r.take(CACHE_MAGIC.len(), "magic")? != CACHE_MAGIC {
-        r.pos = 0;
-        return Err(r.corrupt("not a motion cache (magic bytes are not `STKMOT`)".into()));
-    }
     let version = r.u32("format version")?;
     if version != CACHE_VERSION {
         return Err(MotionError::CacheVersion {
@@ -160,7 +169,7 @@ pub fn decode_cache(bytes: &[u8], path: &str) -> Result<MotionLibrary, MotionErr
         if frames == 0 {
             return Err(r.corrupt(format!("clip `{name}`: zero frames")));
         }
-        let per_frame = 16 + 2 * nj;
+        let per_frame = FIXED_FLOATS + 2 * nj;
         let data = frames
             .checked_mul(per_frame)
             .and_then(|n| n.checked_mul(4))
