@@ -18,6 +18,9 @@ use std::path::Path;
 /// Frame rate of LAFAN-style CSV files, Hz.
 pub const LAFAN_FPS: f64 = 30.0;
 
+/// Joint columns of the format (the G1 29-DoF order).
+pub const LAFAN_JOINTS: usize = 29;
+
 /// Columns before the joints: root position (3) and quaternion (4).
 const ROOT_COLUMNS: usize = 7;
 
@@ -45,11 +48,11 @@ pub fn parse_lafan_csv(
 ) -> Result<MotionClip, MotionError> {
     let joints: Vec<_> = model.joints().collect();
     let expected = ROOT_COLUMNS + joints.len();
-    if joints.len() != 29 {
+    if joints.len() != LAFAN_JOINTS {
         return Err(MotionError::ModelMismatch {
             file: file.to_string(),
             robot: model.name.clone(),
-            expected: 29,
+            expected: LAFAN_JOINTS,
             found: joints.len(),
         });
     }
