@@ -120,3 +120,108 @@ fn bad_config_values_are_named() {
     let (ok, _, err) = striker(&["--set", "arena.nope=1", "config"]);
     assert!(!ok && err.contains("nope"), "{err}");
 }
+
+fn shared(rel: &str) -> String {
+    format!("{}/../shared/{rel}", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn motion_commands_inspect_list_play_and_cache() {
+    let v = json(&[
+        "motion",
+        "inspect",
+        &shared("motions/lafan1_g1/fight1_subject2.csv"),
+        "--json",
+    ]);
+    assert_eq!(v[0]["frames"], 12244);
+    assert_eq!(v[0]["fps"], 50.0);
+    let names = json(&["motion", "builtin", "--list", "--json"]);
+    let names: Vec<&str> = names
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap())
+        .collect();
+    for clip in [
+        "guard",
+        "jab",
+        "cross",
+        "hook",
+        "uppercut",
+        "slip",
+        "step_in",
+        "step_out",
+        "jab_mirror",
+    ] {
+        assert!(names.contains(&clip), "{clip} missing from {names:?}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let mcap = dir.path().join("jab.mcap");
+    let (ok, out, err) = striker(&[
+        "motion",
+        "play",
+        "builtin",
+        "--clip",
+        "jab",
+        "--record",
+        mcap.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("jab"), "{out}");
+    let summary = json(&["replay", mcap.to_str().unwrap(), "--json"]);
+    let topics: Vec<&str> = summary["channels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["topic"].as_str().unwrap())
+        .collect();
+    assert!(
+        topics.contains(&"/tf") && topics.contains(&"/scene"),
+        "{topics:?}"
+    );
+    let cache = dir.path().join("lib.stkmot");
+    let (ok, _, err) = striker(&[
+        "motion",
+        "cache",
+        "builtin",
+        "--out",
+        cache.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let again = json(&["motion", "inspect", cache.to_str().unwrap(), "--json"]);
+    assert_eq!(again.as_array().unwrap().len(), names.len());
+}
+
+#[test]
+fn motion_inspect_names_the_bad_cell() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.csv");
+    let mut row = vec!["0"; 36];
+    row[2] = "0.8";
+    row[6] = "1";
+    let good = row.join(",");
+    row[10] = "abc";
+    std::fs::write(&path, format!("{good}\n{}\n", row.join(","))).unwrap();
+    let (ok, _, err) = striker(&["motion", "inspect", path.to_str().unwrap()]);
+    assert!(!ok, "a bad cell must fail");
+    assert!(err.contains("bad.csv:2:11") && err.contains("abc"), "{err}");
+}
+
+#[test]
+fn demo_runs_a_recorded_bout() {
+    let dir = tempfile::tempdir().unwrap();
+    let mcap = dir.path().join("demo.mcap");
+    let v = json(&[
+        "demo",
+        "--seconds",
+        "2",
+        "--record",
+        mcap.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["metrics"].as_array().unwrap().len(), 2);
+    assert!(v["control_steps"].as_u64().unwrap() > 0);
+    let summary = json(&["replay", mcap.to_str().unwrap(), "--json"]);
+    assert_eq!(summary["robots"], serde_json::json!(["red", "blue"]));
+    assert_eq!(summary["frames"], v["control_steps"]);
+}

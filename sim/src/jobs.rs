@@ -153,3 +153,209 @@ pub fn bench(
         },
     })
 }
+
+/// Errors of the demo and playback jobs.
+#[derive(Debug, thiserror::Error)]
+pub enum JobError {
+    #[error(transparent)]
+    Arena(#[from] ArenaError),
+    #[error(transparent)]
+    Record(#[from] crate::record::RecordError),
+    #[error("motion library has no clip `{0}`")]
+    MissingClip(String),
+}
+
+/// Result of a scripted demo bout.
+#[derive(Clone, Debug, Serialize)]
+pub struct DemoReport {
+    pub seconds: f64,
+    pub control_steps: u64,
+    /// How the bout ended (`None` if it was still running at `seconds`).
+    pub end: Option<crate::arena::BoutEnd>,
+    /// Result per robot: "win", "loss", "draw", or "running".
+    pub results: Vec<String>,
+    pub metrics: Vec<crate::metrics::BoutMetrics>,
+    pub hits: Vec<crate::arena::Hit>,
+}
+
+/// Clip sequences of the demo: robot 0 orthodox, robot 1 the mirrored
+/// (southpaw) versions of its own order. The stepping clips are left out:
+/// lifting a foot needs a balance policy, which the scripted demo lacks.
+pub const DEMO_SEQUENCES: [[&str; 6]; 2] = [
+    ["guard", "jab", "cross", "hook", "uppercut", "slip"],
+    ["guard", "slip", "cross", "jab", "uppercut", "hook"],
+];
+
+/// Root distance of the demo's robots, m: within punching reach.
+pub const DEMO_DISTANCE: f64 = 0.7;
+
+/// Ankle stabiliser of the scripted demo: the kinematic clips carry no
+/// balance, so each ankle's pitch (roll) target is offset by this gain times
+/// the base's pitch (roll) tilt, rad/rad (found by a sweep: 0 falls within
+/// 2 s in guard, 2 holds it).
+pub const DEMO_ANKLE_GAIN: f64 = 2.0;
+
+/// Base pitch and roll from the projected gravity (base frame), rad.
+fn tilt(state: &crate::physics::RobotState) -> (f64, f64) {
+    let g = crate::metrics::projected_gravity(&state.root_quat);
+    (g.x.atan2(-g.z), (-g.y).atan2(-g.z))
+}
+
+/// A scripted bout: two robots replay the built-in boxing clips as stiff PD
+/// targets (robot 0 orthodox, robot 1 southpaw), with full bout rules and
+/// metrics, optionally recorded to MCAP.
+pub fn demo(
+    model: &RobotModel,
+    config: ArenaConfig,
+    library: &crate::motion::MotionLibrary,
+    seconds: f64,
+    seed: u64,
+    mut recorder: Option<crate::record::Recorder>,
+) -> Result<DemoReport, JobError> {
+    let mut arena = Arena::new(
+        model,
+        ArenaConfig {
+            robots: 2,
+            start_distance: DEMO_DISTANCE,
+            ..config
+        },
+        seed,
+    )?;
+    let clip = |name: &str| {
+        library
+            .get(name)
+            .ok_or_else(|| JobError::MissingClip(name.to_string()))
+    };
+    let seqs: Vec<Vec<&crate::motion::MotionClip>> = vec![
+        DEMO_SEQUENCES[0]
+            .iter()
+            .map(|n| clip(n))
+            .collect::<Result<_, _>>()?,
+        DEMO_SEQUENCES[1]
+            .iter()
+            .map(|n| clip(&crate::motion::mirror_name(n)))
+            .collect::<Result<_, _>>()?,
+    ];
+    // Start both robots in their first clip's stance at their spawn spots.
+    let mut states: Vec<crate::physics::RobotState> =
+        (0..2).map(|r| arena.state(r).clone()).collect();
+    for (r, s) in states.iter_mut().enumerate() {
+        let f = &seqs[r][0].frames[0];
+        s.root_pos.z = f.root_pos.z;
+        s.joint_pos.clone_from(&f.joints);
+    }
+    arena.reset_to(&states);
+    for r in 0..2 {
+        arena.set_controller(r, Controller::Stiff);
+    }
+    let joint = |n: &str| {
+        model
+            .joint_index(n)
+            .ok_or_else(|| JobError::MissingClip(format!("joint {n}")))
+    };
+    let ankles = [
+        (
+            joint("left_ankle_pitch_joint")?,
+            joint("left_ankle_roll_joint")?,
+        ),
+        (
+            joint("right_ankle_pitch_joint")?,
+            joint("right_ankle_roll_joint")?,
+        ),
+    ];
+    let mut cursor = [(0usize, 0.0f64); 2];
+    let mut hits = Vec::new();
+    let steps = (seconds / arena.control_dt()).round() as u64;
+    let mut end = None;
+    for _ in 0..steps {
+        let mut targets = [Vec::new(), Vec::new()];
+        for r in 0..2 {
+            let (i, t) = &mut cursor[r];
+            let c = seqs[r][*i % seqs[r].len()];
+            targets[r] = c.sample(*t).joints;
+            let (pitch, roll) = tilt(arena.state(r));
+            for &(p, q) in &ankles {
+                targets[r][p] += DEMO_ANKLE_GAIN * pitch;
+                targets[r][q] += DEMO_ANKLE_GAIN * roll;
+            }
+            *t += arena.control_dt();
+            if *t > c.duration() {
+                *i += 1;
+                *t = 0.0;
+            }
+        }
+        let info = arena.step(&[&targets[0], &targets[1]])?;
+        if let Some(rec) = recorder.as_mut() {
+            let time = arena.time();
+            rec.write_frame(time, &[arena.link_poses(0), arena.link_poses(1)])?;
+            let contacts = arena.contacts().len();
+            let metrics: Vec<_> = (0..2).map(|r| arena.metrics(r)).collect();
+            rec.write_metrics(
+                time,
+                &serde_json::json!({ "contacts": contacts, "robots": metrics }),
+            )?;
+            for h in &info.hits {
+                let fist = &model.links[h.fist_link].name;
+                rec.write_event(
+                    time,
+                    &format!(
+                        "hit: robot {} {fist} → robot {} ({:.0} N)",
+                        h.attacker,
+                        1 - h.attacker,
+                        h.force
+                    ),
+                )?;
+            }
+            if let Some(e) = &info.end {
+                rec.write_event(
+                    time,
+                    &format!(
+                        "bout end: {:?}, winner {:?}, down {:?}",
+                        e.reason, e.winner, e.fallen
+                    ),
+                )?;
+            }
+        }
+        hits.extend(info.hits);
+        if info.end.is_some() {
+            end = info.end;
+            break;
+        }
+    }
+    if let Some(rec) = recorder {
+        rec.finish()?;
+    }
+    let results = (0..2)
+        .map(|r| match &end {
+            Some(e) => format!("{:?}", e.result(r)).to_lowercase(),
+            None => "running".into(),
+        })
+        .collect();
+    Ok(DemoReport {
+        seconds,
+        control_steps: arena.steps(),
+        end,
+        results,
+        metrics: (0..2).map(|r| arena.metrics(r)).collect(),
+        hits,
+    })
+}
+
+/// Kinematic playback of a clip into a recording (FK per frame).
+pub fn play(
+    model: &RobotModel,
+    clip: &crate::motion::MotionClip,
+    mut recorder: crate::record::Recorder,
+) -> Result<usize, JobError> {
+    let kin = crate::robot::Kinematics::new(model);
+    let mut links = Vec::new();
+    for i in 0..clip.frames.len() {
+        kin.forward_into(&clip.pose(i), &mut links);
+        let t = i as f64 / clip.fps;
+        recorder.write_frame(t, &[&links])?;
+        let f = &clip.frames[i];
+        recorder.write_metrics(t, &serde_json::json!({ "frame": i, "root_height": f.root_pos.z, "root_speed": f.root_lin_vel.norm() }))?;
+    }
+    recorder.finish()?;
+    Ok(clip.frames.len())
+}

@@ -39,6 +39,16 @@ pub enum Command {
     /// Motion library: inspect, play, built-in clips.
     #[command(subcommand)]
     Motion(motion::MotionCmd),
+    /// A scripted bout on the built-in boxing clips, with metrics and an optional replay.
+    Demo {
+        #[arg(long, default_value_t = 12.0)]
+        seconds: f64,
+        /// Write a Foxglove-ready MCAP replay here.
+        #[arg(long)]
+        record: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
     /// Summarise an MCAP recording.
     Replay {
         file: PathBuf,
@@ -55,6 +65,11 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Robot(c) => robot::run(c),
         Command::Sim(c) => sim::run(c, config, cli.seed),
         Command::Motion(c) => motion::run(c, config),
+        Command::Demo {
+            seconds,
+            record,
+            json,
+        } => demo(config, cli.seed, seconds, record, json),
         Command::Replay { file, json } => {
             let summary = striker_sim::record::summarize(&file)?;
             if json {
@@ -74,5 +89,72 @@ pub fn run(cli: Cli) -> Result<()> {
 /// Prints a value as pretty JSON.
 pub fn print_json<T: serde::Serialize>(value: &T) -> Result<()> {
     println!("{}", serde_json::to_string_pretty(value)?);
+    Ok(())
+}
+
+fn demo(
+    config: crate::config::Config,
+    seed: u64,
+    seconds: f64,
+    record: Option<PathBuf>,
+    json: bool,
+) -> Result<()> {
+    use striker_sim::record::{Recorder, RobotVisual};
+    let model = striker_sim::robot::g1();
+    let library = striker_sim::motion::MotionLibrary::builtin(&model);
+    let recorder = match &record {
+        Some(path) => {
+            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir)?;
+            }
+            let robots = [
+                RobotVisual {
+                    name: "red".into(),
+                    color: [0.85, 0.15, 0.15, 1.0],
+                },
+                RobotVisual {
+                    name: "blue".into(),
+                    color: [0.15, 0.35, 0.9, 1.0],
+                },
+            ];
+            Some(Recorder::create_with_config(
+                path,
+                &model,
+                &robots,
+                config.record.clone(),
+            )?)
+        }
+        None => None,
+    };
+    let report = striker_sim::jobs::demo(&model, config.arena, &library, seconds, seed, recorder)?;
+    if json {
+        return print_json(&report);
+    }
+    match &report.end {
+        Some(e) => println!(
+            "bout ended at {:.2} s: {:?}, winner {:?}",
+            e.time, e.reason, e.winner
+        ),
+        None => println!("bout still running after {:.2} s", report.seconds),
+    }
+    for (r, m) in report.metrics.iter().enumerate() {
+        println!(
+            "robot {r} ({}): hits {}, attempts {}, landing rate {:.2}, ER {:.2}, BOS {:.3}, TS {:.2} N·m",
+            report.results[r],
+            m.hits,
+            m.attempts,
+            m.landing_rate,
+            m.engagement_rate,
+            m.base_stability,
+            m.torque_smoothness
+        );
+    }
+    if let Some(p) = record {
+        println!(
+            "replay written to {} (open it in Foxglove, or `striker replay {}`)",
+            p.display(),
+            p.display()
+        );
+    }
     Ok(())
 }
