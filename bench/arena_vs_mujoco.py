@@ -306,6 +306,8 @@ def run_striker(striker: Path, robots: int, args: argparse.Namespace) -> dict:
     result["engine"] = "striker (rapier)"
     result["wall_s_all"] = [r["wall_s"] for r in runs]
     result["us_per_physics_step"] = 1e6 * result["wall_s"] / result["physics_steps"]
+    if "pelvis_heights" in result:
+        result["standing"] = all(z > STANDING_Z for z in result["pelvis_heights"])
     return result
 
 

@@ -347,6 +347,7 @@ impl Arena {
                 .rules
                 .judge(&frame, self.time, self.config.bout.max_seconds);
         }
+        self.timings.rules_s += t1.elapsed().as_secs_f64();
         Ok(StepInfo {
             hits: frame.hits,
             end: self.end.clone(),
