@@ -212,6 +212,11 @@ impl Arena {
             t.fill(0.0);
         }
         self.contacts.clear();
+        self.restart_bout();
+    }
+
+    /// Clears the bout clock, rules and metrics.
+    fn restart_bout(&mut self) {
         self.rules.reset(self.config.robots);
         self.metrics = (0..self.config.robots)
             .map(|_| MetricsAccumulator::new(self.rules.num_fists()))
@@ -368,13 +373,7 @@ impl Arena {
             self.step(&none)?;
         }
         self.controllers = saved;
-        self.rules.reset(self.config.robots);
-        self.metrics = (0..self.config.robots)
-            .map(|_| MetricsAccumulator::new(self.rules.num_fists()))
-            .collect();
-        self.end = None;
-        self.time = 0.0;
-        self.steps = 0;
+        self.restart_bout();
         Ok(())
     }
 

@@ -195,12 +195,7 @@ impl RapierEngine {
             let mut bodies = Vec::with_capacity(self.model.links.len());
             for (i, link) in self.model.links.iter().enumerate() {
                 let inr = &link.inertial;
-                let mut com = Vector3::from(inr.com);
-                for (l, off) in offsets {
-                    if *l == i {
-                        com += off;
-                    }
-                }
+                let com = com_of(&self.model, i, offsets);
                 let mprops = MassProperties::with_principal_inertia_frame(
                     v3(&com),
                     inr.mass as f32,
@@ -335,16 +330,12 @@ impl RapierEngine {
             t.fill(0.0);
         }
         for r in 0..states.len() {
-            let (t, p, d) = (
-                self.targets[r].clone(),
-                self.kp[r].clone(),
-                self.kd[r].clone(),
-            );
-            self.apply_pd(r, &t, &p, &d);
+            self.apply_pd(r);
         }
     }
 
-    fn apply_pd(&mut self, robot: usize, targets: &[f64], kp: &[f64], kd: &[f64]) {
+    /// Writes robot `robot`'s stored PD targets and gains into its motors.
+    fn apply_pd(&mut self, robot: usize) {
         let h = &self.robots[robot];
         let mb = self
             .world
@@ -353,13 +344,10 @@ impl RapierEngine {
             .expect("multibody");
         for (k, &l) in h.mb_links.iter().skip(1).enumerate() {
             let link = mb.link_mut(l).expect("link");
-            link.joint.data.set_motor(
-                JointAxis::AngX,
-                targets[k] as f32,
-                0.0,
-                kp[k] as f32,
-                kd[k] as f32,
-            );
+            let (t, kp, kd) = (self.targets[robot][k], self.kp[robot][k], self.kd[robot][k]);
+            link.joint
+                .data
+                .set_motor(JointAxis::AngX, t as f32, 0.0, kp as f32, kd as f32);
         }
     }
 
@@ -450,7 +438,7 @@ impl PhysicsEngine for RapierEngine {
         self.targets[robot].copy_from_slice(targets);
         self.kp[robot].copy_from_slice(kp);
         self.kd[robot].copy_from_slice(kd);
-        self.apply_pd(robot, targets, kp, kd);
+        self.apply_pd(robot);
     }
 
     fn step(&mut self) {
