@@ -15,16 +15,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let model = g1();
     let fk = Kinematics::new(&model);
     let (z, q) = model.keyframe("home").ok_or("G1 has no home keyframe")?;
-    let robots = [
-        RobotVisual {
-            name: "red".into(),
-            color: [0.85, 0.15, 0.15, 1.0],
-        },
-        RobotVisual {
-            name: "blue".into(),
-            color: [0.15, 0.3, 0.85, 1.0],
-        },
-    ];
+    let robots = RobotVisual::bout_pair();
     let mut rec = Recorder::create(path, &model, &robots)?;
     let facing = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI);
     let (dt, steps) = (0.02, 100);

@@ -107,16 +107,7 @@ fn demo(
             if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
                 std::fs::create_dir_all(dir)?;
             }
-            let robots = [
-                RobotVisual {
-                    name: "red".into(),
-                    color: [0.85, 0.15, 0.15, 1.0],
-                },
-                RobotVisual {
-                    name: "blue".into(),
-                    color: [0.15, 0.35, 0.9, 1.0],
-                },
-            ];
+            let robots = RobotVisual::bout_pair();
             Some(Recorder::create_with_config(
                 path,
                 &model,

@@ -15,6 +15,22 @@ pub struct RobotVisual {
     pub color: [f32; 4],
 }
 
+impl RobotVisual {
+    /// The two corners of a bout: robot 0 `red`, robot 1 `blue`.
+    pub fn bout_pair() -> [RobotVisual; 2] {
+        [
+            RobotVisual {
+                name: "red".into(),
+                color: [0.85, 0.15, 0.15, 1.0],
+            },
+            RobotVisual {
+                name: "blue".into(),
+                color: [0.15, 0.3, 0.85, 1.0],
+            },
+        ]
+    }
+}
+
 /// Recorder settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
