@@ -41,14 +41,14 @@ fn engagement_values() {
     let ego = at(0.0, 0.0, 0.0);
     assert!(engaged(
         &ego,
-        &at(1.0, 0.0, 3.14),
+        &at(1.0, 0.0, std::f64::consts::PI),
         cfg.engage_distance,
         cfg.engage_facing_cos
     ));
     assert!(
         !engaged(
             &ego,
-            &at(1.3, 0.0, 3.14),
+            &at(1.3, 0.0, std::f64::consts::PI),
             cfg.engage_distance,
             cfg.engage_facing_cos
         ),
@@ -57,7 +57,7 @@ fn engagement_values() {
     assert!(
         !engaged(
             &ego,
-            &at(0.4, 0.0, 3.14),
+            &at(0.4, 0.0, std::f64::consts::PI),
             cfg.engage_distance,
             cfg.engage_facing_cos
         ),
@@ -117,7 +117,7 @@ fn accumulator_combines_the_terms() {
         Translation3::new(0.0, 0.0, 0.8),
         UnitQuaternion::from_euler_angles(0.0, std::f64::consts::FRAC_PI_2, 0.0),
     );
-    let opp = at(1.0, 0.0, 3.14);
+    let opp = at(1.0, 0.0, std::f64::consts::PI);
     acc.push(
         &StepSample {
             root: &ego,
