@@ -112,10 +112,8 @@ pub fn bench(
     seed: u64,
 ) -> Result<BenchReport, ArenaError> {
     let robots = config.robots;
+    // Robots start under the standing controller.
     let mut arena = Arena::new(model, config, seed)?;
-    for r in 0..robots {
-        arena.set_controller(r, Controller::Standing);
-    }
     let steps = (seconds / arena.control_dt()).round() as u64;
     let none: Vec<&[f64]> = vec![&[]; robots];
     let prev = vec![0.0; model.num_joints()];
@@ -163,6 +161,8 @@ pub enum JobError {
     Record(#[from] crate::record::RecordError),
     #[error("motion library has no clip `{0}`")]
     MissingClip(String),
+    #[error("robot model has no joint `{0}`")]
+    MissingJoint(String),
 }
 
 /// Result of a scripted demo bout.
@@ -251,7 +251,7 @@ pub fn demo(
     let joint = |n: &str| {
         model
             .joint_index(n)
-            .ok_or_else(|| JobError::MissingClip(format!("joint {n}")))
+            .ok_or_else(|| JobError::MissingJoint(n.to_string()))
     };
     let ankles = [
         (

@@ -22,6 +22,7 @@
 use crate::arena::BoutRules;
 use crate::metrics::projected_gravity;
 use crate::physics::RobotState;
+use crate::robot::RobotPose;
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use serde::Serialize;
 
@@ -141,20 +142,13 @@ pub fn write_goal(
     }
 }
 
-/// One future reference pose.
-pub struct RefPose<'a> {
-    pub root_pos: Vector3<f64>,
-    pub root_quat: UnitQuaternion<f64>,
-    pub joints: &'a [f64],
-}
-
 /// Appends the tracking reference window relative to the current root.
 /// Positions are rotated by the current yaw only (so they do not depend
 /// on the robot's tilt); orientations are relative rotations as 6D.
 pub fn write_reference(
     state: &RobotState,
     default_q: &[f64],
-    frames: &[RefPose],
+    frames: &[RobotPose],
     out: &mut Vec<f32>,
 ) {
     let (_, _, yaw) = state.root_quat.euler_angles();

@@ -162,3 +162,18 @@ fn malformed_actions_are_rejected_and_counted() {
     assert_eq!(a.invalid_actions(), 2);
     assert_eq!(a.steps(), 0);
 }
+
+#[test]
+fn settle_holds_the_robots_then_restarts_the_bout_clock() {
+    let mut a = arena(2, 1.0);
+    a.set_controller(0, Controller::Limp);
+    a.settle(1.0).unwrap();
+    assert_eq!((a.steps(), a.time(), a.end()), (0, 0.0, None));
+    assert!(
+        a.state(0).root_pos.z > 0.6,
+        "the standing controller held robot 0"
+    );
+    // Robot 0's own controller (limp) is restored after settling.
+    let end = run(&mut a, 500, &[vec![], vec![]]).expect("robot 0 falls");
+    assert_eq!(end.winner, Some(1));
+}

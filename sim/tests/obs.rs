@@ -2,7 +2,8 @@
 
 use nalgebra::{UnitQuaternion, Vector3};
 use striker_sim::arena::{Arena, ArenaConfig};
-use striker_sim::obs::{ObsLayout, RefPose, write_reference};
+use striker_sim::obs::{ObsLayout, write_reference};
+use striker_sim::robot::RobotPose;
 use striker_sim::robot::g1;
 
 #[test]
@@ -43,10 +44,10 @@ fn reference_window_is_relative_to_the_current_root() {
     let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.5);
     let state =
         striker_sim::physics::RobotState::at_rest(Vector3::new(1.0, 2.0, z), yaw, q.clone());
-    let target = RefPose {
+    let target = RobotPose {
         root_pos: Vector3::new(1.0, 2.0, z) + yaw * Vector3::new(0.1, 0.0, 0.0),
         root_quat: yaw,
-        joints: &q,
+        joints: q.clone(),
     };
     let mut out = Vec::new();
     write_reference(&state, &q, &[target], &mut out);

@@ -1,15 +1,13 @@
 //! The rapier engine: joint frames, standing, falling, determinism.
 
 use nalgebra::{UnitQuaternion, Vector3};
+use striker_sim::arena::Gains;
 use striker_sim::physics::{PhysicsEngine, RapierConfig, RapierEngine, RobotState, WorldVariation};
 use striker_sim::robot::{Kinematics, RobotPose, g1};
 
 fn gains(factor: f64) -> (Vec<f64>, Vec<f64>) {
-    let w = 2.0 * std::f64::consts::PI * 10.0 * factor;
-    let m = g1();
-    let kp = m.joints().map(|j| j.armature * w * w).collect();
-    let kd = m.joints().map(|j| 2.0 * j.armature * 2.0 * w).collect();
-    (kp, kd)
+    let g = Gains::from_armature(&g1(), 10.0, 2.0, factor);
+    (g.kp, g.kd)
 }
 
 fn home(x: f64) -> RobotState {

@@ -16,16 +16,7 @@ use striker_sim::robot::{Kinematics, RobotModel, RobotPose, Shape, g1};
 const DT: f64 = 0.02;
 
 fn robots() -> Vec<RobotVisual> {
-    vec![
-        RobotVisual {
-            name: "red".into(),
-            color: [0.9, 0.1, 0.1, 1.0],
-        },
-        RobotVisual {
-            name: "blue".into(),
-            color: [0.1, 0.2, 0.9, 1.0],
-        },
-    ]
+    RobotVisual::bout_pair().to_vec()
 }
 
 /// Link poses of both robots at frame `i`: red walks +x, blue faces it.
@@ -204,7 +195,7 @@ fn two_g1s_read_back_with_counts_schemas_and_fields() {
         .iter()
         .find(|e| !e["spheres"].as_array().unwrap().is_empty())
         .unwrap()["spheres"][0]["color"];
-    assert!((red_color["r"].as_f64().unwrap() - 0.9).abs() < 1e-6);
+    assert!((red_color["r"].as_f64().unwrap() - robots()[0].color[0] as f64).abs() < 1e-6);
 
     // /events: foxglove.Log at INFO.
     let ev = &msgs.iter().find(|m| m.topic == "/events").unwrap().json;

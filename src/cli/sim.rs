@@ -3,6 +3,7 @@
 use crate::config::Config;
 use anyhow::Result;
 use clap::Subcommand;
+use striker_sim::arena::ArenaConfig;
 use striker_sim::jobs;
 use striker_sim::robot::g1;
 
@@ -28,7 +29,17 @@ pub enum SimCmd {
     },
 }
 
-pub fn run(cmd: SimCmd, mut config: Config, seed: u64) -> Result<()> {
+/// The arena config with the command's robot count, validated.
+fn with_robots(config: Config, robots: usize) -> Result<ArenaConfig> {
+    let arena = ArenaConfig {
+        robots,
+        ..config.arena
+    };
+    arena.validate()?;
+    Ok(arena)
+}
+
+pub fn run(cmd: SimCmd, config: Config, seed: u64) -> Result<()> {
     let model = g1();
     match cmd {
         SimCmd::Stand {
@@ -36,9 +47,7 @@ pub fn run(cmd: SimCmd, mut config: Config, seed: u64) -> Result<()> {
             seconds,
             json,
         } => {
-            config.arena.robots = robots;
-            config.arena.validate()?;
-            let r = jobs::stand(&model, config.arena, seconds, seed)?;
+            let r = jobs::stand(&model, with_robots(config, robots)?, seconds, seed)?;
             if json {
                 return super::print_json(&r);
             }
@@ -54,9 +63,7 @@ pub fn run(cmd: SimCmd, mut config: Config, seed: u64) -> Result<()> {
             seconds,
             json,
         } => {
-            config.arena.robots = robots;
-            config.arena.validate()?;
-            let r = jobs::bench(&model, config.arena, seconds, seed)?;
+            let r = jobs::bench(&model, with_robots(config, robots)?, seconds, seed)?;
             if json {
                 return super::print_json(&r);
             }

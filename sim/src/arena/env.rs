@@ -125,10 +125,7 @@ pub struct StepTimings {
 impl Arena {
     /// Builds an arena with the rapier engine.
     pub fn new(model: &RobotModel, config: ArenaConfig, seed: u64) -> Result<Self, ArenaError> {
-        config.validate()?;
-        let (spawn_z, default_q) = model
-            .keyframe(&config.spawn_keyframe)
-            .ok_or_else(|| ArenaError::MissingKeyframe(config.spawn_keyframe.clone()))?;
+        let (spawn_z, default_q) = spawn_pose(model, &config)?;
         let states = spawn_states(&config, spawn_z, &default_q);
         let variation = WorldVariation {
             ground_friction: config.ground_friction,
@@ -151,10 +148,7 @@ impl Arena {
         seed: u64,
         engine: Box<dyn PhysicsEngine>,
     ) -> Result<Self, ArenaError> {
-        config.validate()?;
-        let (spawn_z, default_q) = model
-            .keyframe(&config.spawn_keyframe)
-            .ok_or_else(|| ArenaError::MissingKeyframe(config.spawn_keyframe.clone()))?;
+        let (spawn_z, default_q) = spawn_pose(model, &config)?;
         let rules = BoutRules::new(model, &config.bout)?;
         let randomizer = Randomizer::new(model, &config)?;
         let n = model.num_joints();
@@ -446,6 +440,14 @@ impl Arena {
     pub fn rules(&self) -> &BoutRules {
         &self.rules
     }
+}
+
+/// Validates the config and looks up its spawn keyframe: root height and joint angles.
+fn spawn_pose(model: &RobotModel, config: &ArenaConfig) -> Result<(f64, Vec<f64>), ArenaError> {
+    config.validate()?;
+    model
+        .keyframe(&config.spawn_keyframe)
+        .ok_or_else(|| ArenaError::MissingKeyframe(config.spawn_keyframe.clone()))
 }
 
 /// Spawn states: one robot at the origin facing +x, or two facing each other

@@ -337,11 +337,7 @@ impl RapierEngine {
     /// Writes robot `robot`'s stored PD targets and gains into its motors.
     fn apply_pd(&mut self, robot: usize) {
         let h = &self.robots[robot];
-        let mb = self
-            .world
-            .multibody_joints
-            .get_multibody_mut(h.multibody)
-            .expect("multibody");
+        let mb = multibody_mut(&mut self.world.multibody_joints, h);
         for (k, &l) in h.mb_links.iter().skip(1).enumerate() {
             let link = mb.link_mut(l).expect("link");
             let (t, kp, kd) = (self.targets[robot][k], self.kp[robot][k], self.kd[robot][k]);
@@ -351,20 +347,9 @@ impl RapierEngine {
         }
     }
 
-    fn multibody(&self, robot: usize) -> &Multibody {
-        self.world
-            .multibody_joints
-            .get_multibody(self.robots[robot].multibody)
-            .expect("multibody")
-    }
-
     fn update_torques(&mut self) {
         for r in 0..self.robots.len() {
-            let mb = self
-                .world
-                .multibody_joints
-                .get_multibody(self.robots[r].multibody)
-                .expect("multibody");
+            let mb = multibody(&self.world.multibody_joints, &self.robots[r]);
             let vel = mb.generalized_velocity();
             let out = &mut self.torques[r];
             for (k, (j, &l)) in self
@@ -404,6 +389,16 @@ impl RapierEngine {
             }
         }
     }
+}
+
+fn multibody<'a>(set: &'a MultibodyJointSet, h: &RobotHandles) -> &'a Multibody {
+    set.get_multibody(h.multibody)
+        .expect("every robot's multibody is in the set")
+}
+
+fn multibody_mut<'a>(set: &'a mut MultibodyJointSet, h: &RobotHandles) -> &'a mut Multibody {
+    set.get_multibody_mut(h.multibody)
+        .expect("every robot's multibody is in the set")
 }
 
 fn com_of(model: &RobotModel, link: usize, offsets: &[(usize, Vector3<f64>)]) -> Vector3<f64> {
@@ -449,7 +444,7 @@ impl PhysicsEngine for RapierEngine {
 
     fn state(&self, robot: usize, out: &mut RobotState) {
         let h = &self.robots[robot];
-        let mb = self.multibody(robot);
+        let mb = multibody(&self.world.multibody_joints, h);
         let root = &self.world.bodies[h.bodies[0]];
         let iso = na_iso(root.position());
         let w = na_v(root.angvel());
@@ -485,11 +480,7 @@ impl PhysicsEngine for RapierEngine {
 
     fn push(&mut self, robot: usize, delta_v: Vector3<f64>) {
         let h = &self.robots[robot];
-        let mb = self
-            .world
-            .multibody_joints
-            .get_multibody_mut(h.multibody)
-            .expect("multibody");
+        let mb = multibody_mut(&mut self.world.multibody_joints, h);
         let mut vel = mb.generalized_velocity_mut();
         for a in 0..3 {
             vel[a] += delta_v[a] as f32;
