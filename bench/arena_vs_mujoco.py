@@ -1,14 +1,24 @@
 #!/usr/bin/env python3
-"""Benchmark: Striker's arena (rapier) against MuJoCo on the same two-G1 scene.
+"""Benchmark: Striker's arena engines against Python MuJoCo on two-G1 scenes.
 
-Runs `striker sim bench --robots N --seconds S --json` and a MuJoCo model of
-the same arena in one process run, then prints physics and control steps per
-second for both and the ratio ours / MuJoCo (control steps/s). This is a
-benchmark, not a test: it asserts no speed, it only checks that the robots in
-the MuJoCo run are still standing (pelvis z > 0.6 m) so the figure is for a
-sane simulation, and exits 1 if they are not.
+In one run, for each robot count N, it times:
+1. `striker sim bench --robots N --json`: the arena on rapier;
+2. `striker --engine mujoco sim bench --robots N --json`: the arena on the
+   Rust MuJoCo backend (skipped, with a note, if the binary was built
+   without `--features mujoco`);
+3. Python MuJoCo stepping the very scene the Rust backend compiles
+   (`striker sim mjcf --robots N`: our G1 model, our colliders, the spawn
+   keyframe and the standing controller's gains): the like-for-like peer;
+4. Python MuJoCo on the public G1 MJCF (`g1.xml`, its own collision
+   geometry: fewer foot contacts), built as described below.
+It prints physics and control steps per second for each and the ratios
+against the peers (control steps/s). This is a benchmark, not a test: it
+asserts no speed, it only checks that the robots are still standing
+(pelvis z > 0.6 m) so the figures are for a sane simulation, and exits 1 if
+they are not. Install `mujoco==3.17.0` (the library the Rust backend links)
+for a same-library comparison; the version used is printed.
 
-The MuJoCo scene is built with `mujoco.MjSpec` from the G1 MJCF read at run
+The g1.xml MuJoCo scene is built with `mujoco.MjSpec` from the G1 MJCF read at run
 time (never copied into the repo): the file is loaded once per robot and
 attached with prefixes `red_` / `blue_` to frames at x = -0.5 m (yaw 0) and
 x = +0.5 m (yaw pi), so the robots face each other 1.0 m apart.
@@ -211,13 +221,6 @@ def reset(model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray) -> None:
     mujoco.mj_forward(model, data)
 
 
-def pelvis_heights(model: mujoco.MjModel, data: mujoco.MjData, robots: int) -> dict:
-    return {
-        prefix.rstrip("_"): float(data.xpos[model.body(f"{prefix}pelvis").id][2])
-        for prefix, _, _ in PLACEMENTS[:robots]
-    }
-
-
 def simulate(model, data, ctrl, control_steps: int) -> tuple[float, float, float]:
     """Runs the control loop; returns (wall s, thread CPU s, mean solver iters)."""
     niter = 0
@@ -231,10 +234,34 @@ def simulate(model, data, ctrl, control_steps: int) -> tuple[float, float, float
 
 
 def run_mujoco(xml_path: Path, robots: int, args: argparse.Namespace) -> dict:
-    """MuJoCo figures for `robots` G1s over args.seconds simulated seconds."""
+    """MuJoCo on the public G1 MJCF for `robots` G1s."""
     model = build_scene(xml_path, robots, args)
-    data = mujoco.MjData(model)
     qpos, ctrl = home_state(model, robots)
+    pelvises = {prefix.rstrip("_"): f"{prefix}pelvis" for prefix, _, _ in PLACEMENTS[:robots]}
+    result = time_model(model, qpos, ctrl, pelvises, args)
+    result["engine"] = f"python mujoco {mujoco.__version__} (g1.xml)"
+    result["solver"] = args.mj_solver
+    return result
+
+
+def run_mujoco_striker_scene(striker: Path, robots: int, args: argparse.Namespace) -> dict:
+    """MuJoCo on the scene the Rust backend compiles (`striker sim mjcf`)."""
+    cmd = [str(striker), "sim", "mjcf", "--robots", str(robots)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+    if proc.returncode != 0:
+        sys.exit(f"error: `{' '.join(cmd)}` exited {proc.returncode}:\n{proc.stderr[-2000:]}")
+    model = mujoco.MjModel.from_xml_string(proc.stdout)
+    key = model.key("spawn")
+    pelvises = {f"r{r}": f"r{r}/pelvis" for r in range(robots)}
+    result = time_model(model, key.qpos.copy(), key.ctrl.copy(), pelvises, args)
+    result["engine"] = f"python mujoco {mujoco.__version__} (striker scene)"
+    result["solver"] = mujoco.mjtSolver(model.opt.solver).name.removeprefix("mjSOL_").lower()
+    return result
+
+
+def time_model(model, qpos, ctrl, pelvises: dict, args: argparse.Namespace) -> dict:
+    """Times `args.seconds` of the control loop holding `ctrl`, from `qpos`."""
+    data = mujoco.MjData(model)
     control_dt = PHYSICS_DT * PHYSICS_STEPS_PER_CONTROL
     control_steps = round(args.seconds / control_dt)
 
@@ -248,15 +275,13 @@ def run_mujoco(xml_path: Path, robots: int, args: argparse.Namespace) -> dict:
         walls.append(wall)
         cpus.append(cpu)
         iters.append(it)
-        heights.append(pelvis_heights(model, data, robots))
+        heights.append({k: float(data.xpos[model.body(b).id][2]) for k, b in pelvises.items()})
         finite &= bool(np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all())
     wall = statistics.median(walls)
     physics_steps = control_steps * PHYSICS_STEPS_PER_CONTROL
-    last = heights[-1]
     standing = finite and all(z > STANDING_Z for h in heights for z in h.values())
     return {
-        "engine": f"mujoco {mujoco.__version__}",
-        "robots": robots,
+        "robots": len(pelvises),
         "seconds": args.seconds,
         "physics_dt": PHYSICS_DT,
         "control_dt": control_dt,
@@ -268,42 +293,41 @@ def run_mujoco(xml_path: Path, robots: int, args: argparse.Namespace) -> dict:
         "physics_steps_per_s": physics_steps / wall,
         "control_steps_per_s": control_steps / wall,
         "us_per_physics_step": 1e6 * wall / physics_steps,
-        "mass_kg_per_robot": float(model.body_subtreemass[0]) / robots,
+        "mass_kg_per_robot": float(model.body_subtreemass[0]) / len(pelvises),
         "nv": int(model.nv),
         "nu": int(model.nu),
         "ngeom": int(model.ngeom),
-        "solver": args.mj_solver,
         "iterations": int(model.opt.iterations),
         "ls_iterations": int(model.opt.ls_iterations),
         "mean_solver_iterations": statistics.mean(iters),
         "contacts_at_end": int(data.ncon),
-        "pelvis_z_end": last,
+        "pelvis_z_end": heights[-1],
         "standing": standing,
     }
 
 
-def run_striker(striker: Path, robots: int, args: argparse.Namespace) -> dict:
-    """Runs `striker sim bench ... --json` `repeats` times; median by wall_s."""
-    if not striker.is_file():
-        sys.exit(
-            f"error: striker binary not found at {striker}\n"
-            "build it with: cargo build --release   (or pass --striker PATH, "
-            "or --skip-striker for MuJoCo figures only)"
-        )
-    cmd = [str(striker), "sim", "bench", "--robots", str(robots),
+def run_striker(striker: Path, engine: str, robots: int,
+                args: argparse.Namespace) -> dict | None:
+    """Runs `striker --engine E sim bench ... --json` `repeats` times; median
+    by wall_s. None if this binary has no such engine."""
+    cmd = [str(striker), "--engine", engine, "sim", "bench", "--robots", str(robots),
            "--seconds", str(args.seconds), "--json"]
     env = {**os.environ, **THREAD_ENV}
     runs = []
     for _ in range(args.repeats):
         proc = subprocess.run(cmd, capture_output=True, text=True, env=env,
                               timeout=args.striker_timeout)
+        if proc.returncode != 0 and "not in this build" in proc.stderr:
+            print(f"note: {striker} was built without `--features mujoco`; "
+                  f"no `{engine}` figures", file=sys.stderr)
+            return None
         if proc.returncode != 0:
             sys.exit(f"error: `{' '.join(cmd)}` exited {proc.returncode}:\n"
                      f"{proc.stderr[-2000:]}")
         runs.append(parse_striker_json(proc.stdout, cmd))
     runs.sort(key=lambda r: r["wall_s"])
     result = dict(runs[len(runs) // 2])
-    result["engine"] = "striker (rapier)"
+    result["engine"] = f"striker ({engine})"
     result["wall_s_all"] = [r["wall_s"] for r in runs]
     result["us_per_physics_step"] = 1e6 * result["wall_s"] / result["physics_steps"]
     if "pelvis_heights" in result:
@@ -352,7 +376,7 @@ def print_table(results: list[dict], ratios: list[dict]) -> None:
     for row in rows:
         print(line.format(*row))
     for r in results:
-        if r["engine"].startswith("mujoco"):
+        if r["engine"].startswith("python mujoco"):
             print(f"\nmujoco, {r['robots']} robot(s): {r['solver']} solver, iterations "
                   f"{r['iterations']}, ls_iterations {r['ls_iterations']}, mean solver "
                   f"iterations/step {r['mean_solver_iterations']:.2f}, contacts at end "
@@ -361,10 +385,10 @@ def print_table(results: list[dict], ratios: list[dict]) -> None:
         elif "profile" in r:
             print(f"\nstriker profile, {r['robots']} robot(s):")
             print(json.dumps(r["profile"], indent=2))
+    print()
     for q in ratios:
-        ratio = q["ours_over_mujoco"]
-        print(f"\nours / MuJoCo, {q['robots']} robot(s), control steps/s: {ratio:.3f}"
-              f"  (MuJoCo {1 / ratio:.2f}x faster)")
+        print(f"{q['robots']} robot(s), control steps/s, {q['ours']} / {q['peer']}: "
+              f"{q['ratio']:.3f}")
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -409,14 +433,28 @@ def main(argv: list[str] | None = None) -> int:
     if not xml_path.is_file():
         sys.exit(f"error: G1 MJCF not found at {xml_path} (pass --xml PATH)")
 
+    if not args.skip_striker and not args.striker.is_file():
+        sys.exit(
+            f"error: striker binary not found at {args.striker}\n"
+            "build it with: cargo build --release --features mujoco   (or pass "
+            "--striker PATH, or --skip-striker for the g1.xml figures only)"
+        )
     results, ratios = [], []
     for robots in sorted(set(args.robots)):
-        ours = None if args.skip_striker else run_striker(args.striker, robots, args)
-        theirs = run_mujoco(xml_path, robots, args)
-        results += [r for r in (ours, theirs) if r is not None]
-        if ours is not None:
-            ratios.append({"robots": robots, "ours_over_mujoco":
-                           ours["control_steps_per_s"] / theirs["control_steps_per_s"]})
+        g1xml = run_mujoco(xml_path, robots, args)
+        row = [g1xml]
+        if not args.skip_striker:
+            rapier = run_striker(args.striker, "rapier", robots, args)
+            ours_mj = run_striker(args.striker, "mujoco", robots, args)
+            same = run_mujoco_striker_scene(args.striker, robots, args)
+            row = [r for r in (rapier, ours_mj, same, g1xml) if r is not None]
+            pairs = [(rapier, same), (rapier, g1xml), (ours_mj, same)]
+            for ours, peer in pairs:
+                if ours is not None:
+                    ratios.append({"robots": robots, "ours": ours["engine"],
+                                   "peer": peer["engine"], "ratio":
+                                   ours["control_steps_per_s"] / peer["control_steps_per_s"]})
+        results += row
 
     if args.json:
         config = {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()}

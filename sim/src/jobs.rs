@@ -41,6 +41,31 @@ pub fn state_digest<'a>(
     format!("{h:016x}")
 }
 
+/// The arena scene as MJCF (what the MuJoCo engine compiles), robots at
+/// their spawn states (keyframe `spawn`) with the standing controller's
+/// gains, so that the file alone reproduces `sim stand` / `sim bench`.
+pub fn arena_mjcf(model: &RobotModel, config: &ArenaConfig) -> Result<String, ArenaError> {
+    let (z, q) = crate::arena::spawn_pose(model, config)?;
+    let states = crate::arena::spawn_states(config, z, &q);
+    let p = &config.pd;
+    let g = crate::arena::Gains::from_armature(
+        model,
+        p.natural_frequency_hz,
+        p.damping_ratio,
+        p.standing_frequency_factor,
+    );
+    let scene = crate::physics::arena_mjcf(
+        model,
+        &config.mujoco,
+        config.physics_dt,
+        config.ground_friction,
+        &states,
+        &g.kp,
+        &g.kd,
+    );
+    Ok(scene.xml)
+}
+
 /// Holds every robot with the standing controller for `seconds`.
 pub fn stand(
     model: &RobotModel,
@@ -79,6 +104,8 @@ pub fn stand(
 /// Single-thread arena throughput.
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchReport {
+    /// "rapier" or "mujoco".
+    pub engine: String,
     pub robots: usize,
     pub seconds: f64,
     pub physics_dt: f64,
@@ -135,6 +162,7 @@ pub fn bench(
     let wall_s = start.elapsed().as_secs_f64();
     let decimation = arena.config().decimation as u64;
     Ok(BenchReport {
+        engine: arena.config().engine.to_string(),
         robots,
         seconds,
         physics_dt: arena.config().physics_dt,

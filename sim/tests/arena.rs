@@ -1,15 +1,32 @@
 //! Arena behaviour: standing, knockdowns and results, hits, determinism.
+//! The tests about physics run once per engine (`per_engine!`); the rest
+//! (bout clock, input checks) on the default engine.
 
-use striker_sim::arena::{Arena, ArenaConfig, BoutResult, Controller, EndReason};
+mod common;
+
+use striker_sim::arena::{Arena, ArenaConfig, BoutResult, Controller, EndReason, EngineKind};
 use striker_sim::robot::g1;
 
-fn arena(robots: usize, distance: f64) -> Arena {
+per_engine!(
+    both_robots_stand_ten_seconds_with_the_standing_controller,
+    a_limp_robot_falls_and_loses,
+    a_single_limp_robot_ends_the_episode_with_a_fall,
+    a_scripted_punch_from_0_65_m_hits_the_torso,
+    same_seed_same_actions_same_bits,
+);
+
+fn arena_on(engine: EngineKind, robots: usize, distance: f64) -> Arena {
     let cfg = ArenaConfig {
         robots,
         start_distance: distance,
+        engine,
         ..ArenaConfig::default()
     };
     Arena::new(&g1(), cfg, 1).unwrap()
+}
+
+fn arena(robots: usize, distance: f64) -> Arena {
+    arena_on(EngineKind::Rapier, robots, distance)
 }
 
 fn run(a: &mut Arena, steps: usize, targets: &[Vec<f64>]) -> Option<striker_sim::arena::BoutEnd> {
@@ -22,9 +39,8 @@ fn run(a: &mut Arena, steps: usize, targets: &[Vec<f64>]) -> Option<striker_sim:
     None
 }
 
-#[test]
-fn both_robots_stand_ten_seconds_with_the_standing_controller() {
-    let mut a = arena(2, 1.0);
+fn both_robots_stand_ten_seconds_with_the_standing_controller(engine: EngineKind) {
+    let mut a = arena_on(engine, 2, 1.0);
     let none = vec![vec![]; 2];
     for second in 0..10 {
         assert!(run(&mut a, 50, &none).is_none(), "bout ended at {second} s");
@@ -40,9 +56,8 @@ fn both_robots_stand_ten_seconds_with_the_standing_controller() {
     }
 }
 
-#[test]
-fn a_limp_robot_falls_and_loses() {
-    let mut a = arena(2, 1.5);
+fn a_limp_robot_falls_and_loses(engine: EngineKind) {
+    let mut a = arena_on(engine, 2, 1.5);
     a.set_controller(1, Controller::Limp);
     let end =
         run(&mut a, 500, &[vec![], vec![]]).expect("the limp robot should go down within 10 s");
@@ -71,9 +86,8 @@ fn timeout_is_a_draw() {
     assert_eq!(a.steps(), 50);
 }
 
-#[test]
-fn a_single_limp_robot_ends_the_episode_with_a_fall() {
-    let mut a = arena(1, 1.0);
+fn a_single_limp_robot_ends_the_episode_with_a_fall(engine: EngineKind) {
+    let mut a = arena_on(engine, 1, 1.0);
     a.set_controller(0, Controller::Limp);
     let end = run(&mut a, 500, &[vec![]]).expect("falls");
     assert_eq!(end.reason, EndReason::Fall);
@@ -96,9 +110,8 @@ fn punch_pose(a: &Arena, amount: f64) -> Vec<f64> {
     q
 }
 
-#[test]
-fn a_scripted_punch_from_0_65_m_hits_the_torso() {
-    let mut a = arena(2, 0.65);
+fn a_scripted_punch_from_0_65_m_hits_the_torso(engine: EngineKind) {
+    let mut a = arena_on(engine, 2, 0.65);
     a.set_controller(0, Controller::Stiff);
     let torso = a.model().link_index("torso_link").unwrap();
     let mut hits = Vec::new();
@@ -118,11 +131,11 @@ fn a_scripted_punch_from_0_65_m_hits_the_torso() {
     assert_eq!(a.metrics(1).hits, 0);
 }
 
-#[test]
-fn same_seed_same_actions_same_bits() {
+fn same_seed_same_actions_same_bits(engine: EngineKind) {
     let go = || {
         let cfg = ArenaConfig {
             start_distance: 0.65,
+            engine,
             randomization: striker_sim::arena::RandomizationConfig {
                 enabled: true,
                 ..Default::default()

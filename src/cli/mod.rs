@@ -24,6 +24,10 @@ pub struct Cli {
     /// Random seed.
     #[arg(long, global = true, default_value_t = 0)]
     pub seed: u64,
+    /// Physics engine, shorthand for `--set arena.engine=...` (mujoco needs
+    /// a build with `--features mujoco`).
+    #[arg(long, global = true, value_parser = ["rapier", "mujoco"])]
+    pub engine: Option<String>,
     #[command(subcommand)]
     pub command: Command,
 }
@@ -60,7 +64,11 @@ pub enum Command {
 }
 
 pub fn run(cli: Cli) -> Result<()> {
-    let config = crate::config::load(cli.config.as_deref(), &cli.overrides)?;
+    let mut overrides = cli.overrides;
+    if let Some(engine) = &cli.engine {
+        overrides.push(format!("arena.engine={engine}"));
+    }
+    let config = crate::config::load(cli.config.as_deref(), &overrides)?;
     match cli.command {
         Command::Robot(c) => robot::run(c),
         Command::Sim(c) => sim::run(c, config, cli.seed),

@@ -1,7 +1,7 @@
-//! `striker sim stand|bench`.
+//! `striker sim stand|bench|mjcf`.
 
 use crate::config::Config;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Subcommand;
 use striker_sim::arena::ArenaConfig;
 use striker_sim::jobs;
@@ -26,6 +26,14 @@ pub enum SimCmd {
         seconds: f64,
         #[arg(long)]
         json: bool,
+    },
+    /// Write the arena scene as MJCF (the model the MuJoCo engine steps).
+    Mjcf {
+        #[arg(long, default_value_t = 2)]
+        robots: usize,
+        /// Output file; stdout if absent.
+        #[arg(long)]
+        out: Option<std::path::PathBuf>,
     },
 }
 
@@ -58,6 +66,15 @@ pub fn run(cmd: SimCmd, config: Config, seed: u64) -> Result<()> {
             println!("upright: {}", r.upright);
             Ok(())
         }
+        SimCmd::Mjcf { robots, out } => {
+            let xml = jobs::arena_mjcf(&model, &with_robots(config, robots)?)?;
+            match out {
+                Some(path) => std::fs::write(&path, xml)
+                    .with_context(|| format!("writing {}", path.display()))?,
+                None => print!("{xml}"),
+            }
+            Ok(())
+        }
         SimCmd::Bench {
             robots,
             seconds,
@@ -68,8 +85,13 @@ pub fn run(cmd: SimCmd, config: Config, seed: u64) -> Result<()> {
                 return super::print_json(&r);
             }
             println!(
-                "{} robot(s), {:.0} s simulated in {:.2} s: {:.0} physics steps/s, {:.0} control steps/s",
-                r.robots, r.seconds, r.wall_s, r.physics_steps_per_s, r.control_steps_per_s
+                "{}: {} robot(s), {:.0} s simulated in {:.2} s: {:.0} physics steps/s, {:.0} control steps/s",
+                r.engine,
+                r.robots,
+                r.seconds,
+                r.wall_s,
+                r.physics_steps_per_s,
+                r.control_steps_per_s
             );
             let p = &r.profile;
             println!(

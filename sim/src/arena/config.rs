@@ -2,7 +2,7 @@
 //! default in the doc comment. The commented default lives in
 //! `config/default.toml` at the repository root.
 
-use crate::physics::RapierConfig;
+use crate::physics::{MujocoConfig, RapierConfig};
 use serde::{Deserialize, Serialize};
 
 /// Everything the arena needs besides the robot model.
@@ -23,7 +23,11 @@ pub struct ArenaConfig {
     pub ground_friction: f64,
     pub pd: PdConfig,
     pub bout: BoutConfig,
+    /// Physics engine: "rapier" (built in) or "mujoco" (cargo feature
+    /// `mujoco`). Default "rapier".
+    pub engine: EngineKind,
     pub rapier: RapierConfig,
+    pub mujoco: MujocoConfig,
     pub randomization: RandomizationConfig,
 }
 
@@ -38,9 +42,29 @@ impl Default for ArenaConfig {
             ground_friction: 0.6,
             pd: PdConfig::default(),
             bout: BoutConfig::default(),
+            engine: EngineKind::Rapier,
             rapier: RapierConfig::default(),
+            mujoco: MujocoConfig::default(),
             randomization: RandomizationConfig::default(),
         }
+    }
+}
+
+/// Which physics engine steps the arena.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EngineKind {
+    #[default]
+    Rapier,
+    Mujoco,
+}
+
+impl std::fmt::Display for EngineKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            EngineKind::Rapier => "rapier",
+            EngineKind::Mujoco => "mujoco",
+        })
     }
 }
 
@@ -221,6 +245,9 @@ impl ArenaConfig {
         }
         if self.rapier.solver_iterations == 0 {
             return err("arena.rapier.solver_iterations", &0, "must be >= 1");
+        }
+        if let Err((key, value, reason)) = self.mujoco.validate() {
+            return Err(ConfigError { key, value, reason });
         }
         let r = &self.randomization;
         if !(r.friction[0] >= 0.0 && r.friction[0] <= r.friction[1]) {

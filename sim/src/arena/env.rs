@@ -1,7 +1,7 @@
 //! The arena: N robots in one physics world, stepped at the control rate.
 
 use super::bout::{BoutEnd, BoutRules, Hit};
-use super::config::ArenaConfig;
+use super::config::{ArenaConfig, EngineKind};
 use super::randomize::Randomizer;
 use crate::metrics::{BoutMetrics, MetricsAccumulator, StepSample};
 use crate::physics::{ContactForce, PhysicsEngine, RapierEngine, RobotState, WorldVariation};
@@ -57,6 +57,8 @@ pub enum ArenaError {
     RobotCount { want: usize, got: usize },
     #[error("{0}")]
     Config(#[from] super::config::ConfigError),
+    #[error("physics engine: {0}")]
+    Engine(String),
     #[error("robot model has no keyframe `{0}`")]
     MissingKeyframe(String),
     #[error("robot model has no link `{0}` (named in the arena config)")]
@@ -123,7 +125,7 @@ pub struct StepTimings {
 }
 
 impl Arena {
-    /// Builds an arena with the rapier engine.
+    /// Builds an arena with the engine `config.engine` names.
     pub fn new(model: &RobotModel, config: ArenaConfig, seed: u64) -> Result<Self, ArenaError> {
         let (spawn_z, default_q) = spawn_pose(model, &config)?;
         let states = spawn_states(&config, spawn_z, &default_q);
@@ -131,14 +133,8 @@ impl Arena {
             ground_friction: config.ground_friction,
             com_offsets: vec![],
         };
-        let engine = RapierEngine::new(
-            model,
-            config.rapier.clone(),
-            config.physics_dt,
-            &states,
-            &variation,
-        );
-        Self::with_engine(model, config, seed, Box::new(engine))
+        let engine = new_engine(model, &config, &states, &variation)?;
+        Self::with_engine(model, config, seed, engine)
     }
 
     /// Builds an arena around any engine holding `config.robots` robots.
@@ -443,7 +439,48 @@ impl Arena {
 }
 
 /// Validates the config and looks up its spawn keyframe: root height and joint angles.
-fn spawn_pose(model: &RobotModel, config: &ArenaConfig) -> Result<(f64, Vec<f64>), ArenaError> {
+/// The physics engine `config.engine` names, holding one robot per state.
+pub fn new_engine(
+    model: &RobotModel,
+    config: &ArenaConfig,
+    states: &[RobotState],
+    variation: &WorldVariation,
+) -> Result<Box<dyn PhysicsEngine>, ArenaError> {
+    Ok(match config.engine {
+        EngineKind::Rapier => Box::new(RapierEngine::new(
+            model,
+            config.rapier.clone(),
+            config.physics_dt,
+            states,
+            variation,
+        )),
+        #[cfg(feature = "mujoco")]
+        EngineKind::Mujoco => Box::new(
+            crate::physics::MujocoEngine::new(
+                model,
+                &config.mujoco,
+                config.physics_dt,
+                states,
+                variation,
+            )
+            .map_err(|e| ArenaError::Engine(e.to_string()))?,
+        ),
+        #[cfg(not(feature = "mujoco"))]
+        EngineKind::Mujoco => {
+            return Err(ArenaError::Engine(
+                "the mujoco engine is not in this build: rebuild with `--features mujoco` \
+                 after `scripts/install-mujoco` (see README)"
+                    .into(),
+            ));
+        }
+    })
+}
+
+/// Validates the config and returns the spawn keyframe's root height and joints.
+pub(crate) fn spawn_pose(
+    model: &RobotModel,
+    config: &ArenaConfig,
+) -> Result<(f64, Vec<f64>), ArenaError> {
     config.validate()?;
     model
         .keyframe(&config.spawn_keyframe)

@@ -53,6 +53,8 @@ struct RobotHandles {
     mb_links: Vec<usize>,
     /// Packed DoF index of each actuated joint.
     dofs: Vec<usize>,
+    /// Root centre of mass in the root frame (randomised offset included).
+    root_com: Vector3<f64>,
 }
 
 /// Contact-pair filter for the model's excluded link pairs.
@@ -298,7 +300,8 @@ impl RapierEngine {
             mb.apply_displacements(&disp);
             mb.forward_kinematics(&world.bodies, true);
             // Root DoFs are the root body's COM velocity and angular velocity.
-            let root_com = link_world[0] * nalgebra::Point3::from(com_of(&self.model, 0, offsets));
+            let root_com_local = com_of(&self.model, 0, offsets);
+            let root_com = link_world[0] * nalgebra::Point3::from(root_com_local);
             let v_com = state.root_lin_vel
                 + state
                     .root_ang_vel
@@ -321,6 +324,7 @@ impl RapierEngine {
                 bodies,
                 mb_links,
                 dofs,
+                root_com: root_com_local,
             });
         }
         self.world = world;
@@ -338,12 +342,27 @@ impl RapierEngine {
     fn apply_pd(&mut self, robot: usize) {
         let h = &self.robots[robot];
         let mb = multibody_mut(&mut self.world.multibody_joints, h);
-        for (k, &l) in h.mb_links.iter().skip(1).enumerate() {
+        for ((k, &l), j) in h
+            .mb_links
+            .iter()
+            .skip(1)
+            .enumerate()
+            .zip(self.model.joints())
+        {
             let link = mb.link_mut(l).expect("link");
             let (t, kp, kd) = (self.targets[robot][k], self.kp[robot][k], self.kd[robot][k]);
-            link.joint
-                .data
-                .set_motor(JointAxis::AngX, t as f32, 0.0, kp as f32, kd as f32);
+            // Rapier turns a motor with zero stiffness and damping into a
+            // rigid velocity lock (its constraint softness is 1/(dt²kp + dt·kd),
+            // taken as 0 when that is infinite); zero gains must mean zero
+            // torque, so such a motor gets no force budget.
+            let max_torque = if kp == 0.0 && kd == 0.0 {
+                0.0
+            } else {
+                j.torque_limit
+            };
+            let data = &mut link.joint.data;
+            data.set_motor(JointAxis::AngX, t as f32, 0.0, kp as f32, kd as f32);
+            data.set_motor_max_force(JointAxis::AngX, max_torque as f32);
         }
     }
 
@@ -447,13 +466,18 @@ impl PhysicsEngine for RapierEngine {
         let mb = multibody(&self.world.multibody_joints, h);
         let root = &self.world.bodies[h.bodies[0]];
         let iso = na_iso(root.position());
-        let w = na_v(root.angvel());
-        let com = na_v(root.center_of_mass());
+        // The root DoFs are the root body's COM velocity and angular
+        // velocity. They and the COM are taken from the multibody and the
+        // model: rapier computes body velocities and mass properties only
+        // inside a step, so right after a reset the body's own are zero.
+        let vel = mb.generalized_velocity();
+        let v_com = Vector3::new(vel[0] as f64, vel[1] as f64, vel[2] as f64);
+        let w = Vector3::new(vel[3] as f64, vel[4] as f64, vel[5] as f64);
+        let com = (iso * nalgebra::Point3::from(h.root_com)).coords;
         out.root_pos = iso.translation.vector;
         out.root_quat = iso.rotation;
         out.root_ang_vel = w;
-        out.root_lin_vel = na_v(root.linvel()) + w.cross(&(out.root_pos - com));
-        let vel = mb.generalized_velocity();
+        out.root_lin_vel = v_com + w.cross(&(out.root_pos - com));
         out.joint_pos.clear();
         out.joint_vel.clear();
         for (k, &l) in h.mb_links.iter().skip(1).enumerate() {

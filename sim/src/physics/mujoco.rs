@@ -1,0 +1,324 @@
+//! The MuJoCo implementation of [`PhysicsEngine`] (cargo feature `mujoco`).
+//!
+//! The scene is the MJCF that [`arena_mjcf`] writes from the project's own
+//! robot model, compiled by MuJoCo 3.17 through `mujoco-rs`. Conventions
+//! that differ from the engine interface and are converted here:
+//! - a free joint's `qpos` is `[x y z qw qx qy qz]` of the root body frame;
+//!   its `qvel` is the world-frame linear velocity of that origin followed
+//!   by the angular velocity **in the body frame**;
+//! - body ids follow the depth-first order of the XML ([`MjcfScene::body_ids`]);
+//! - actuator gains are model parameters: [`PhysicsEngine::set_pd`] writes
+//!   `gainprm[0] = kp`, `biasprm = [0, −kp, −kd]` and `ctrl = q*`;
+//! - `mj_step` integrates after computing body poses, so MuJoCo's `xpos`
+//!   lags `qpos` by a step: link poses come from the model's forward
+//!   kinematics on the current state instead (computed only when read);
+//! - torques are MuJoCo's `actuator_force` (clamped to the torque limit by
+//!   `forcerange`), computed from the state at the start of the step;
+//! - contact force per body pair = Σ ‖(normal, tangent₁, tangent₂)‖ of
+//!   `mj_contactForce` over the pair's contacts (the solver's force, the
+//!   counterpart of rapier's total impulse / dt).
+//!
+//! Domain-randomised ground friction and COM offsets are written into the
+//! compiled model at each reset, from the values it was compiled with.
+
+use super::engine::{Body, ContactForce, PhysicsEngine, RobotState, WorldVariation};
+use super::mjcf_scene::{MujocoConfig, arena_mjcf};
+use crate::robot::{Kinematics, RobotModel, RobotPose};
+use mujoco_rs::prelude::*;
+use nalgebra::{Isometry3, Quaternion, UnitQuaternion, Vector3};
+
+/// Errors from building the MuJoCo scene.
+#[derive(Debug, thiserror::Error)]
+pub enum MujocoError {
+    #[error("MuJoCo rejected the generated arena MJCF: {0}")]
+    Compile(String),
+    #[error("`{0}` = {1}: {2}")]
+    Config(&'static str, String, &'static str),
+}
+
+/// Addresses of one robot in the compiled model.
+struct RobotAddr {
+    /// Body id of each link (model order).
+    bodies: Vec<usize>,
+    /// `qpos` address of the free joint, then of each hinge.
+    root_q: usize,
+    joint_q: Vec<usize>,
+    /// `qvel` address of the free joint, then of each hinge.
+    root_v: usize,
+    joint_v: Vec<usize>,
+    /// First actuator id (hinges are consecutive).
+    actuator0: usize,
+}
+
+/// A MuJoCo world with N copies of a robot.
+pub struct MujocoEngine {
+    data: MjData<Box<MjModel>>,
+    model: RobotModel,
+    kin: Kinematics,
+    dt: f64,
+    robots: Vec<RobotAddr>,
+    /// Owner of each body id: `None` = world.
+    body_owner: Vec<Option<(usize, usize)>>,
+    ground_geom: usize,
+    base_ipos: Vec<[f64; 3]>,
+    torques: Vec<Vec<f64>>,
+    contacts: Vec<ContactForce>,
+}
+
+impl MujocoEngine {
+    /// Compiles the arena scene for one robot per state and resets to them.
+    pub fn new(
+        model: &RobotModel,
+        config: &MujocoConfig,
+        dt: f64,
+        states: &[RobotState],
+        variation: &WorldVariation,
+    ) -> Result<Self, MujocoError> {
+        config
+            .validate()
+            .map_err(|(k, v, why)| MujocoError::Config(k, v, why))?;
+        let n = model.num_joints();
+        let zero = vec![0.0; n];
+        let scene = arena_mjcf(
+            model,
+            config,
+            dt,
+            variation.ground_friction,
+            states,
+            &zero,
+            &zero,
+        );
+        let mj = MjModel::from_xml_string(&scene.xml)
+            .map_err(|e| MujocoError::Compile(e.to_string()))?;
+        let jnt_qposadr = mj.ffi().jnt_qposadr;
+        let jnt_dofadr = mj.ffi().jnt_dofadr;
+        let body_jntadr = mj.ffi().body_jntadr;
+        let link_joint = model.link_joint_indices();
+        let mut robots = Vec::with_capacity(states.len());
+        let mut body_owner = vec![None; mj.ffi().nbody as usize];
+        // SAFETY: the address tables have `nbody` / `njnt` entries and the
+        // ids come from the scene writer, which emitted those bodies.
+        let (q_of, v_of) = unsafe {
+            (
+                |b: usize| *jnt_qposadr.add(*body_jntadr.add(b) as usize) as usize,
+                |b: usize| *jnt_dofadr.add(*body_jntadr.add(b) as usize) as usize,
+            )
+        };
+        for (r, ids) in scene.body_ids.iter().enumerate() {
+            let mut joint_q = vec![0; n];
+            let mut joint_v = vec![0; n];
+            for (link, &b) in ids.iter().enumerate() {
+                body_owner[b] = Some((r, link));
+                if let Some(k) = link_joint[link] {
+                    joint_q[k] = q_of(b);
+                    joint_v[k] = v_of(b);
+                }
+            }
+            robots.push(RobotAddr {
+                root_q: q_of(ids[0]),
+                root_v: v_of(ids[0]),
+                bodies: ids.clone(),
+                joint_q,
+                joint_v,
+                actuator0: r * n,
+            });
+        }
+        let base_ipos = mj.body_ipos().to_vec();
+        let ground_geom = mj
+            .name_to_id(MjtObjBase::mjOBJ_GEOM, "ground")
+            .ok_or_else(|| MujocoError::Compile("no `ground` geom".into()))?;
+        let mut engine = MujocoEngine {
+            data: MjData::new(Box::new(mj)),
+            model: model.clone(),
+            kin: Kinematics::new(model),
+            dt,
+            robots,
+            body_owner,
+            ground_geom,
+            base_ipos,
+            torques: vec![vec![0.0; n]; states.len()],
+            contacts: Vec::new(),
+        };
+        engine.reset(states, variation);
+        Ok(engine)
+    }
+
+    fn update_contacts(&mut self) {
+        self.contacts.clear();
+        let m = self.data.model();
+        let geom_body = m.ffi().geom_bodyid;
+        let ncon = self.data.ncon() as usize;
+        for i in 0..ncon {
+            let c = &self.data.contact()[i];
+            if c.exclude != 0 {
+                continue;
+            }
+            // SAFETY: contact geoms are valid geom ids of this model.
+            let body = |g: i32| unsafe { *geom_body.add(g as usize) as usize };
+            let side = |b: usize| match self.body_owner[b] {
+                None => Body::Ground,
+                Some((robot, link)) => Body::Link { robot, link },
+            };
+            let (a, b) = (side(body(c.geom[0])), side(body(c.geom[1])));
+            let same_robot = matches!((a, b), (Body::Link { robot: ra, .. }, Body::Link { robot: rb, .. }) if ra == rb);
+            if same_robot {
+                continue;
+            }
+            let f = self.data.contact_force(i);
+            let force = Vector3::new(f[0], f[1], f[2]).norm();
+            if force > 0.0 {
+                let (a, b) = if a <= b { (a, b) } else { (b, a) };
+                match self.contacts.iter_mut().find(|c| c.a == a && c.b == b) {
+                    Some(c) => c.force += force,
+                    None => self.contacts.push(ContactForce { a, b, force }),
+                }
+            }
+        }
+    }
+
+    fn update_torques(&mut self) {
+        let f = self.data.actuator_force();
+        for (r, h) in self.robots.iter().enumerate() {
+            let n = self.torques[r].len();
+            self.torques[r].copy_from_slice(&f[h.actuator0..h.actuator0 + n]);
+        }
+    }
+}
+
+impl PhysicsEngine for MujocoEngine {
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    fn num_robots(&self) -> usize {
+        self.robots.len()
+    }
+
+    fn reset(&mut self, states: &[RobotState], variation: &WorldVariation) {
+        assert_eq!(
+            states.len(),
+            self.robots.len(),
+            "reset with a different robot count"
+        );
+        {
+            // SAFETY: only parameter values change; sizes and ids stay.
+            let m = unsafe { self.data.model_mut() };
+            m.geom_friction_mut()[self.ground_geom][0] = variation.ground_friction;
+            let ipos = m.body_ipos_mut();
+            ipos.copy_from_slice(&self.base_ipos);
+            for (r, offsets) in variation.com_offsets.iter().enumerate() {
+                for &(link, off) in offsets {
+                    let b = self.robots[r].bodies[link];
+                    for a in 0..3 {
+                        ipos[b][a] += off[a];
+                    }
+                }
+            }
+        }
+        // `mj_resetData` zeroes the controls; the PD targets hold across resets.
+        let ctrl = self.data.ctrl().to_vec();
+        self.data.reset();
+        self.data.ctrl_mut().copy_from_slice(&ctrl);
+        for (r, s) in states.iter().enumerate() {
+            let h = &self.robots[r];
+            let q = &s.root_quat;
+            let qpos = self.data.qpos_mut();
+            qpos[h.root_q..h.root_q + 3].copy_from_slice(s.root_pos.as_slice());
+            qpos[h.root_q + 3..h.root_q + 7].copy_from_slice(&[q.w, q.i, q.j, q.k]);
+            for (k, &a) in h.joint_q.iter().enumerate() {
+                qpos[a] = s.joint_pos[k];
+            }
+            let w_local = q.inverse_transform_vector(&s.root_ang_vel);
+            let qvel = self.data.qvel_mut();
+            qvel[h.root_v..h.root_v + 3].copy_from_slice(s.root_lin_vel.as_slice());
+            qvel[h.root_v + 3..h.root_v + 6].copy_from_slice(w_local.as_slice());
+            for (k, &a) in h.joint_v.iter().enumerate() {
+                qvel[a] = s.joint_vel[k];
+            }
+        }
+        self.data.forward();
+        self.contacts.clear();
+        for t in &mut self.torques {
+            t.fill(0.0);
+        }
+    }
+
+    fn set_pd(&mut self, robot: usize, targets: &[f64], kp: &[f64], kd: &[f64]) {
+        let a0 = self.robots[robot].actuator0;
+        {
+            // SAFETY: position actuators (gaintype fixed, biastype affine);
+            // only their parameter values change.
+            let m = unsafe { self.data.model_mut() };
+            let gain = unsafe { m.actuator_gainprm_mut() };
+            for (k, &p) in kp.iter().enumerate() {
+                gain[a0 + k][0] = p;
+            }
+            let bias = m.actuator_biasprm_mut();
+            for (k, (&p, &d)) in kp.iter().zip(kd).enumerate() {
+                bias[a0 + k][1] = -p;
+                bias[a0 + k][2] = -d;
+            }
+        }
+        self.data.ctrl_mut()[a0..a0 + targets.len()].copy_from_slice(targets);
+    }
+
+    fn step(&mut self) {
+        self.data.step();
+        self.update_torques();
+        self.update_contacts();
+    }
+
+    fn state(&self, robot: usize, out: &mut RobotState) {
+        let h = &self.robots[robot];
+        let qpos = self.data.qpos();
+        let qvel = self.data.qvel();
+        let r = &qpos[h.root_q..h.root_q + 7];
+        out.root_pos = Vector3::new(r[0], r[1], r[2]);
+        out.root_quat = UnitQuaternion::from_quaternion(Quaternion::new(r[3], r[4], r[5], r[6]));
+        let v = &qvel[h.root_v..h.root_v + 6];
+        out.root_lin_vel = Vector3::new(v[0], v[1], v[2]);
+        out.root_ang_vel = out.root_quat * Vector3::new(v[3], v[4], v[5]);
+        out.joint_pos.clear();
+        out.joint_pos.extend(h.joint_q.iter().map(|&a| qpos[a]));
+        out.joint_vel.clear();
+        out.joint_vel.extend(h.joint_v.iter().map(|&a| qvel[a]));
+    }
+
+    fn link_poses(&self, robot: usize, out: &mut Vec<Isometry3<f64>>) {
+        let h = &self.robots[robot];
+        let qpos = self.data.qpos();
+        let r = &qpos[h.root_q..h.root_q + 7];
+        let pose = RobotPose {
+            root_pos: Vector3::new(r[0], r[1], r[2]),
+            root_quat: UnitQuaternion::from_quaternion(Quaternion::new(r[3], r[4], r[5], r[6])),
+            joints: h.joint_q.iter().map(|&a| qpos[a]).collect(),
+        };
+        self.kin.forward_into(&pose, out);
+    }
+
+    fn torques(&self, robot: usize) -> &[f64] {
+        &self.torques[robot]
+    }
+
+    fn contacts(&self) -> &[ContactForce] {
+        &self.contacts
+    }
+
+    fn push(&mut self, robot: usize, delta_v: Vector3<f64>) {
+        let a = self.robots[robot].root_v;
+        let qvel = self.data.qvel_mut();
+        for k in 0..3 {
+            qvel[a + k] += delta_v[k];
+        }
+    }
+}
+
+impl std::fmt::Debug for MujocoEngine {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MujocoEngine")
+            .field("robot", &self.model.name)
+            .field("robots", &self.robots.len())
+            .field("dt", &self.dt)
+            .finish()
+    }
+}
