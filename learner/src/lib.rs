@@ -1,0 +1,29 @@
+//! # striker-learner
+//!
+//! The reinforcement-learning side of Striker. For now it holds the
+//! environments that on-policy training is checked against before it meets
+//! the humanoid arena.
+//!
+//! - [`envs`]: the [`envs::Env`] trait (flat `f32` observations and
+//!   actions, Gymnasium's terminated/truncated split) and two classic-control
+//!   environments that reproduce Gymnasium step for step:
+//!   [`envs::CartPole`] (CartPole-v1) and [`envs::Pendulum`] (Pendulum-v1).
+//!
+//! ```
+//! use striker_learner::envs::{CartPole, Env};
+//! let mut env = CartPole::new(7);
+//! let mut obs = vec![0.0; env.obs_dim()];
+//! env.reset(&mut obs);
+//! let mut total = 0.0;
+//! loop {
+//!     let step = env.step(&[1.0], &mut obs); // always push right
+//!     total += step.reward;
+//!     if step.done() {
+//!         assert!(step.terminated, "the pole falls long before the time limit");
+//!         break;
+//!     }
+//! }
+//! assert!(total >= 1.0 && total < 100.0);
+//! ```
+
+pub mod envs;
