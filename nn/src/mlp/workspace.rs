@@ -65,6 +65,16 @@ impl MlpWorkspace {
         self.batch
     }
 
+    /// The network output of the last forward, [batch, out].
+    ///
+    /// # Panics
+    /// Before the first forward.
+    pub fn output(&self) -> MatRef<'_, f32> {
+        let l = self.layers.len();
+        assert!(l > 0, "MlpWorkspace::output before any forward");
+        view(self.layers[l - 1].out(), self.batch, self.shaped_for[l])
+    }
+
     /// Sizes every buffer for `batch` rows of `mlp` (no allocation when the
     /// capacity suffices).
     pub(crate) fn prepare(&mut self, mlp: &Mlp, batch: usize) {
