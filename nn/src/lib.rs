@@ -19,3 +19,5 @@ pub mod optim;
 pub use gaussian::{GaussianPolicy, PolicyWorkspace};
 pub use norm::RunningNorm;
 pub use optim::{clip_grad_norm, Adam, AdamConfig};
+pub mod checkpoint;
+pub use checkpoint::Checkpoint;
