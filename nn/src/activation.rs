@@ -34,13 +34,8 @@ impl Activation {
     #[inline(always)]
     pub fn value(self, z: f32) -> f32 {
         match self {
-            Activation::Elu => {
-                if z > 0.0 {
-                    z
-                } else {
-                    exp(z) - 1.0
-                }
-            }
+            // Branch-free: max(z, 0) + (e^min(z, 0) − 1).
+            Activation::Elu => z.max(0.0) + (exp(z.min(0.0)) - 1.0),
             Activation::Tanh => tanh(z),
             Activation::Relu => z.max(0.0),
             Activation::Identity => z,
@@ -51,13 +46,8 @@ impl Activation {
     #[inline(always)]
     pub fn d1(self, z: f32, h: f32) -> f32 {
         match self {
-            Activation::Elu => {
-                if z > 0.0 {
-                    1.0
-                } else {
-                    h + 1.0
-                }
-            }
+            // h + 1 = eᶻ ≤ 1 for z ≤ 0 and z + 1 > 1 above: min(h + 1, 1).
+            Activation::Elu => (h + 1.0).min(1.0),
             Activation::Tanh => 1.0 - h * h,
             Activation::Relu => {
                 if z > 0.0 {
@@ -98,12 +88,16 @@ impl Activation {
 
     /// `z += bias; h = σ(z)` over one column of a batch.
     pub(crate) fn forward_column(self, bias: f32, z: &mut [f32], h: &mut [f32]) {
+        let h = &mut h[..z.len()];
         macro_rules! run {
             ($act:expr) => {
-                for (zi, hi) in z.iter_mut().zip(h.iter_mut()) {
-                    *zi += bias;
-                    *hi = $act.value(*zi);
-                }
+                simd(|| {
+                    for i in 0..z.len() {
+                        let v = z[i] + bias;
+                        z[i] = v;
+                        h[i] = $act.value(v);
+                    }
+                })
             };
         }
         match self {
@@ -117,12 +111,16 @@ impl Activation {
     /// `dz = dh · σ′(z)` over one column, in place in `dh`; returns Σ dz
     /// (the bias gradient), summed in f64 in a fixed order.
     pub(crate) fn backward_column(self, z: &[f32], h: &[f32], dh: &mut [f32]) -> f32 {
+        let n = dh.len();
+        let (z, h) = (&z[..n], &h[..n]);
         macro_rules! run {
-            ($act:expr) => {{
-                for ((d, &zi), &hi) in dh.iter_mut().zip(z).zip(h) {
-                    *d *= $act.d1(zi, hi);
-                }
-            }};
+            ($act:expr) => {
+                simd(|| {
+                    for i in 0..n {
+                        dh[i] *= $act.d1(z[i], h[i]);
+                    }
+                })
+            };
         }
         match self {
             Activation::Elu => run!(Activation::Elu),
@@ -130,11 +128,31 @@ impl Activation {
             Activation::Relu => run!(Activation::Relu),
             Activation::Identity => {}
         }
-        column_sum(dh)
+        simd(|| column_sum(dh))
     }
 }
 
+/// Runs `f` compiled for AVX2 + FMA when the CPU has them (the closure and
+/// the `#[inline(always)]` element functions inline into it), else as is.
+/// Rust never fuses a·b + c on its own, so both paths give the same bits.
+#[inline(always)]
+pub(crate) fn simd<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2,fma")]
+        fn v3<R>(f: impl FnOnce() -> R) -> R {
+            f()
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+            // SAFETY: the features were just detected.
+            return unsafe { v3(f) };
+        }
+    }
+    f()
+}
+
 /// Σ x in eight f32 lanes (vectorises; fixed order, so deterministic).
+#[inline(always)]
 pub(crate) fn column_sum(x: &[f32]) -> f32 {
     let mut acc = [0.0f32; 8];
     let mut chunks = x.chunks_exact(8);
