@@ -14,7 +14,12 @@ fn time(mut f: impl FnMut()) -> f64 {
 }
 
 fn main() {
-    for &(b, i, o) in &[(6000usize, 160usize, 512usize), (6000, 512, 256), (6000, 256, 128), (6000, 128, 29)] {
+    for &(b, i, o) in &[
+        (6000usize, 160usize, 512usize),
+        (6000, 512, 256),
+        (6000, 256, 128),
+        (6000, 128, 29),
+    ] {
         let x = Mat::<f32>::from_fn(b, i, |r, c| ((r * 7 + c * 3) % 13) as f32 * 0.1);
         let xr = Mat::<f32>::from_fn(i, b, |r, c| ((r * 7 + c * 3) % 13) as f32 * 0.1); // x^T storage = row-major x
         let w = Mat::<f32>::from_fn(i, o, |r, c| ((r * 5 + c) % 11) as f32 * 0.01); // col-major [in,out] = row-major W[out,in] transposed view
@@ -25,17 +30,67 @@ fn main() {
         let flops = 2.0 * (b * i * o) as f64;
         for par in [Par::Seq, Par::rayon(2)] {
             let t1 = time(|| matmul(y.as_mut(), Accum::Replace, x.as_ref(), w.as_ref(), 1.0, par));
-            let t2 = time(|| matmul(yr.as_mut().transpose_mut(), Accum::Replace, xr.as_ref().transpose(), w.as_ref(), 1.0, par));
+            let t2 = time(|| {
+                matmul(
+                    yr.as_mut().transpose_mut(),
+                    Accum::Replace,
+                    xr.as_ref().transpose(),
+                    w.as_ref(),
+                    1.0,
+                    par,
+                )
+            });
             // weight grad dW^T[in,out] = X^T dY
-            let t3 = time(|| matmul(dw.as_mut(), Accum::Add, x.as_ref().transpose(), y.as_ref(), 1.0, par));
-            let t4 = time(|| matmul(dw.as_mut(), Accum::Add, xr.as_ref(), yr.as_ref().transpose(), 1.0, par));
+            let t3 = time(|| {
+                matmul(
+                    dw.as_mut(),
+                    Accum::Add,
+                    x.as_ref().transpose(),
+                    y.as_ref(),
+                    1.0,
+                    par,
+                )
+            });
+            let t4 = time(|| {
+                matmul(
+                    dw.as_mut(),
+                    Accum::Add,
+                    xr.as_ref(),
+                    yr.as_ref().transpose(),
+                    1.0,
+                    par,
+                )
+            });
             // input grad dX = dY W^T
-            let t5 = time(|| matmul(dx.as_mut(), Accum::Replace, y.as_ref(), w.as_ref().transpose(), 1.0, par));
-            let t6 = time(|| matmul(dx.as_mut(), Accum::Replace, yr.as_ref().transpose(), w.as_ref().transpose(), 1.0, par));
+            let t5 = time(|| {
+                matmul(
+                    dx.as_mut(),
+                    Accum::Replace,
+                    y.as_ref(),
+                    w.as_ref().transpose(),
+                    1.0,
+                    par,
+                )
+            });
+            let t6 = time(|| {
+                matmul(
+                    dx.as_mut(),
+                    Accum::Replace,
+                    yr.as_ref().transpose(),
+                    w.as_ref().transpose(),
+                    1.0,
+                    par,
+                )
+            });
             let _ = (t2, t4, t6);
             println!(
                 "[{b},{i}]x[{i},{o}] {par:?}: fwd col {:.1} row {:.1} | dW col {:.1} row {:.1} | dX col {:.1} row {:.1} GFLOP/s",
-                flops / t1 / 1e9, flops / t2 / 1e9, flops / t3 / 1e9, flops / t4 / 1e9, flops / t5 / 1e9, flops / t6 / 1e9
+                flops / t1 / 1e9,
+                flops / t2 / 1e9,
+                flops / t3 / 1e9,
+                flops / t4 / 1e9,
+                flops / t5 / 1e9,
+                flops / t6 / 1e9
             );
         }
         // Split rows (forward, dX) or output columns (dW) over two Seq matmuls.
@@ -60,13 +115,33 @@ fn main() {
             let (d0, d1) = dx.as_mut().split_at_row_mut(h);
             let (g0, g1) = y.as_ref().split_at_row(h);
             rayon::join(
-                || matmul(d0, Accum::Replace, g0, w.as_ref().transpose(), 1.0, Par::Seq),
-                || matmul(d1, Accum::Replace, g1, w.as_ref().transpose(), 1.0, Par::Seq),
+                || {
+                    matmul(
+                        d0,
+                        Accum::Replace,
+                        g0,
+                        w.as_ref().transpose(),
+                        1.0,
+                        Par::Seq,
+                    )
+                },
+                || {
+                    matmul(
+                        d1,
+                        Accum::Replace,
+                        g1,
+                        w.as_ref().transpose(),
+                        1.0,
+                        Par::Seq,
+                    )
+                },
             );
         });
         println!(
             "[{b},{i}]x[{i},{o}] split2: fwd {:.1} | dW {:.1} | dX {:.1} GFLOP/s",
-            flops / ts1 / 1e9, flops / ts3 / 1e9, flops / ts5 / 1e9
+            flops / ts1 / 1e9,
+            flops / ts3 / 1e9,
+            flops / ts5 / 1e9
         );
     }
 }

@@ -11,8 +11,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::time::Instant;
 use striker_nn::{
-    clip_grad_norm, Activation, Adam, AdamConfig, GaussianPolicy, MlpBuilder, MlpWorkspace, PolicyWorkspace,
-    Threading,
+    Activation, Adam, AdamConfig, GaussianPolicy, MlpBuilder, MlpWorkspace, PolicyWorkspace,
+    Threading, clip_grad_norm,
 };
 
 const OBS: usize = 220;
@@ -22,21 +22,41 @@ const MINIBATCH: usize = 6_000;
 const HIDDEN: [usize; 3] = [512, 256, 128];
 
 fn main() {
-    let epochs: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(2);
+    let epochs: usize = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(2);
     let threads = rayon::current_num_threads();
-    println!("PPO update: obs {OBS}, actions {ACT}, hidden {HIDDEN:?} ELU, {SAMPLES} samples, minibatch {MINIBATCH}, {threads} rayon threads");
+    println!(
+        "PPO update: obs {OBS}, actions {ACT}, hidden {HIDDEN:?} ELU, {SAMPLES} samples, minibatch {MINIBATCH}, {threads} rayon threads"
+    );
     let only = std::env::args().nth(2);
-    let all = [("split", Threading::Split(threads)), ("faer", Threading::Faer(threads)), ("seq", Threading::Seq)];
-    for (_, threading) in all.into_iter().filter(|(n, _)| only.as_deref().is_none_or(|o| o == *n)) {
+    let all = [
+        ("split", Threading::Split(threads)),
+        ("faer", Threading::Faer(threads)),
+        ("seq", Threading::Seq),
+    ];
+    for (_, threading) in all
+        .into_iter()
+        .filter(|(n, _)| only.as_deref().is_none_or(|o| o == *n))
+    {
         let rate = bench(threading, epochs);
-        println!("{threading:?}: {rate:.0} samples/s (forward + backward + Adam, actor and critic)");
+        println!(
+            "{threading:?}: {rate:.0} samples/s (forward + backward + Adam, actor and critic)"
+        );
     }
 }
 
 fn bench(threading: Threading, epochs: usize) -> f64 {
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let build = |name: &str, out: usize, rng: &mut ChaCha8Rng| {
-        MlpBuilder::new(OBS).name(name).hidden(&HIDDEN).activation(Activation::Elu).output(out).threading(threading).build(rng)
+        MlpBuilder::new(OBS)
+            .name(name)
+            .hidden(&HIDDEN)
+            .activation(Activation::Elu)
+            .output(out)
+            .threading(threading)
+            .build(rng)
     };
     let mut policy = GaussianPolicy::new(build("actor", ACT, &mut rng), 1.0);
     let mut critic = build("critic", 1, &mut rng);
@@ -64,7 +84,11 @@ fn bench(threading: Threading, epochs: usize) -> f64 {
                 let ratio = (logp[i] - old_logp[k]).exp();
                 let unclipped = ratio * adv[k] <= ratio.clamp(0.8, 1.2) * adv[k];
                 let active = unclipped || (0.8..=1.2).contains(&ratio);
-                d_logp[i] = if active { -adv[k] * ratio / MINIBATCH as f32 } else { 0.0 };
+                d_logp[i] = if active {
+                    -adv[k] * ratio / MINIBATCH as f32
+                } else {
+                    0.0
+                };
             }
             policy.params_mut().zero_grad();
             policy.backward(&mut pws, a, &d_logp, -0.01);
@@ -74,7 +98,13 @@ fn bench(threading: Threading, epochs: usize) -> f64 {
             }
             critic.params_mut().zero_grad();
             critic.backward(&mut cws, dv.as_ref());
-            clip_grad_norm(&mut [policy.params_mut().grads_mut(), critic.params_mut().grads_mut()], 1.0);
+            clip_grad_norm(
+                &mut [
+                    policy.params_mut().grads_mut(),
+                    critic.params_mut().grads_mut(),
+                ],
+                1.0,
+            );
             actor_opt.step(policy.params_mut());
             critic_opt.step(critic.params_mut());
         }

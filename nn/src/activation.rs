@@ -143,7 +143,8 @@ pub(crate) fn simd<R>(f: impl FnOnce() -> R) -> R {
         fn v3<R>(f: impl FnOnce() -> R) -> R {
             f()
         }
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
             // SAFETY: the features were just detected.
             return unsafe { v3(f) };
         }
@@ -180,11 +181,10 @@ pub fn exp(x: f32) -> f32 {
     let n = t - ROUND;
     let r = x - n * C1 - n * C2;
     let r2 = r * r;
-    let p = ((((1.987_569_1e-4 * r + 1.398_199_9e-3) * r + 8.333_452e-3) * r + 4.166_579_6e-2)
-        * r
+    let p = ((((1.987_569_1e-4 * r + 1.398_199_9e-3) * r + 8.333_452e-3) * r + 4.166_579_6e-2) * r
         + 1.666_666_5e-1)
         * r
-        + 5.000_000_1e-1;
+        + 5e-1;
     let y = p * r2 + r + 1.0;
     let bits = (t.to_bits() as i32 - ROUND.to_bits() as i32 + 127) << 23;
     y * f32::from_bits(bits as u32)
@@ -196,13 +196,12 @@ pub fn exp(x: f32) -> f32 {
 pub fn tanh(x: f32) -> f32 {
     let a = x.abs();
     let s = x * x;
-    let small = ((((-5.704_988_7e-3 * s + 2.063_908_9e-2) * s - 5.373_971_6e-2) * s
-        + 1.333_144_2e-1)
-        * s
-        - 3.333_328_2e-1)
-        * s
-        * x
-        + x;
+    let small =
+        ((((-5.704_988_7e-3 * s + 2.063_909e-2) * s - 5.373_971_6e-2) * s + 1.333_144_2e-1) * s
+            - 3.333_328e-1)
+            * s
+            * x
+            + x;
     let e = exp(2.0 * a.min(44.0));
     let large = (1.0 - 2.0 / (e + 1.0)).copysign(x);
     if a < 0.625 { small } else { large }

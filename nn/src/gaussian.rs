@@ -54,7 +54,9 @@ impl GaussianPolicy {
     /// `{name}.log_std` = ln(`init_std`) for every action.
     pub fn new(mut mlp: Mlp, init_std: f32) -> Self {
         let a = mlp.out_dim();
-        let log_std = mlp.params_mut().push("log_std", &[a], &vec![init_std.ln(); a]);
+        let log_std = mlp
+            .params_mut()
+            .push("log_std", &[a], &vec![init_std.ln(); a]);
         GaussianPolicy { mlp, log_std }
     }
     /// The mean network.
@@ -79,14 +81,22 @@ impl GaussianPolicy {
     }
 
     /// The mean μ for obs: [B, obs_dim], as a view into `ws`.
-    pub fn forward<'w>(&self, ws: &'w mut PolicyWorkspace, obs: MatRef<'_, f32>) -> MatRef<'w, f32> {
+    pub fn forward<'w>(
+        &self,
+        ws: &'w mut PolicyWorkspace,
+        obs: MatRef<'_, f32>,
+    ) -> MatRef<'w, f32> {
         self.mlp.forward(&mut ws.mlp, obs)
     }
 
     /// log p(a | μ) per row into `out` [B].
     pub fn log_prob(&self, mean: MatRef<'_, f32>, actions: MatRef<'_, f32>, out: &mut [f32]) {
         let b = mean.nrows();
-        assert_eq!((actions.nrows(), actions.ncols()), (b, self.action_dim()), "actions shape");
+        assert_eq!(
+            (actions.nrows(), actions.ncols()),
+            (b, self.action_dim()),
+            "actions shape"
+        );
         assert_eq!(out.len(), b, "log_prob output length");
         out.fill(0.0);
         for (j, &s) in self.log_std().iter().enumerate() {
@@ -101,12 +111,24 @@ impl GaussianPolicy {
 
     /// Entropy of each row's distribution (state-independent).
     pub fn entropy(&self) -> f32 {
-        self.log_std().iter().map(|&s| 0.5 + HALF_LN_2PI + s as f64).sum::<f64>() as f32
+        self.log_std()
+            .iter()
+            .map(|&s| 0.5 + HALF_LN_2PI + s as f64)
+            .sum::<f64>() as f32
     }
 
     /// a = μ + σ·ε with ε ~ N(0, 1), into `out` [B, A].
-    pub fn sample<R: Rng + ?Sized>(&self, mean: MatRef<'_, f32>, rng: &mut R, mut out: MatMut<'_, f32>) {
-        assert_eq!((out.nrows(), out.ncols()), (mean.nrows(), self.action_dim()), "sample output shape");
+    pub fn sample<R: Rng + ?Sized>(
+        &self,
+        mean: MatRef<'_, f32>,
+        rng: &mut R,
+        mut out: MatMut<'_, f32>,
+    ) {
+        assert_eq!(
+            (out.nrows(), out.ncols()),
+            (mean.nrows(), self.action_dim()),
+            "sample output shape"
+        );
         for i in 0..mean.nrows() {
             for (j, &s) in self.log_std().iter().enumerate() {
                 out[(i, j)] = mean[(i, j)] + s.exp() * standard_normal(rng) as f32;
@@ -118,7 +140,13 @@ impl GaussianPolicy {
     /// `d_log_prob` [B] is ∂L/∂log p per row and `d_entropy` is ∂L/∂H (for
     /// a loss −c·mean(H) it is −c). Uses the mean cached in `ws` by the last
     /// [`GaussianPolicy::forward`].
-    pub fn backward(&mut self, ws: &mut PolicyWorkspace, actions: MatRef<'_, f32>, d_log_prob: &[f32], d_entropy: f32) {
+    pub fn backward(
+        &mut self,
+        ws: &mut PolicyWorkspace,
+        actions: MatRef<'_, f32>,
+        d_log_prob: &[f32],
+        d_entropy: f32,
+    ) {
         let mean = ws.mlp.output();
         let (b, a) = (mean.nrows(), self.action_dim());
         assert_eq!((actions.nrows(), actions.ncols()), (b, a), "actions shape");

@@ -55,7 +55,11 @@ pub fn standard_normal<R: Rng + ?Sized>(rng: &mut R) -> f64 {
 /// or columns (otherwise), times `gain`.
 pub fn orthogonal<R: Rng + ?Sized>(rows: usize, cols: usize, gain: f32, rng: &mut R) -> Vec<f32> {
     // Work on the tall orientation: n vectors of length m, m >= n.
-    let (m, n) = if rows >= cols { (rows, cols) } else { (cols, rows) };
+    let (m, n) = if rows >= cols {
+        (rows, cols)
+    } else {
+        (cols, rows)
+    };
     let mut q: Vec<Vec<f64>> = (0..n)
         .map(|_| (0..m).map(|_| standard_normal(rng)).collect())
         .collect();
@@ -66,14 +70,23 @@ pub fn orthogonal<R: Rng + ?Sized>(rows: usize, cols: usize, gain: f32, rng: &mu
             let d: f64 = u.iter().zip(v.iter()).map(|(a, b)| a * b).sum();
             v.iter_mut().zip(u).for_each(|(x, a)| *x -= d * a);
         }
-        let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt().max(f64::MIN_POSITIVE);
+        let norm = v
+            .iter()
+            .map(|x| x * x)
+            .sum::<f64>()
+            .sqrt()
+            .max(f64::MIN_POSITIVE);
         v.iter_mut().for_each(|x| *x /= norm);
     }
     let mut out = vec![0.0f32; rows * cols];
     for (j, v) in q.iter().enumerate() {
         for (i, &x) in v.iter().enumerate() {
             // Tall: column j of [rows, cols]; wide: row j.
-            let idx = if rows >= cols { i * cols + j } else { j * cols + i };
+            let idx = if rows >= cols {
+                i * cols + j
+            } else {
+                j * cols + i
+            };
             out[idx] = (x * gain as f64) as f32;
         }
     }

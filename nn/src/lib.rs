@@ -60,6 +60,6 @@ pub use init::Init;
 pub use linear::Linear;
 pub use mlp::{Mlp, MlpArch, MlpBuilder, MlpWorkspace};
 pub use norm::RunningNorm;
-pub use optim::{clip_grad_norm, Adam, AdamConfig};
+pub use optim::{Adam, AdamConfig, clip_grad_norm};
 pub use par::Threading;
 pub use params::{Params, TensorInfo};

@@ -54,7 +54,11 @@ impl Linear {
     /// W as a [out, in] view.
     pub fn weight<'a>(&self, values: &'a [f32]) -> MatRef<'a, f32> {
         let n = self.in_dim * self.out_dim;
-        MatRef::from_row_major_slice(&values[self.weight..self.weight + n], self.out_dim, self.in_dim)
+        MatRef::from_row_major_slice(
+            &values[self.weight..self.weight + n],
+            self.out_dim,
+            self.in_dim,
+        )
     }
 
     /// ∂L/∂W as a mutable [out, in] view.
@@ -78,7 +82,13 @@ impl Linear {
     }
 
     /// z = x Wᵀ + b.
-    pub fn forward(&self, values: &[f32], x: MatRef<'_, f32>, mut z: MatMut<'_, f32>, par: Threading) {
+    pub fn forward(
+        &self,
+        values: &[f32],
+        x: MatRef<'_, f32>,
+        mut z: MatMut<'_, f32>,
+        par: Threading,
+    ) {
         self.matmul(values, x, z.rb_mut(), par);
         for (j, &b) in self.bias(values).iter().enumerate() {
             z.rb_mut().col_mut(j).iter_mut().for_each(|v| *v += b);
@@ -114,7 +124,12 @@ impl Linear {
         par: Threading,
     ) {
         // dWᵀ [in, out] is column-major in the row-major buffer: xᵀ dz.
-        par.matmul(self.weight_mut(grads).transpose_mut(), Accum::Add, x.transpose(), dz);
+        par.matmul(
+            self.weight_mut(grads).transpose_mut(),
+            Accum::Add,
+            x.transpose(),
+            dz,
+        );
     }
 }
 

@@ -73,7 +73,11 @@ impl RunningNorm {
         for j in 0..self.dim() {
             let col = x.col(j);
             let mean_x = col.iter().map(|&v| v as f64).sum::<f64>() / b as f64;
-            let var_x = col.iter().map(|&v| (v as f64 - mean_x).powi(2)).sum::<f64>() / b as f64;
+            let var_x = col
+                .iter()
+                .map(|&v| (v as f64 - mean_x).powi(2))
+                .sum::<f64>()
+                / b as f64;
             let mean = self.mean[j] as f64;
             let var = self.var[j] as f64;
             let delta = mean_x - mean;
@@ -89,7 +93,10 @@ impl RunningNorm {
         for j in 0..self.dim() {
             let mean = self.mean[j];
             let den = self.var[j].sqrt() + self.eps;
-            x.rb_mut().col_mut(j).iter_mut().for_each(|v| *v = (*v - mean) / den);
+            x.rb_mut()
+                .col_mut(j)
+                .iter_mut()
+                .for_each(|v| *v = (*v - mean) / den);
         }
     }
 

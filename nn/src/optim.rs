@@ -135,7 +135,10 @@ impl Adam {
         let wd = c.weight_decay as f32;
         let decay = (1.0 - c.lr * c.weight_decay) as f32;
         let (values, grads) = params.values_and_grads_mut();
-        let it = values.iter_mut().zip(grads.iter()).zip(self.m.iter_mut().zip(self.v.iter_mut()));
+        let it = values
+            .iter_mut()
+            .zip(grads.iter())
+            .zip(self.m.iter_mut().zip(self.v.iter_mut()));
         for ((p, &g), (m, v)) in it {
             let g = if c.decoupled {
                 if c.weight_decay != 0.0 {
@@ -169,7 +172,9 @@ pub fn clip_grad_norm(grads: &mut [&mut [f32]], max_norm: f32) -> f32 {
     let norm = total as f32;
     let coef = max_norm / (norm + 1e-6);
     if coef < 1.0 {
-        grads.iter_mut().for_each(|g| g.iter_mut().for_each(|x| *x *= coef));
+        grads
+            .iter_mut()
+            .for_each(|g| g.iter_mut().for_each(|x| *x *= coef));
     }
     norm
 }

@@ -48,7 +48,13 @@ impl Threading {
     }
 
     /// `dst = lhs · rhs` (`Accum::Replace`) or `dst += lhs · rhs` (`Add`).
-    pub fn matmul(self, dst: MatMut<'_, f32>, beta: Accum, lhs: MatRef<'_, f32>, rhs: MatRef<'_, f32>) {
+    pub fn matmul(
+        self,
+        dst: MatMut<'_, f32>,
+        beta: Accum,
+        lhs: MatRef<'_, f32>,
+        rhs: MatRef<'_, f32>,
+    ) {
         let work = dst.nrows() * dst.ncols() * lhs.ncols();
         match self {
             Threading::Seq => matmul(dst, beta, lhs, rhs, 1.0, Par::Seq),

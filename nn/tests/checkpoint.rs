@@ -6,8 +6,8 @@ mod common;
 use common::{random_mat, rng};
 use faer::Mat;
 use striker_nn::{
-    Activation, Adam, AdamConfig, Checkpoint, CheckpointError, GaussianPolicy, Mlp, MlpBuilder, MlpWorkspace,
-    PolicyWorkspace, RunningNorm,
+    Activation, Adam, AdamConfig, Checkpoint, CheckpointError, GaussianPolicy, Mlp, MlpBuilder,
+    MlpWorkspace, PolicyWorkspace, RunningNorm,
 };
 
 struct Agent {
@@ -20,12 +20,27 @@ struct Agent {
 
 fn fresh(seed: u64) -> Agent {
     let mut r = rng(seed);
-    let actor = MlpBuilder::new(5).name("actor").hidden(&[8, 6]).activation(Activation::Elu).output(2).build(&mut r);
-    let critic = MlpBuilder::new(5).name("critic").hidden(&[8]).output(1).build(&mut r);
+    let actor = MlpBuilder::new(5)
+        .name("actor")
+        .hidden(&[8, 6])
+        .activation(Activation::Elu)
+        .output(2)
+        .build(&mut r);
+    let critic = MlpBuilder::new(5)
+        .name("critic")
+        .hidden(&[8])
+        .output(1)
+        .build(&mut r);
     let policy = GaussianPolicy::new(actor, 1.0);
     let actor_opt = Adam::new(AdamConfig::adam().with_lr(3e-3), policy.params());
     let critic_opt = Adam::new(AdamConfig::adamw(), &critic.params().clone());
-    Agent { policy, critic, actor_opt, critic_opt, norm: RunningNorm::new(5) }
+    Agent {
+        policy,
+        critic,
+        actor_opt,
+        critic_opt,
+        norm: RunningNorm::new(5),
+    }
 }
 
 /// One update on a fixed batch: normalise obs, policy log-prob loss, value
@@ -39,7 +54,8 @@ fn step(a: &mut Agent, k: u64) {
     let mut pws = PolicyWorkspace::new();
     a.policy.forward(&mut pws, obs.as_ref());
     a.policy.params_mut().zero_grad();
-    a.policy.backward(&mut pws, actions.as_ref(), &[-1.0 / 16.0; 16], -0.01);
+    a.policy
+        .backward(&mut pws, actions.as_ref(), &[-1.0 / 16.0; 16], -0.01);
     a.actor_opt.set_lr(a.actor_opt.lr() * 0.9);
     a.actor_opt.step(a.policy.params_mut());
     let mut cws = MlpWorkspace::new();
@@ -82,7 +98,13 @@ fn round_trip_gives_a_bit_identical_next_step() {
     let ck = Checkpoint::load(&path).unwrap();
     assert_eq!(ck.metadata("iteration"), Some("3"));
     assert_eq!(ck.metadata("format"), Some("striker-nn"));
-    for name in ["actor.0.weight", "actor.log_std", "adam.actor.0.weight.m", "adam.critic.step", "obs_norm.count"] {
+    for name in [
+        "actor.0.weight",
+        "actor.log_std",
+        "adam.actor.0.weight.m",
+        "adam.critic.step",
+        "obs_norm.count",
+    ] {
         assert!(ck.names().any(|n| n == name), "{name} missing");
     }
     let mut b = fresh(2); // different initial weights: everything must come from the file
@@ -94,7 +116,11 @@ fn round_trip_gives_a_bit_identical_next_step() {
     assert_eq!(a.critic.params().values(), b.critic.params().values());
     assert_eq!(a.actor_opt, b.actor_opt);
     assert_eq!(a.norm, b.norm);
-    assert_ne!(fresh(1).policy.params().values(), a.policy.params().values(), "the steps did train");
+    assert_ne!(
+        fresh(1).policy.params().values(),
+        a.policy.params().values(),
+        "the steps did train"
+    );
 }
 
 #[test]
@@ -108,7 +134,10 @@ fn truncated_and_corrupted_files_are_errors() {
     let n = flipped.len();
     flipped[n - 3] ^= 0x40;
     let err = Checkpoint::from_bytes(&flipped, "flip.safetensors").unwrap_err();
-    assert!(matches!(err, CheckpointError::Metadata { ref key, .. } if key == "data_fnv1a64"), "{err}");
+    assert!(
+        matches!(err, CheckpointError::Metadata { ref key, .. } if key == "data_fnv1a64"),
+        "{err}"
+    );
     let mut header = bytes.clone();
     header[10] = b'#';
     assert!(Checkpoint::from_bytes(&header, "h.safetensors").is_err());
@@ -120,20 +149,41 @@ fn truncated_and_corrupted_files_are_errors() {
 fn wrong_shapes_missing_tensors_and_nan_are_named() {
     let ck = save(&fresh(4));
     let mut r = rng(5);
-    let mut wide = MlpBuilder::new(5).name("critic").hidden(&[9]).output(1).build(&mut r);
+    let mut wide = MlpBuilder::new(5)
+        .name("critic")
+        .hidden(&[9])
+        .output(1)
+        .build(&mut r);
     let err = ck.load_params(wide.params_mut()).unwrap_err();
     match &err {
-        CheckpointError::Shape { tensor, expected, found, .. } => {
-            assert_eq!((tensor.as_str(), &expected[..], &found[..]), ("critic.0.weight", &[9, 5][..], &[8, 5][..]));
+        CheckpointError::Shape {
+            tensor,
+            expected,
+            found,
+            ..
+        } => {
+            assert_eq!(
+                (tensor.as_str(), &expected[..], &found[..]),
+                ("critic.0.weight", &[9, 5][..], &[8, 5][..])
+            );
         }
         e => panic!("expected a shape error, got {e}"),
     }
-    assert!(matches!(ck.load_mlp(&mut wide), Err(CheckpointError::Metadata { .. })));
+    assert!(matches!(
+        ck.load_mlp(&mut wide),
+        Err(CheckpointError::Metadata { .. })
+    ));
     let mut other = MlpBuilder::new(5).name("disc").output(1).build(&mut r);
     let err = ck.load_params(other.params_mut()).unwrap_err();
-    assert!(matches!(err, CheckpointError::Missing { ref tensor, .. } if tensor == "disc.0.weight"), "{err}");
+    assert!(
+        matches!(err, CheckpointError::Missing { ref tensor, .. } if tensor == "disc.0.weight"),
+        "{err}"
+    );
     let mut norm = RunningNorm::new(4);
-    assert!(matches!(ck.load_norm("obs_norm", &mut norm), Err(CheckpointError::Shape { .. })));
+    assert!(matches!(
+        ck.load_norm("obs_norm", &mut norm),
+        Err(CheckpointError::Shape { .. })
+    ));
 
     let mut bad = fresh(6);
     bad.critic.params_mut().values_mut()[3] = f32::NAN;
@@ -141,6 +191,13 @@ fn wrong_shapes_missing_tensors_and_nan_are_named() {
     let before = fresh(7).critic.params().values().to_vec();
     let mut target = fresh(7);
     let err = ck.load_mlp(&mut target.critic).unwrap_err();
-    assert!(err.to_string().contains("critic.0.weight") && err.to_string().contains("nan.safetensors"), "{err}");
-    assert_eq!(target.critic.params().values(), &before[..], "a failed load changes nothing");
+    assert!(
+        err.to_string().contains("critic.0.weight") && err.to_string().contains("nan.safetensors"),
+        "{err}"
+    );
+    assert_eq!(
+        target.critic.params().values(),
+        &before[..],
+        "a failed load changes nothing"
+    );
 }

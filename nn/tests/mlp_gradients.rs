@@ -11,18 +11,29 @@ const EPS: f32 = 1e-3;
 
 #[test]
 fn activation_derivatives_match_finite_differences() {
-    for act in [Activation::Elu, Activation::Tanh, Activation::Relu, Activation::Identity] {
+    for act in [
+        Activation::Elu,
+        Activation::Tanh,
+        Activation::Relu,
+        Activation::Identity,
+    ] {
         for &z in &[-2.5f32, -0.7, -0.1, 0.05, 0.3, 0.9, 2.0] {
             let zd = z as f64;
             let e = 1e-3f64;
             let f = |x: f64| act.value(x as f32) as f64;
             let d1_num = (f(zd + e) - f(zd - e)) / (2.0 * e);
             let d1 = act.d1(z, act.value(z)) as f64;
-            assert!((d1 - d1_num).abs() < 2e-3, "{act:?} σ′({z}): {d1} vs {d1_num}");
+            assert!(
+                (d1 - d1_num).abs() < 2e-3,
+                "{act:?} σ′({z}): {d1} vs {d1_num}"
+            );
             let g = |x: f64| act.d1(x as f32, act.value(x as f32)) as f64;
             let d2_num = (g(zd + e) - g(zd - e)) / (2.0 * e);
             let d2 = act.d2(z, act.value(z)) as f64;
-            assert!((d2 - d2_num).abs() < 5e-3, "{act:?} σ″({z}): {d2} vs {d2_num}");
+            assert!(
+                (d2 - d2_num).abs() < 5e-3,
+                "{act:?} σ″({z}): {d2} vs {d2_num}"
+            );
         }
     }
 }
@@ -57,14 +68,27 @@ fn linear_backward_matches_finite_differences() {
     let mut dx = Mat::<f32>::zeros(7, 5);
     let values = params.values().to_vec();
     let mut grads = vec![0.0; values.len()];
-    lin.backward(&values, &mut grads, x.as_ref(), w.as_ref(), Some(dx.as_mut()), Threading::Seq);
+    lin.backward(
+        &values,
+        &mut grads,
+        x.as_ref(),
+        w.as_ref(),
+        Some(dx.as_mut()),
+        Threading::Seq,
+    );
     let mut v = values.clone();
-    let num: Vec<f64> = (0..v.len()).map(|i| central(&mut v, i, EPS, |v| run(v, &x))).collect();
+    let num: Vec<f64> = (0..v.len())
+        .map(|i| central(&mut v, i, EPS, |v| run(v, &x)))
+        .collect();
     let ana: Vec<f64> = grads.iter().map(|&g| g as f64).collect();
     assert_close("linear params", &ana, &num);
     let mut xs: Vec<f32> = (0..35).map(|k| x[(k % 7, k / 7)]).collect();
     let num: Vec<f64> = (0..35)
-        .map(|i| central(&mut xs, i, EPS, |xs| run(&values, &Mat::from_fn(7, 5, |r, c| xs[c * 7 + r]))))
+        .map(|i| {
+            central(&mut xs, i, EPS, |xs| {
+                run(&values, &Mat::from_fn(7, 5, |r, c| xs[c * 7 + r]))
+            })
+        })
         .collect();
     let ana: Vec<f64> = (0..35).map(|k| dx[(k % 7, k / 7)] as f64).collect();
     assert_close("linear input", &ana, &num);
@@ -119,6 +143,11 @@ fn mlp_backward_matches_finite_differences_for_each_activation() {
     check_mlp(Activation::Tanh, Activation::Identity, Threading::Seq, 3);
     // ReLU: a seed whose pre-activations stay farther than EPS from the kink.
     check_mlp(Activation::Relu, Activation::Identity, Threading::Seq, 8);
-    check_mlp(Activation::Identity, Activation::Identity, Threading::Seq, 5);
+    check_mlp(
+        Activation::Identity,
+        Activation::Identity,
+        Threading::Seq,
+        5,
+    );
     check_mlp(Activation::Elu, Activation::Tanh, Threading::Split(2), 6);
 }

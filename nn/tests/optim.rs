@@ -5,7 +5,7 @@ mod common;
 
 use common::{random_mat, rng};
 use faer::Mat;
-use striker_nn::{clip_grad_norm, Adam, AdamConfig, Params, RunningNorm};
+use striker_nn::{Adam, AdamConfig, Params, RunningNorm, clip_grad_norm};
 
 /// A two-element network θ = [1.0, −0.5] stepped with lr 0.1 on the
 /// gradient sequence [0.5, −2], [−0.25, 1], [0.1, 3].
@@ -26,7 +26,13 @@ fn run(config: AdamConfig) -> Vec<[f32; 2]> {
 fn assert_steps(got: &[[f32; 2]], expected: &[[f64; 2]]) {
     for (t, (g, e)) in got.iter().zip(expected).enumerate() {
         for k in 0..2 {
-            assert!((g[k] as f64 - e[k]).abs() < 2e-6, "step {}, θ[{k}]: {} vs {}", t + 1, g[k], e[k]);
+            assert!(
+                (g[k] as f64 - e[k]).abs() < 2e-6,
+                "step {}, θ[{k}]: {} vs {}",
+                t + 1,
+                g[k],
+                e[k]
+            );
         }
     }
 }
@@ -42,16 +48,27 @@ fn assert_steps(got: &[[f32; 2]], expected: &[[f64; 2]]) {
 fn adam_matches_pytorch_formulas() {
     assert_steps(
         &run(AdamConfig::adam()),
-        &[[0.900000002, -0.400000001], [0.873366299, -0.373366297], [0.841841943, -0.412305276]],
+        &[
+            [0.900000002, -0.400000001],
+            [0.873366299, -0.373366297],
+            [0.841841943, -0.412305276],
+        ],
     );
 }
 
 #[test]
 fn adam_with_l2_weight_decay_matches_pytorch_formulas() {
-    let config = AdamConfig { weight_decay: 0.1, ..AdamConfig::adam() };
+    let config = AdamConfig {
+        weight_decay: 0.1,
+        ..AdamConfig::adam()
+    };
     assert_steps(
         &run(config),
-        &[[0.900000002, -0.400000000], [0.854441367, -0.370895146], [0.802403794, -0.408023633]],
+        &[
+            [0.900000002, -0.400000000],
+            [0.854441367, -0.370895146],
+            [0.802403794, -0.408023633],
+        ],
     );
 }
 
@@ -59,14 +76,21 @@ fn adam_with_l2_weight_decay_matches_pytorch_formulas() {
 fn adamw_matches_pytorch_formulas() {
     assert_steps(
         &run(AdamConfig::adamw()),
-        &[[0.899000002, -0.399500001], [0.871467299, -0.372466797], [0.839071476, -0.411033309]],
+        &[
+            [0.899000002, -0.399500001],
+            [0.871467299, -0.372466797],
+            [0.839071476, -0.411033309],
+        ],
     );
 }
 
 #[test]
 fn defaults_are_pytorch_defaults() {
     let a = AdamConfig::default();
-    assert_eq!((a.lr, a.beta1, a.beta2, a.eps, a.weight_decay, a.decoupled), (1e-3, 0.9, 0.999, 1e-8, 0.0, false));
+    assert_eq!(
+        (a.lr, a.beta1, a.beta2, a.eps, a.weight_decay, a.decoupled),
+        (1e-3, 0.9, 0.999, 1e-8, 0.0, false)
+    );
     let w = AdamConfig::adamw();
     assert_eq!((w.lr, w.weight_decay, w.decoupled), (1e-3, 0.01, true));
 }
@@ -105,18 +129,31 @@ fn nan_check_names_the_tensor() {
 #[test]
 fn running_norm_matches_direct_mean_and_variance() {
     let mut r = rng(31);
-    let batches: Vec<Mat<f32>> = (0..4).map(|k| random_mat(&mut r, 50 + 17 * k, 3, 2.0 + k as f32)).collect();
+    let batches: Vec<Mat<f32>> = (0..4)
+        .map(|k| random_mat(&mut r, 50 + 17 * k, 3, 2.0 + k as f32))
+        .collect();
     let mut norm = RunningNorm::new(3);
     for b in &batches {
         norm.observe(b.as_ref());
     }
-    let rows: Vec<f64> = batches.iter().flat_map(|b| (0..b.nrows()).map(move |i| b[(i, 1)] as f64)).collect();
+    let rows: Vec<f64> = batches
+        .iter()
+        .flat_map(|b| (0..b.nrows()).map(move |i| b[(i, 1)] as f64))
+        .collect();
     let n = rows.len() as f64;
     let mean = rows.iter().sum::<f64>() / n;
     let var = rows.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n;
     assert_eq!(norm.count(), rows.len() as u64);
-    assert!((norm.mean()[1] as f64 - mean).abs() < 1e-5, "{} vs {mean}", norm.mean()[1]);
-    assert!((norm.var()[1] as f64 - var).abs() < 1e-4 * var, "{} vs {var}", norm.var()[1]);
+    assert!(
+        (norm.mean()[1] as f64 - mean).abs() < 1e-5,
+        "{} vs {mean}",
+        norm.mean()[1]
+    );
+    assert!(
+        (norm.var()[1] as f64 - var).abs() < 1e-4 * var,
+        "{} vs {var}",
+        norm.var()[1]
+    );
     let mut x = Mat::from_fn(1, 3, |_, j| j as f32);
     norm.normalize(x.as_mut());
     let expected = (1.0 - mean) / (var.sqrt() + 1e-2);

@@ -6,7 +6,9 @@ mod common;
 
 use common::{assert_close, central, random_mat, rng};
 use faer::Mat;
-use striker_nn::{Activation, GaussianPolicy, Mlp, MlpBuilder, MlpWorkspace, PolicyWorkspace, Threading};
+use striker_nn::{
+    Activation, GaussianPolicy, Mlp, MlpBuilder, MlpWorkspace, PolicyWorkspace, Threading,
+};
 
 const EPS: f32 = 1e-3;
 
@@ -16,13 +18,22 @@ fn policy_loss(p: &GaussianPolicy, obs: &Mat<f32>, act: &Mat<f32>, w: &[f32], c:
     let mean = p.forward(&mut ws, obs.as_ref()).to_owned();
     let mut lp = vec![0.0; obs.nrows()];
     p.log_prob(mean.as_ref(), act.as_ref(), &mut lp);
-    lp.iter().zip(w).map(|(&l, &w)| l as f64 * w as f64).sum::<f64>() + c as f64 * p.entropy() as f64
+    lp.iter()
+        .zip(w)
+        .map(|(&l, &w)| l as f64 * w as f64)
+        .sum::<f64>()
+        + c as f64 * p.entropy() as f64
 }
 
 #[test]
 fn gaussian_log_prob_and_entropy_gradients_match_finite_differences() {
     let mut r = rng(11);
-    let mlp = MlpBuilder::new(4).name("actor").hidden(&[6]).activation(Activation::Tanh).output(3).build(&mut r);
+    let mlp = MlpBuilder::new(4)
+        .name("actor")
+        .hidden(&[6])
+        .activation(Activation::Tanh)
+        .output(3)
+        .build(&mut r);
     let mut policy = GaussianPolicy::new(mlp, 0.7);
     let b = 6;
     let obs = random_mat(&mut r, b, 4, 1.0);
@@ -60,9 +71,15 @@ fn gaussian_log_prob_and_entropy_match_closed_form() {
     let mut lp = [0.0];
     policy.log_prob(mean.as_ref(), act.as_ref(), &mut lp);
     // N(0, 0.25) at 1 and N(1, 0.25) at 0.5, by hand.
-    let ln_n = |x: f64, m: f64| -((x - m) * (x - m)) / (2.0 * 0.25) - 0.5f64.ln() - 0.5 * (2.0 * std::f64::consts::PI).ln();
+    let ln_n = |x: f64, m: f64| {
+        -((x - m) * (x - m)) / (2.0 * 0.25) - 0.5f64.ln() - 0.5 * (2.0 * std::f64::consts::PI).ln()
+    };
     let expected = ln_n(1.0, 0.0) + ln_n(0.5, 1.0);
-    assert!((lp[0] as f64 - expected).abs() < 1e-5, "{} vs {expected}", lp[0]);
+    assert!(
+        (lp[0] as f64 - expected).abs() < 1e-5,
+        "{} vs {expected}",
+        lp[0]
+    );
     let h = 2.0 * (0.5 + 0.5 * (2.0 * std::f64::consts::PI).ln() + 0.5f64.ln());
     assert!((policy.entropy() as f64 - h).abs() < 1e-5);
     // Samples: mean and std of many draws.
@@ -70,8 +87,15 @@ fn gaussian_log_prob_and_entropy_match_closed_form() {
     let mut out = Mat::<f32>::zeros(20000, 2);
     policy.sample(means.as_ref(), &mut r, out.as_mut());
     let m: f64 = (0..20000).map(|i| out[(i, 0)] as f64).sum::<f64>() / 20000.0;
-    let s: f64 = ((0..20000).map(|i| (out[(i, 0)] as f64 - m).powi(2)).sum::<f64>() / 20000.0).sqrt();
-    assert!(m.abs() < 0.02 && (s - 0.5).abs() < 0.02, "sample mean {m} std {s}");
+    let s: f64 = ((0..20000)
+        .map(|i| (out[(i, 0)] as f64 - m).powi(2))
+        .sum::<f64>()
+        / 20000.0)
+        .sqrt();
+    assert!(
+        m.abs() < 0.02 && (s - 0.5).abs() < 0.02,
+        "sample mean {m} std {s}"
+    );
 }
 
 /// P = c·Σ‖∂D/∂x‖² with ∂D/∂x from the ordinary backward (already checked).
@@ -106,7 +130,10 @@ fn check_penalty(act: Activation, seed: u64, threading: Threading) {
     let p = mlp.input_grad_penalty_backward(&mut ws, c);
     let mut probe = mlp.clone();
     let p_ref = penalty_value(&mut probe, &x, c);
-    assert!((p as f64 - p_ref).abs() <= 1e-5 * p_ref.abs().max(1.0), "penalty {p} vs {p_ref}");
+    assert!(
+        (p as f64 - p_ref).abs() <= 1e-5 * p_ref.abs().max(1.0),
+        "penalty {p} vs {p_ref}"
+    );
     let ana: Vec<f64> = mlp.params().grads().iter().map(|&g| g as f64).collect();
     let mut v = mlp.params().values().to_vec();
     let num: Vec<f64> = (0..v.len())

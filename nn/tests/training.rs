@@ -10,7 +10,12 @@ use striker_nn::{Activation, Adam, AdamConfig, MlpBuilder, MlpWorkspace, Threadi
 #[test]
 fn mlp_fits_sin_with_adam() {
     let mut r = rng(41);
-    let mut mlp = MlpBuilder::new(1).name("fit").hidden(&[32, 32]).activation(Activation::Tanh).output(1).build(&mut r);
+    let mut mlp = MlpBuilder::new(1)
+        .name("fit")
+        .hidden(&[32, 32])
+        .activation(Activation::Tanh)
+        .output(1)
+        .build(&mut r);
     let mut adam = Adam::new(AdamConfig::adam().with_lr(1e-2), mlp.params());
     let n = 128;
     let x = Mat::from_fn(n, 1, |i, _| -3.0 + 6.0 * i as f32 / (n - 1) as f32);
@@ -58,10 +63,20 @@ fn threaded_forward_backward_is_deterministic() {
     for threading in [Threading::Split(2), Threading::Faer(2)] {
         let a = run(threading);
         let b = run(threading);
-        assert!(a.0 == b.0 && a.1 == b.1 && a.2 == b.2, "{threading:?} is not deterministic");
+        assert!(
+            a.0 == b.0 && a.1 == b.1 && a.2 == b.2,
+            "{threading:?} is not deterministic"
+        );
         let s = run(Threading::Seq);
-        let max_diff = a.2.iter().zip(&s.2).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);
+        let max_diff =
+            a.2.iter()
+                .zip(&s.2)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0f32, f32::max);
         let scale = s.2.iter().map(|x| x.abs()).fold(0.0f32, f32::max);
-        assert!(max_diff <= 1e-5 * scale, "{threading:?} vs Seq: {max_diff} (scale {scale})");
+        assert!(
+            max_diff <= 1e-5 * scale,
+            "{threading:?} vs Seq: {max_diff} (scale {scale})"
+        );
     }
 }

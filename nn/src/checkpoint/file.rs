@@ -2,11 +2,11 @@
 
 use crate::error::CheckpointError;
 use crate::mlp::Mlp;
-use crate::optim::Adam;
 use crate::norm::RunningNorm;
+use crate::optim::Adam;
 use crate::params::Params;
-use safetensors::tensor::{Dtype, TensorView};
 use safetensors::SafeTensors;
+use safetensors::tensor::{Dtype, TensorView};
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
@@ -51,13 +51,25 @@ impl Checkpoint {
     }
 
     fn put(&mut self, name: String, dtype: Dtype, shape: Vec<usize>, bytes: Vec<u8>) {
-        self.tensors.insert(name, Stored { dtype, shape, bytes });
+        self.tensors.insert(
+            name,
+            Stored {
+                dtype,
+                shape,
+                bytes,
+            },
+        );
     }
 
     /// Adds every tensor of `params` under its own name.
     pub fn add_params(&mut self, params: &Params) {
         for t in params.tensors() {
-            self.put(t.name.clone(), Dtype::F32, t.shape.clone(), f32_bytes(params.tensor(t)));
+            self.put(
+                t.name.clone(),
+                Dtype::F32,
+                t.shape.clone(),
+                f32_bytes(params.tensor(t)),
+            );
         }
     }
 
@@ -72,19 +84,52 @@ impl Checkpoint {
     /// `adam.actor.0.weight.m`, `adam.actor.step`, metadata `adam.actor`).
     pub fn add_adam(&mut self, prefix: &str, adam: &Adam, params: &Params) {
         for t in params.tensors() {
-            self.put(format!("{prefix}.{}.m", t.name), Dtype::F32, t.shape.clone(), f32_bytes(&adam.m[t.range()]));
-            self.put(format!("{prefix}.{}.v", t.name), Dtype::F32, t.shape.clone(), f32_bytes(&adam.v[t.range()]));
+            self.put(
+                format!("{prefix}.{}.m", t.name),
+                Dtype::F32,
+                t.shape.clone(),
+                f32_bytes(&adam.m[t.range()]),
+            );
+            self.put(
+                format!("{prefix}.{}.v", t.name),
+                Dtype::F32,
+                t.shape.clone(),
+                f32_bytes(&adam.v[t.range()]),
+            );
         }
         let key = format!("{prefix}.{}", params.name());
-        self.put(format!("{key}.step"), Dtype::I64, vec![], (adam.step as i64).to_le_bytes().to_vec());
-        self.set_metadata(key, serde_json::to_string(&adam.config).expect("AdamConfig serialises"));
+        self.put(
+            format!("{key}.step"),
+            Dtype::I64,
+            vec![],
+            (adam.step as i64).to_le_bytes().to_vec(),
+        );
+        self.set_metadata(
+            key,
+            serde_json::to_string(&adam.config).expect("AdamConfig serialises"),
+        );
     }
 
     /// Adds a normaliser under `name` (`obs_norm.mean`, `.var`, `.count`).
     pub fn add_norm(&mut self, name: &str, norm: &RunningNorm) {
-        self.put(format!("{name}.mean"), Dtype::F32, vec![norm.dim()], f32_bytes(&norm.mean));
-        self.put(format!("{name}.var"), Dtype::F32, vec![norm.dim()], f32_bytes(&norm.var));
-        self.put(format!("{name}.count"), Dtype::I64, vec![], (norm.count as i64).to_le_bytes().to_vec());
+        self.put(
+            format!("{name}.mean"),
+            Dtype::F32,
+            vec![norm.dim()],
+            f32_bytes(&norm.mean),
+        );
+        self.put(
+            format!("{name}.var"),
+            Dtype::F32,
+            vec![norm.dim()],
+            f32_bytes(&norm.var),
+        );
+        self.put(
+            format!("{name}.count"),
+            Dtype::I64,
+            vec![],
+            (norm.count as i64).to_le_bytes().to_vec(),
+        );
     }
 
     /// Sets a `__metadata__` entry (reserved: `format`, `format_version`,
@@ -109,7 +154,8 @@ impl Checkpoint {
         let hash = fnv1a64(self.tensors.values().map(|s| &s.bytes[..]));
         meta.insert("data_fnv1a64".into(), format!("{hash:016x}"));
         let views = self.tensors.iter().map(|(n, s)| {
-            let view = TensorView::new(s.dtype, s.shape.clone(), &s.bytes).expect("sizes match by construction");
+            let view = TensorView::new(s.dtype, s.shape.clone(), &s.bytes)
+                .expect("sizes match by construction");
             (n.as_str(), view)
         });
         safetensors::serialize(views, Some(meta)).map_err(|source| CheckpointError::Format {
@@ -123,7 +169,10 @@ impl Checkpoint {
         let path = path.as_ref();
         let bytes = self.to_bytes()?;
         let tmp = path.with_extension("tmp");
-        let io = |source| CheckpointError::Io { path: path.to_path_buf(), source };
+        let io = |source| CheckpointError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
         std::fs::write(&tmp, bytes).map_err(io)?;
         std::fs::rename(&tmp, path).map_err(io)
     }
@@ -131,32 +180,71 @@ impl Checkpoint {
     /// Reads and checks a file written by [`Checkpoint::save`].
     pub fn load(path: impl AsRef<Path>) -> Result<Self, CheckpointError> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io { path: path.to_path_buf(), source })?;
+        let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         Self::from_bytes(&bytes, path)
     }
 
     /// Parses checkpoint bytes; `path` only labels errors.
     pub fn from_bytes(bytes: &[u8], path: impl AsRef<Path>) -> Result<Self, CheckpointError> {
         let path = path.as_ref().to_path_buf();
-        let format = |source| CheckpointError::Format { path: path.clone(), source };
+        let format = |source| CheckpointError::Format {
+            path: path.clone(),
+            source,
+        };
         let (_, header) = SafeTensors::read_metadata(bytes).map_err(format)?;
         let st = SafeTensors::deserialize(bytes).map_err(format)?;
-        let meta_err = |key: &str, problem: String| CheckpointError::Metadata { path: path.clone(), key: key.into(), problem };
-        let metadata: BTreeMap<String, String> =
-            header.metadata().clone().unwrap_or_default().into_iter().collect();
+        let meta_err = |key: &str, problem: String| CheckpointError::Metadata {
+            path: path.clone(),
+            key: key.into(),
+            problem,
+        };
+        let metadata: BTreeMap<String, String> = header
+            .metadata()
+            .clone()
+            .unwrap_or_default()
+            .into_iter()
+            .collect();
         match metadata.get("format_version") {
             Some(v) if v == FORMAT_VERSION => {}
-            Some(v) => return Err(meta_err("format_version", format!("is {v}, this build reads {FORMAT_VERSION}"))),
-            None => return Err(meta_err("format_version", "missing (not a striker-nn checkpoint)".into())),
+            Some(v) => {
+                return Err(meta_err(
+                    "format_version",
+                    format!("is {v}, this build reads {FORMAT_VERSION}"),
+                ));
+            }
+            None => {
+                return Err(meta_err(
+                    "format_version",
+                    "missing (not a striker-nn checkpoint)".into(),
+                ));
+            }
         }
-        let mut ck = Checkpoint { tensors: BTreeMap::new(), metadata, path: path.clone() };
+        let mut ck = Checkpoint {
+            tensors: BTreeMap::new(),
+            metadata,
+            path: path.clone(),
+        };
         for (name, view) in st.iter() {
-            ck.put(name.to_string(), view.dtype(), view.shape().to_vec(), view.data().to_vec());
+            ck.put(
+                name.to_string(),
+                view.dtype(),
+                view.shape().to_vec(),
+                view.data().to_vec(),
+            );
         }
-        let hash = format!("{:016x}", fnv1a64(ck.tensors.values().map(|s| &s.bytes[..])));
+        let hash = format!(
+            "{:016x}",
+            fnv1a64(ck.tensors.values().map(|s| &s.bytes[..]))
+        );
         match ck.metadata.get("data_fnv1a64") {
             Some(h) if *h == hash => Ok(ck),
-            Some(h) => Err(meta_err("data_fnv1a64", format!("is {h}, the data hashes to {hash} (corrupted)"))),
+            Some(h) => Err(meta_err(
+                "data_fnv1a64",
+                format!("is {h}, the data hashes to {hash} (corrupted)"),
+            )),
             None => Err(meta_err("data_fnv1a64", "missing".into())),
         }
     }

@@ -1,21 +1,24 @@
 //! Restoring objects from a [`Checkpoint`], with validation of every tensor.
 
-use super::file::Stored;
 use super::Checkpoint;
+use super::file::Stored;
 use crate::error::CheckpointError;
 use crate::mlp::{Mlp, MlpArch};
 use crate::norm::RunningNorm;
 use crate::optim::{Adam, AdamConfig};
-use crate::params::{check_finite, Params, TensorInfo};
+use crate::params::{Params, TensorInfo, check_finite};
 use safetensors::tensor::Dtype;
 
 impl Checkpoint {
     /// The stored tensor `name`, checked for dtype and shape.
     fn get(&self, name: &str, dtype: Dtype, shape: &[usize]) -> Result<&Stored, CheckpointError> {
-        let s = self.tensors.get(name).ok_or_else(|| CheckpointError::Missing {
-            path: self.path.clone(),
-            tensor: name.into(),
-        })?;
+        let s = self
+            .tensors
+            .get(name)
+            .ok_or_else(|| CheckpointError::Missing {
+                path: self.path.clone(),
+                tensor: name.into(),
+            })?;
         if s.dtype != dtype {
             return Err(CheckpointError::Dtype {
                 path: self.path.clone(),
@@ -36,14 +39,27 @@ impl Checkpoint {
     }
 
     /// Reads a finite F32 tensor of the given shape into `out`.
-    fn read_f32(&self, name: &str, shape: &[usize], out: &mut [f32]) -> Result<(), CheckpointError> {
+    fn read_f32(
+        &self,
+        name: &str,
+        shape: &[usize],
+        out: &mut [f32],
+    ) -> Result<(), CheckpointError> {
         let s = self.get(name, Dtype::F32, shape)?;
         for (o, b) in out.iter_mut().zip(s.bytes.chunks_exact(4)) {
             *o = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
         }
-        let info = TensorInfo { name: name.into(), offset: 0, shape: shape.to_vec() };
-        check_finite(std::slice::from_ref(&info), out, "")
-            .map_err(|source| CheckpointError::NonFinite { path: self.path.clone(), source })
+        let info = TensorInfo {
+            name: name.into(),
+            offset: 0,
+            shape: shape.to_vec(),
+        };
+        check_finite(std::slice::from_ref(&info), out, "").map_err(|source| {
+            CheckpointError::NonFinite {
+                path: self.path.clone(),
+                source,
+            }
+        })
     }
 
     /// Reads a non-negative I64 scalar.
@@ -59,8 +75,14 @@ impl Checkpoint {
 
     /// Decodes a JSON metadata entry.
     fn json<T: serde::de::DeserializeOwned>(&self, key: &str) -> Result<T, CheckpointError> {
-        let problem = |p: String| CheckpointError::Metadata { path: self.path.clone(), key: key.into(), problem: p };
-        let raw = self.metadata(key).ok_or_else(|| problem("missing".into()))?;
+        let problem = |p: String| CheckpointError::Metadata {
+            path: self.path.clone(),
+            key: key.into(),
+            problem: p,
+        };
+        let raw = self
+            .metadata(key)
+            .ok_or_else(|| problem("missing".into()))?;
         serde_json::from_str(raw).map_err(|e| problem(format!("invalid JSON: {e}")))
     }
 
@@ -97,12 +119,25 @@ impl Checkpoint {
 
     /// Restores the Adam state (moments, step, hyper-parameters) of `params`
     /// stored under `prefix`.
-    pub fn load_adam(&self, prefix: &str, adam: &mut Adam, params: &Params) -> Result<(), CheckpointError> {
+    pub fn load_adam(
+        &self,
+        prefix: &str,
+        adam: &mut Adam,
+        params: &Params,
+    ) -> Result<(), CheckpointError> {
         let mut m = vec![0.0f32; params.len()];
         let mut v = vec![0.0f32; params.len()];
         for t in params.tensors() {
-            self.read_f32(&format!("{prefix}.{}.m", t.name), &t.shape, &mut m[t.range()])?;
-            self.read_f32(&format!("{prefix}.{}.v", t.name), &t.shape, &mut v[t.range()])?;
+            self.read_f32(
+                &format!("{prefix}.{}.m", t.name),
+                &t.shape,
+                &mut m[t.range()],
+            )?;
+            self.read_f32(
+                &format!("{prefix}.{}.v", t.name),
+                &t.shape,
+                &mut v[t.range()],
+            )?;
         }
         let key = format!("{prefix}.{}", params.name());
         let step = self.read_count(&format!("{key}.step"))?;

@@ -113,7 +113,14 @@ impl MlpBuilder {
                 } else {
                     self.init
                 };
-                Linear::new(&mut params, &(2 * l).to_string(), dims[l], dims[l + 1], init, rng)
+                Linear::new(
+                    &mut params,
+                    &(2 * l).to_string(),
+                    dims[l],
+                    dims[l + 1],
+                    init,
+                    rng,
+                )
             })
             .collect();
         Mlp {

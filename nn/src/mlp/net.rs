@@ -1,7 +1,7 @@
 //! [`Mlp`]: forward and backward over a batch.
 
 use super::builder::MlpArch;
-use super::workspace::{view, view_mut, MlpWorkspace};
+use super::workspace::{MlpWorkspace, view, view_mut};
 use crate::activation::Activation;
 use crate::linear::Linear;
 use crate::par::Threading;
@@ -73,17 +73,31 @@ impl Mlp {
     /// [batch, out] (a view into `ws`, which keeps every z and h for the
     /// backward pass).
     pub fn forward<'w>(&self, ws: &'w mut MlpWorkspace, x: MatRef<'_, f32>) -> MatRef<'w, f32> {
-        assert_eq!(x.ncols(), self.in_dim(), "input features of `{}`", self.params.name());
+        assert_eq!(
+            x.ncols(),
+            self.in_dim(),
+            "input features of `{}`",
+            self.params.name()
+        );
         let b = x.nrows();
         ws.prepare(self, b);
         view_mut(&mut ws.input, b, self.in_dim()).copy_from(x);
         let values = self.params.values();
         for (l, layer) in self.layers.iter().enumerate() {
             let (done, rest) = ws.layers.split_at_mut(l);
-            let input = if l == 0 { &ws.input[..] } else { done[l - 1].out() };
+            let input = if l == 0 {
+                &ws.input[..]
+            } else {
+                done[l - 1].out()
+            };
             let cache = &mut rest[0];
             let x = view(input, b, layer.in_dim);
-            layer.matmul(values, x, view_mut(&mut cache.z, b, layer.out_dim), self.threading);
+            layer.matmul(
+                values,
+                x,
+                view_mut(&mut cache.z, b, layer.out_dim),
+                self.threading,
+            );
             let act = self.activation_of(l);
             let bias = layer.bias(values);
             let par = self.parallel(cache.z.len());
@@ -95,11 +109,22 @@ impl Mlp {
                     cache.z.chunks_mut(b).zip(bias).for_each(f);
                 }
             } else {
-                let f = |((z, h), &bb): ((&mut [f32], &mut [f32]), &f32)| act.forward_column(bb, z, h);
+                let f =
+                    |((z, h), &bb): ((&mut [f32], &mut [f32]), &f32)| act.forward_column(bb, z, h);
                 if par {
-                    cache.z.par_chunks_mut(b).zip(cache.h.par_chunks_mut(b)).zip(bias).for_each(f);
+                    cache
+                        .z
+                        .par_chunks_mut(b)
+                        .zip(cache.h.par_chunks_mut(b))
+                        .zip(bias)
+                        .for_each(f);
                 } else {
-                    cache.z.chunks_mut(b).zip(cache.h.chunks_mut(b)).zip(bias).for_each(f);
+                    cache
+                        .z
+                        .chunks_mut(b)
+                        .zip(cache.h.chunks_mut(b))
+                        .zip(bias)
+                        .for_each(f);
                 }
             }
         }
@@ -124,29 +149,57 @@ impl Mlp {
     }
 
     /// Returns whether the last gradient written is in `g0`.
-    fn backward_impl(&mut self, ws: &mut MlpWorkspace, d_out: MatRef<'_, f32>, input_grad: bool) -> bool {
+    fn backward_impl(
+        &mut self,
+        ws: &mut MlpWorkspace,
+        d_out: MatRef<'_, f32>,
+        input_grad: bool,
+    ) -> bool {
         let b = ws.batch;
-        assert_eq!(ws.shaped_for, self.dims, "workspace was not filled by this network's forward");
-        assert_eq!((d_out.nrows(), d_out.ncols()), (b, self.out_dim()), "d_out shape");
+        assert_eq!(
+            ws.shaped_for, self.dims,
+            "workspace was not filled by this network's forward"
+        );
+        assert_eq!(
+            (d_out.nrows(), d_out.ncols()),
+            (b, self.out_dim()),
+            "d_out shape"
+        );
         view_mut(&mut ws.g0, b, self.out_dim()).copy_from(d_out);
         let mut in_g0 = true;
         for l in (0..self.layers.len()).rev() {
             let layer = self.layers[l];
             let act = self.activation_of(l);
-            let (cur, next) = if in_g0 { (&mut ws.g0, &mut ws.g1) } else { (&mut ws.g1, &mut ws.g0) };
+            let (cur, next) = if in_g0 {
+                (&mut ws.g0, &mut ws.g1)
+            } else {
+                (&mut ws.g1, &mut ws.g0)
+            };
             let cache = &ws.layers[l];
             let n = b * layer.out_dim;
             let par = self.parallel(n);
             let bias_grad = &mut self.params.grads_mut()[layer.bias..layer.bias + layer.out_dim];
             let f = |((dz, bg), j): ((&mut [f32], &mut f32), usize)| {
                 let r = j * b..(j + 1) * b;
-                let h = if cache.h.is_empty() { &cache.z[r.clone()] } else { &cache.h[r.clone()] };
+                let h = if cache.h.is_empty() {
+                    &cache.z[r.clone()]
+                } else {
+                    &cache.h[r.clone()]
+                };
                 *bg += act.backward_column(&cache.z[r], h, dz);
             };
             if par {
-                cur[..n].par_chunks_mut(b).zip(bias_grad.par_iter_mut()).zip(0..layer.out_dim).for_each(f);
+                cur[..n]
+                    .par_chunks_mut(b)
+                    .zip(bias_grad.par_iter_mut())
+                    .zip(0..layer.out_dim)
+                    .for_each(f);
             } else {
-                cur[..n].chunks_mut(b).zip(bias_grad.iter_mut()).zip(0..layer.out_dim).for_each(f);
+                cur[..n]
+                    .chunks_mut(b)
+                    .zip(bias_grad.iter_mut())
+                    .zip(0..layer.out_dim)
+                    .for_each(f);
             }
             let dz = view(cur, b, layer.out_dim);
             let x = view(ws_layer_input(&ws.input, &ws.layers, l), b, layer.in_dim);
@@ -154,7 +207,8 @@ impl Mlp {
             layer.backward_weight(grads, x, dz, self.threading);
             if l > 0 || input_grad {
                 let dx = view_mut(next, b, layer.in_dim);
-                self.threading.matmul(dx, Accum::Replace, dz, layer.weight(values));
+                self.threading
+                    .matmul(dx, Accum::Replace, dz, layer.weight(values));
                 in_g0 = !in_g0;
             }
         }
@@ -168,6 +222,10 @@ impl Mlp {
 }
 
 /// The input of layer `l`, borrowing only the caches.
-pub(crate) fn ws_layer_input<'a>(input: &'a [f32], layers: &'a [super::workspace::LayerCache], l: usize) -> &'a [f32] {
+pub(crate) fn ws_layer_input<'a>(
+    input: &'a [f32],
+    layers: &'a [super::workspace::LayerCache],
+    l: usize,
+) -> &'a [f32] {
     if l == 0 { input } else { layers[l - 1].out() }
 }

@@ -27,8 +27,8 @@
 //! This is why the forward cache keeps every z_l and the activations give
 //! σ′ and σ″. WGAN-GP/AMP use c = λ / (2·B) for the mean over the batch.
 
-use super::workspace::{view, view_mut, MlpWorkspace};
 use super::Mlp;
+use super::workspace::{MlpWorkspace, view, view_mut};
 use crate::activation::column_sum;
 use faer::{Accum, MatRef};
 
@@ -41,13 +41,32 @@ impl Mlp {
     /// # Panics
     /// If the network has more than one output or `ws` holds no forward.
     pub fn input_grad_penalty_backward(&mut self, ws: &mut MlpWorkspace, coef: f32) -> f32 {
-        assert_eq!(self.out_dim(), 1, "the gradient penalty needs a scalar output");
-        assert_eq!(ws.shaped_for, self.dims, "workspace was not filled by this network's forward");
+        assert_eq!(
+            self.out_dim(),
+            1,
+            "the gradient penalty needs a scalar output"
+        );
+        assert_eq!(
+            ws.shaped_for, self.dims,
+            "workspace was not filled by this network's forward"
+        );
         ws.prepare_penalty();
         let b = ws.batch;
-        let Mlp { params, layers, arch, threading: par, .. } = self;
+        let Mlp {
+            params,
+            layers,
+            arch,
+            threading: par,
+            ..
+        } = self;
         let (par, n_layers) = (*par, layers.len());
-        let act_of = |l: usize| if l + 1 == n_layers { arch.output_activation } else { arch.activation };
+        let act_of = |l: usize| {
+            if l + 1 == n_layers {
+                arch.output_activation
+            } else {
+                arch.activation
+            }
+        };
         let (values, grads) = params.values_and_grads_mut();
         let values = &*values;
 
@@ -62,8 +81,17 @@ impl Mlp {
             }
             let (below, here) = ws.penalty.split_at_mut(l);
             let e = view(&here[0].e, b, layer.out_dim);
-            let dst = if l == 0 { &mut ws.input_grad[..] } else { &mut below[l - 1].a[..] };
-            par.matmul(view_mut(dst, b, layer.in_dim), Accum::Replace, e, layer.weight(values));
+            let dst = if l == 0 {
+                &mut ws.input_grad[..]
+            } else {
+                &mut below[l - 1].a[..]
+            };
+            par.matmul(
+                view_mut(dst, b, layer.in_dim),
+                Accum::Replace,
+                e,
+                layer.weight(values),
+            );
         }
         let mut sum_sq = 0.0f64;
         for (abar, &g) in ws.g0.iter_mut().zip(&ws.input_grad) {
@@ -72,11 +100,16 @@ impl Mlp {
         }
 
         // Reverse through the chain, bottom up; ā lives in g0, ē in g1.
-        for l in 0..n_layers {
-            let (layer, act) = (layers[l], act_of(l));
+        for (l, &layer) in layers.iter().enumerate() {
+            let act = act_of(l);
             let abar_in = view(&ws.g0, b, layer.in_dim);
             let e = view(&ws.penalty[l].e, b, layer.out_dim);
-            par.matmul(view_mut(&mut ws.g1, b, layer.out_dim), Accum::Replace, abar_in, layer.weight(values).transpose());
+            par.matmul(
+                view_mut(&mut ws.g1, b, layer.out_dim),
+                Accum::Replace,
+                abar_in,
+                layer.weight(values).transpose(),
+            );
             layer.backward_weight(grads, abar_in, e, par);
             let cache = &ws.layers[l];
             let p = &mut ws.penalty[l];
@@ -102,10 +135,19 @@ impl Mlp {
                 grads[layer.bias + j] += column_sum(col);
             }
             let t = view(&ws.penalty[l].zbar, b, layer.out_dim);
-            let x = view(super::net::ws_layer_input(&ws.input, &ws.layers, l), b, layer.in_dim);
+            let x = view(
+                super::net::ws_layer_input(&ws.input, &ws.layers, l),
+                b,
+                layer.in_dim,
+            );
             layer.backward_weight(grads, x, t, par);
             if l > 0 {
-                par.matmul(view_mut(&mut ws.g0, b, layer.in_dim), Accum::Replace, t, layer.weight(values));
+                par.matmul(
+                    view_mut(&mut ws.g0, b, layer.in_dim),
+                    Accum::Replace,
+                    t,
+                    layer.weight(values),
+                );
             }
         }
         (coef as f64 * sum_sq) as f32

@@ -103,7 +103,8 @@ impl MlpWorkspace {
     /// Sizes the penalty buffers (after [`MlpWorkspace::prepare`]).
     pub(crate) fn prepare_penalty(&mut self) {
         let b = self.batch;
-        self.penalty.resize(self.layers.len(), PenaltyCache::default());
+        self.penalty
+            .resize(self.layers.len(), PenaltyCache::default());
         for (l, p) in self.penalty.iter_mut().enumerate() {
             let n = b * self.shaped_for[l + 1];
             p.e.resize(n, 0.0);

@@ -47,11 +47,17 @@ pub fn assert_close(what: &str, analytic: &[f64], numeric: &[f64]) {
     let mut norm2 = 0.0;
     for (i, (&a, &n)) in analytic.iter().zip(numeric).enumerate() {
         let tol = 1e-2 * a.abs().max(n.abs()) + 2e-3;
-        assert!((a - n).abs() <= tol, "{what}[{i}]: analytic {a}, numeric {n}");
+        assert!(
+            (a - n).abs() <= tol,
+            "{what}[{i}]: analytic {a}, numeric {n}"
+        );
         diff2 += (a - n) * (a - n);
         norm2 += n * n;
     }
-    assert!(norm2 > 0.0, "{what}: numeric gradient is all zero, the test checks nothing");
+    assert!(
+        norm2 > 0.0,
+        "{what}: numeric gradient is all zero, the test checks nothing"
+    );
     let rel = (diff2 / norm2).sqrt();
     assert!(rel < 1e-2, "{what}: relative error {rel}");
 }
