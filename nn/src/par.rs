@@ -1,12 +1,23 @@
 //! How the batched products use the cores.
 //!
-//! Measured on the 2-core development VM (AMD EPYC, AVX-512, faer 0.24 →
-//! private-gemm-x86) for [6000, 160]·[160, 512], [6000, 512]·[512, 256] and
-//! their weight/input-gradient products: faer's own `Par::rayon(2)` was
-//! slower than one thread for most shapes (weight gradients by 3–4×),
-//! while cutting the output into one block per thread and running a
-//! sequential faer matmul on each scaled well. [`Threading::Split`] is
-//! therefore the default (see `examples/matmul_layout.rs`).
+//! Measured on the 2-core development VM (AMD EPYC, AVX-512; faer 0.24
+//! dispatches f32 to private-gemm-x86), best of ten, GFLOP/s for forward /
+//! weight gradient / input gradient (`examples/matmul_layout.rs`):
+//!
+//! | shape | `Seq` | `Faer(2)` | `Split(2)` |
+//! |---|---|---|---|
+//! | [6000, 160]·[160, 512] | 105 / 99 / 93 | 189 / 178 / 169 | 185 / 202 / 175 |
+//! | [6000, 220]·[220, 512] | 97 / 97 / 98 | 205 / 197 / 195 | 206 / 209 / 185 |
+//! | [6000, 512]·[512, 256] | 92 / 89 / 92 | 186 / 175 / 189 | 185 / 180 / 187 |
+//! | [6000, 256]·[256, 128] | 88 / 83 / 94 | 183 / 174 / 194 | 187 / 201 / 211 |
+//! | [6000, 128]·[128, 29] | 86 / 80 / 89 | 145 / 83 / 135 | 179 / 154 / 165 |
+//!
+//! Both two-thread strategies nearly double one thread; cutting the output
+//! into one block per thread ([`Threading::Split`]) is as fast or faster
+//! everywhere and clearly so on narrow outputs (the 29-action head), so it
+//! is the default. Runs while another build shared the VM were erratic for
+//! both (faer's weight gradients fell to 15–25 GFLOP/s); the table is the
+//! undisturbed best.
 //!
 //! Every strategy is deterministic: the blocks are fixed by the shapes and
 //! the thread count, never by scheduling, and no block sums partial results
