@@ -19,9 +19,13 @@
 //! both (faer's weight gradients fell to 15–25 GFLOP/s); the table is the
 //! undisturbed best.
 //!
-//! Every strategy is deterministic: the blocks are fixed by the shapes and
-//! the thread count, never by scheduling, and no block sums partial results
-//! from other threads. Different thread counts may differ in the last bit.
+//! Every strategy is deterministic on a given machine: `Split` blocks are
+//! fixed by the shapes and the thread count, and inside faer's parallel
+//! kernel (private-gemm-x86) each output tile is summed over the full depth
+//! by one thread, whichever thread takes it. Different thread counts, or
+//! CPUs with other cache sizes (the kernels block the depth by cache size),
+//! may differ in the last bits. `tests/training.rs` checks run-to-run
+//! bit-identity.
 
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
