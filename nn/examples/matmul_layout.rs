@@ -23,7 +23,13 @@ fn time(mut f: impl FnMut()) -> f64 {
 
 fn main() {
     let threads = rayon::current_num_threads();
-    let shapes = [(6000usize, 160usize, 512usize), (6000, 220, 512), (6000, 512, 256), (6000, 256, 128), (6000, 128, 29)];
+    let shapes = [
+        (6000usize, 160usize, 512usize),
+        (6000, 220, 512),
+        (6000, 512, 256),
+        (6000, 256, 128),
+        (6000, 128, 29),
+    ];
     for &(b, i, o) in &shapes {
         // Batches column-major [b, features]; W row-major [o, i] like the
         // flat parameter buffer.
@@ -35,14 +41,23 @@ fn main() {
         let mut dx = Mat::<f32>::zeros(b, i);
         let gflop = 2.0 * (b * i * o) as f64 / 1e9;
         let mut line = format!("[{b},{i}]x[{i},{o}]");
-        for par in [Threading::Seq, Threading::Faer(threads), Threading::Split(threads)] {
+        for par in [
+            Threading::Seq,
+            Threading::Faer(threads),
+            Threading::Split(threads),
+        ] {
             let fwd = time(|| par.matmul(z.as_mut(), Accum::Replace, x.as_ref(), w.transpose()));
             let dw = time(|| {
                 let dwt = faer::MatMut::from_row_major_slice_mut(&mut dw_buf, o, i).transpose_mut();
                 par.matmul(dwt, Accum::Add, x.as_ref().transpose(), z.as_ref())
             });
             let dxt = time(|| par.matmul(dx.as_mut(), Accum::Replace, z.as_ref(), w));
-            line += &format!(" | {par:?}: fwd {:.0} dW {:.0} dX {:.0}", gflop / fwd, gflop / dw, gflop / dxt);
+            line += &format!(
+                " | {par:?}: fwd {:.0} dW {:.0} dX {:.0}",
+                gflop / fwd,
+                gflop / dw,
+                gflop / dxt
+            );
         }
         println!("{line} GFLOP/s");
     }

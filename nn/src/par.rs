@@ -32,6 +32,11 @@ use faer::{Accum, MatMut, MatRef, Par};
 use serde::{Deserialize, Serialize};
 
 /// Threading of matrix products and element-wise loops.
+///
+/// Parallel work runs on the global rayon pool. Run a learner's update on a
+/// rayon worker (inside `rayon::scope` or `ThreadPool::install`): calls from
+/// other threads go through rayon's injector queue, which allocates a block
+/// every ~63 calls (`tests/no_alloc.rs`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Threading {
     /// One thread.

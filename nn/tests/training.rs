@@ -80,3 +80,17 @@ fn threaded_forward_backward_is_deterministic() {
         );
     }
 }
+
+#[test]
+fn empty_batch_is_a_no_op() {
+    let mut mlp = MlpBuilder::new(3)
+        .hidden(&[4])
+        .output(2)
+        .build(&mut rng(43));
+    let mut ws = MlpWorkspace::new();
+    let x = Mat::<f32>::zeros(0, 3);
+    assert_eq!(mlp.forward(&mut ws, x.as_ref()).nrows(), 0);
+    let dx = mlp.backward_with_input_grad(&mut ws, Mat::<f32>::zeros(0, 2).as_ref());
+    assert_eq!((dx.nrows(), dx.ncols()), (0, 3));
+    assert!(mlp.params().grads().iter().all(|&g| g == 0.0));
+}

@@ -80,6 +80,7 @@ impl Mlp {
             self.params.name()
         );
         let b = x.nrows();
+        let rows = b.max(1); // chunk length; an empty batch has no chunks
         ws.prepare(self, b);
         view_mut(&mut ws.input, b, self.in_dim()).copy_from(x);
         let values = self.params.values();
@@ -104,9 +105,9 @@ impl Mlp {
             if act == Activation::Identity {
                 let f = |(z, &bb): (&mut [f32], &f32)| z.iter_mut().for_each(|v| *v += bb);
                 if par {
-                    cache.z.par_chunks_mut(b).zip(bias).for_each(f);
+                    cache.z.par_chunks_mut(rows).zip(bias).for_each(f);
                 } else {
-                    cache.z.chunks_mut(b).zip(bias).for_each(f);
+                    cache.z.chunks_mut(rows).zip(bias).for_each(f);
                 }
             } else {
                 let f =
@@ -114,15 +115,15 @@ impl Mlp {
                 if par {
                     cache
                         .z
-                        .par_chunks_mut(b)
-                        .zip(cache.h.par_chunks_mut(b))
+                        .par_chunks_mut(rows)
+                        .zip(cache.h.par_chunks_mut(rows))
                         .zip(bias)
                         .for_each(f);
                 } else {
                     cache
                         .z
-                        .chunks_mut(b)
-                        .zip(cache.h.chunks_mut(b))
+                        .chunks_mut(rows)
+                        .zip(cache.h.chunks_mut(rows))
                         .zip(bias)
                         .for_each(f);
                 }
@@ -156,6 +157,7 @@ impl Mlp {
         input_grad: bool,
     ) -> bool {
         let b = ws.batch;
+        let rows = b.max(1);
         assert_eq!(
             ws.shaped_for, self.dims,
             "workspace was not filled by this network's forward"
@@ -190,13 +192,13 @@ impl Mlp {
             };
             if par {
                 cur[..n]
-                    .par_chunks_mut(b)
+                    .par_chunks_mut(rows)
                     .zip(bias_grad.par_iter_mut())
                     .zip(0..layer.out_dim)
                     .for_each(f);
             } else {
                 cur[..n]
-                    .chunks_mut(b)
+                    .chunks_mut(rows)
                     .zip(bias_grad.iter_mut())
                     .zip(0..layer.out_dim)
                     .for_each(f);

@@ -52,6 +52,7 @@ impl Mlp {
         );
         ws.prepare_penalty();
         let b = ws.batch;
+        let rows = b.max(1);
         let Mlp {
             params,
             layers,
@@ -131,7 +132,7 @@ impl Mlp {
                     *tk += ws.g0[k] * act.d1(cache.z[k], cache.out()[k]);
                 }
             }
-            for (j, col) in t.chunks(b).enumerate() {
+            for (j, col) in t.chunks(rows).enumerate() {
                 grads[layer.bias + j] += column_sum(col);
             }
             let t = view(&ws.penalty[l].zbar, b, layer.out_dim);
