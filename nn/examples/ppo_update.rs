@@ -40,7 +40,8 @@ fn main() {
         .into_iter()
         .filter(|(n, _)| only.as_deref().is_none_or(|o| o == *n))
     {
-        let rate = bench(threading, epochs);
+        // On a rayon worker, as a learner runs it (see `Threading`).
+        let rate = rayon::scope(|_| bench(threading, epochs));
         println!(
             "{threading:?}: {rate:.0} samples/s, best of {epochs} epochs (forward + backward + Adam, actor and critic)"
         );
