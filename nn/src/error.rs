@@ -57,6 +57,13 @@ pub enum CheckpointError {
         #[source]
         source: NonFiniteError,
     },
+    /// A tensor has values its object cannot hold (a negative variance).
+    #[error("checkpoint {path}: tensor `{tensor}`: {problem}")]
+    Invalid {
+        path: PathBuf,
+        tensor: String,
+        problem: String,
+    },
     /// The `__metadata__` block is missing a key or has a wrong value.
     #[error("checkpoint {path}: metadata `{key}`: {problem}")]
     Metadata {

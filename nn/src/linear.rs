@@ -96,7 +96,7 @@ impl Linear {
     }
 
     /// Accumulates ∂L/∂W and ∂L/∂b into `grads` and writes ∂L/∂x into `dx`
-    /// (if given). `dz` must be column-major (contiguous columns).
+    /// (if given).
     pub fn backward(
         &self,
         values: &[f32],
@@ -107,7 +107,11 @@ impl Linear {
         par: Threading,
     ) {
         for j in 0..self.out_dim {
-            grads[self.bias + j] += column_sum(col(dz, j));
+            let c = dz.col(j);
+            grads[self.bias + j] += match c.try_as_col_major() {
+                Some(c) => column_sum(c.as_slice()),
+                None => c.iter().sum(),
+            };
         }
         self.backward_weight(grads, x, dz, par);
         if let Some(dx) = dx {
@@ -131,12 +135,4 @@ impl Linear {
             dz,
         );
     }
-}
-
-/// Column `j` of a column-major matrix as a slice.
-pub(crate) fn col<'a>(m: MatRef<'a, f32>, j: usize) -> &'a [f32] {
-    m.col(j)
-        .try_as_col_major()
-        .expect("batch matrices are column-major")
-        .as_slice()
 }

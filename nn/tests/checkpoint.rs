@@ -200,4 +200,18 @@ fn wrong_shapes_missing_tensors_and_nan_are_named() {
         &before[..],
         "a failed load changes nothing"
     );
+
+    // A negative variance cannot be a normaliser's state.
+    let mut ck = save(&fresh(8));
+    let mut fake = striker_nn::Params::new("obs_norm");
+    fake.push("var", &[5], &[1.0, 1.0, -0.5, 1.0, 1.0]);
+    ck.add_params(&fake);
+    let ck = Checkpoint::from_bytes(&ck.to_bytes().unwrap(), "neg.safetensors").unwrap();
+    let err = ck
+        .load_norm("obs_norm", &mut RunningNorm::new(5))
+        .unwrap_err();
+    assert!(
+        matches!(err, CheckpointError::Invalid { ref tensor, .. } if tensor == "obs_norm.var"),
+        "{err}"
+    );
 }

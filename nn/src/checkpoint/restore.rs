@@ -62,13 +62,25 @@ impl Checkpoint {
         })
     }
 
+    /// Fails if `values` of tensor `name` has a negative entry.
+    fn non_negative(&self, name: &str, values: &[f32]) -> Result<(), CheckpointError> {
+        match values.iter().position(|&v| v < 0.0) {
+            None => Ok(()),
+            Some(i) => Err(CheckpointError::Invalid {
+                path: self.path.clone(),
+                tensor: name.into(),
+                problem: format!("negative value {} at index {i}", values[i]),
+            }),
+        }
+    }
+
     /// Reads a non-negative I64 scalar.
     fn read_count(&self, name: &str) -> Result<u64, CheckpointError> {
         let s = self.get(name, Dtype::I64, &[])?;
         let v = i64::from_le_bytes(s.bytes[..8].try_into().expect("8 bytes by dtype and shape"));
-        u64::try_from(v).map_err(|_| CheckpointError::Metadata {
+        u64::try_from(v).map_err(|_| CheckpointError::Invalid {
             path: self.path.clone(),
-            key: name.into(),
+            tensor: name.into(),
             problem: format!("negative count {v}"),
         })
     }
@@ -154,6 +166,7 @@ impl Checkpoint {
         let mut var = vec![0.0; d];
         self.read_f32(&format!("{name}.mean"), &[d], &mut mean)?;
         self.read_f32(&format!("{name}.var"), &[d], &mut var)?;
+        self.non_negative(&format!("{name}.var"), &var)?;
         let count = self.read_count(&format!("{name}.count"))?;
         norm.mean = mean;
         norm.var = var;
