@@ -26,4 +26,6 @@
 //! assert!(total >= 1.0 && total < 100.0);
 //! ```
 
+pub mod classic;
 pub mod envs;
+pub mod ppo;

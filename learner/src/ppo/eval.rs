@@ -1,0 +1,54 @@
+//! Evaluation: run a policy's deterministic actions for a number of
+//! episodes and report the returns.
+
+use super::policy::{AcWorkspace, ActorCritic};
+use crate::envs::Env;
+use serde::Serialize;
+
+/// Returns of complete evaluation episodes.
+#[derive(Clone, Debug, Serialize)]
+pub struct EvalReport {
+    pub episodes: usize,
+    pub mean_return: f64,
+    pub std_return: f64,
+    pub min_return: f64,
+    pub mean_length: f64,
+}
+
+/// Runs `episodes` episodes of `env` with the policy's deterministic action
+/// (Gaussian mean, most likely choice) and reports the undiscounted returns.
+pub fn evaluate(ac: &ActorCritic, env: &mut dyn Env, episodes: usize) -> EvalReport {
+    let mut ws = AcWorkspace::default();
+    let mut obs = vec![0.0; env.obs_dim()];
+    let width = match env.action_space() {
+        crate::envs::ActionSpace::Discrete(_) => 1,
+        crate::envs::ActionSpace::Box { low, .. } => low.len(),
+    };
+    let mut action = vec![0.0; width];
+    let (mut returns, mut lengths) = (Vec::new(), Vec::new());
+    for _ in 0..episodes {
+        env.reset(&mut obs);
+        let (mut ret, mut len) = (0.0f64, 0usize);
+        loop {
+            ac.act_deterministic(&mut ws, &obs, &mut action);
+            let s = env.step(&action, &mut obs);
+            ret += s.reward as f64;
+            len += 1;
+            if s.done() {
+                break;
+            }
+        }
+        returns.push(ret);
+        lengths.push(len as f64);
+    }
+    let n = returns.len().max(1) as f64;
+    let mean = returns.iter().sum::<f64>() / n;
+    let var = returns.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / n;
+    EvalReport {
+        episodes,
+        mean_return: mean,
+        std_return: var.sqrt(),
+        min_return: returns.iter().copied().fold(f64::INFINITY, f64::min),
+        mean_length: lengths.iter().sum::<f64>() / n,
+    }
+}

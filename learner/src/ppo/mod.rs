@@ -1,0 +1,26 @@
+//! Proximal policy optimisation (Schulman et al. 2017) as rsl_rl runs it
+//! for G1 tracking, on the `striker-nn` networks.
+//!
+//! - [`PpoConfig`]: hyperparameters (rsl_rl's defaults).
+//! - [`gae`]: advantages and returns, a pure function.
+//! - [`Actor`]: Gaussian (continuous) or categorical (discrete) policy.
+//! - [`ActorCritic`]: actor, critic, observation normaliser, optimisers, checkpoints.
+//! - [`VecEnv`]: lockstep environments on threads with auto-reset.
+//! - [`Trainer`]: collect → returns → update, one [`IterationLog`] per iteration.
+//! - [`evaluate`]: mean return of a deterministic policy over episodes.
+
+mod actor;
+mod config;
+mod eval;
+mod gae;
+mod policy;
+mod trainer;
+mod vec_env;
+
+pub use actor::{Actor, ActorWorkspace};
+pub use config::{PpoConfig, PpoConfigError, Schedule};
+pub use eval::{EvalReport, evaluate};
+pub use gae::gae;
+pub use policy::{AcWorkspace, ActorCritic};
+pub use trainer::{IterationLog, TrainError, Trainer, explained_variance};
+pub use vec_env::{Episode, VecEnv, VecStep};
