@@ -2,7 +2,7 @@
 //! log-std is a state-independent parameter vector (rsl_rl `ActorCritic`
 //! with `noise_std_type = "log"`, cleanrl's `actor_logstd`).
 //!
-//! For obs: [B, obs_dim] → mean μ: [B, A], s = log σ: [A], actions a: [B, A]:
+//! For obs: \[B, obs_dim\] → mean μ: \[B, A\], s = log σ: \[A\], actions a: \[B, A\]:
 //!
 //! ```text
 //! log p(a) = Σ_j −(a_j − μ_j)² / (2σ_j²) − s_j − ½ ln 2π        [B]
@@ -75,7 +75,7 @@ impl GaussianPolicy {
     pub fn action_dim(&self) -> usize {
         self.mlp.out_dim()
     }
-    /// log σ, [A].
+    /// log σ, \[A\].
     pub fn log_std(&self) -> &[f32] {
         &self.params().values()[self.log_std..self.log_std + self.action_dim()]
     }
@@ -89,7 +89,7 @@ impl GaussianPolicy {
         self.mlp.forward(&mut ws.mlp, obs)
     }
 
-    /// log p(a | μ) per row into `out` [B].
+    /// log p(a | μ) per row into `out` \[B\].
     pub fn log_prob(&self, mean: MatRef<'_, f32>, actions: MatRef<'_, f32>, out: &mut [f32]) {
         let b = mean.nrows();
         assert_eq!(
@@ -137,7 +137,7 @@ impl GaussianPolicy {
     }
 
     /// Accumulates the gradient of a loss L(log p, H) into the parameters:
-    /// `d_log_prob` [B] is ∂L/∂log p per row and `d_entropy` is ∂L/∂H (for
+    /// `d_log_prob` \[B\] is ∂L/∂log p per row and `d_entropy` is ∂L/∂H (for
     /// a loss −c·mean(H) it is −c). Uses the mean cached in `ws` by the last
     /// [`GaussianPolicy::forward`].
     pub fn backward(

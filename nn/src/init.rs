@@ -22,7 +22,7 @@ pub enum Init {
 }
 
 impl Init {
-    /// Returns (weight [out, in] row-major, bias [out]).
+    /// Returns (weight \[out, in\] row-major, bias \[out\]).
     pub fn sample<R: Rng + ?Sized>(
         self,
         in_dim: usize,

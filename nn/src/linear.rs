@@ -1,6 +1,6 @@
 //! A fully connected layer over a flat parameter buffer.
 //!
-//! PyTorch layout: `weight` [out, in] row-major, `bias` [out]. A batch is
+//! PyTorch layout: `weight` \[out, in\] row-major, `bias` \[out\]. A batch is
 //! batch-major, x: [batch, in] → z: [batch, out]:
 //!
 //! - forward: z = x Wᵀ + b
@@ -26,7 +26,7 @@ pub struct Linear {
     pub out_dim: usize,
     /// Offset of `weight` [out, in] in the flat buffer.
     pub weight: usize,
-    /// Offset of `bias` [out] in the flat buffer.
+    /// Offset of `bias` \[out\] in the flat buffer.
     pub bias: usize,
 }
 
@@ -71,7 +71,7 @@ impl Linear {
         )
     }
 
-    /// The bias [out].
+    /// The bias \[out\].
     pub fn bias<'a>(&self, values: &'a [f32]) -> &'a [f32] {
         &values[self.bias..self.bias + self.out_dim]
     }

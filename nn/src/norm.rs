@@ -1,7 +1,7 @@
 //! [`RunningNorm`]: observation normalisation like rsl_rl's
 //! `EmpiricalNormalization`.
 //!
-//! State: mean [d], var [d] (population variance), count (samples seen).
+//! State: mean \[d\], var \[d\] (population variance), count (samples seen).
 //! A batch x: [B, d] with mean μ_x and variance σ²_x (both over rows,
 //! computed in f64) updates it with Chan's parallel formula:
 //!
@@ -47,11 +47,11 @@ impl RunningNorm {
     pub fn dim(&self) -> usize {
         self.mean.len()
     }
-    /// Running mean [d].
+    /// Running mean \[d\].
     pub fn mean(&self) -> &[f32] {
         &self.mean
     }
-    /// Running population variance [d].
+    /// Running population variance \[d\].
     pub fn var(&self) -> &[f32] {
         &self.var
     }

@@ -7,8 +7,8 @@
 //! slices and never need to know the architecture.
 //!
 //! Names follow PyTorch's `state_dict`: `{network}.{local}`, e.g.
-//! `actor.0.weight` ([out, in], row-major), `actor.0.bias` ([out]),
-//! `actor.log_std` ([action_dim]).
+//! `actor.0.weight` (\[out, in\], row-major), `actor.0.bias` (\[out\]),
+//! `actor.log_std` (\[action_dim\]).
 
 use crate::error::NonFiniteError;
 
