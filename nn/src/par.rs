@@ -15,9 +15,12 @@
 //! Both two-thread strategies nearly double one thread; cutting the output
 //! into one block per thread ([`Threading::Split`]) is as fast or faster
 //! everywhere and clearly so on narrow outputs (the 29-action head), so it
-//! is the default. Runs while another build shared the VM were erratic for
-//! both (faer's weight gradients fell to 15–25 GFLOP/s); the table is the
-//! undisturbed best.
+//! is the default. It also degrades gracefully when the VM is shared: with
+//! a build running beside it, the PPO benchmark (`examples/ppo_update.rs`)
+//! gave Split(2) ≈ 28k samples/s, Seq 21–30k and Faer(2) 8–12k (its
+//! kernel's spinning worker threads fight the other process); undisturbed
+//! it gave Split(2) 56k, Faer(2) 54k, Seq 30k. The table is the undisturbed
+//! best.
 //!
 //! Every strategy is deterministic on a given machine: `Split` blocks are
 //! fixed by the shapes and the thread count, and inside faer's parallel
