@@ -28,7 +28,10 @@ pub fn gae(
 ) {
     let n = last_values.len();
     let len = rewards.len();
-    assert!(n > 0 && len.is_multiple_of(n), "rollout of {len} not [T, {n}]");
+    assert!(
+        n > 0 && len.is_multiple_of(n),
+        "rollout of {len} not [T, {n}]"
+    );
     for (name, l) in [
         ("values", values.len()),
         ("dones", dones.len()),

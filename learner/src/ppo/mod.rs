@@ -14,7 +14,9 @@ mod config;
 mod eval;
 mod gae;
 mod policy;
+mod rollout;
 mod trainer;
+mod update;
 mod vec_env;
 
 pub use actor::{Actor, ActorWorkspace};
@@ -22,5 +24,7 @@ pub use config::{PpoConfig, PpoConfigError, Schedule};
 pub use eval::{EvalReport, evaluate};
 pub use gae::gae;
 pub use policy::{AcWorkspace, ActorCritic};
+pub use rollout::Rollout;
 pub use trainer::{IterationLog, TrainError, Trainer, explained_variance};
+pub use update::ppo_update;
 pub use vec_env::{Episode, VecEnv, VecStep};

@@ -8,19 +8,19 @@
 //! Rollout buffers are step-major `[T, N]` (sample `t·N + e`), each sample
 //! a row of `obs` / `actions` / distribution parameters.
 
-use super::actor::{Actor, gather};
-use super::config::{PpoConfig, Schedule};
+use super::actor::Actor;
+use super::config::PpoConfig;
 use super::gae::gae;
 use super::policy::{AcWorkspace, ActorCritic};
+use super::rollout::Rollout;
+use super::update::ppo_update;
 use super::vec_env::{VecEnv, VecStep};
-use faer::{Mat, MatRef};
+use faer::MatRef;
 use rand::SeedableRng;
-use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use std::collections::VecDeque;
 use std::time::Instant;
-use striker_nn::clip_grad_norm;
 
 /// What one iteration did, for logs and curves.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -77,17 +77,7 @@ pub struct Trainer {
     ws: AcWorkspace,
     obs: Vec<f32>,
     step_out: VecStep,
-    // [T·N, ·] rollout buffers
-    buf_obs: Vec<f32>,
-    buf_act: Vec<f32>,
-    buf_dist: Vec<f32>,
-    buf_logp: Vec<f32>,
-    buf_val: Vec<f32>,
-    buf_rew: Vec<f32>,
-    buf_done: Vec<bool>,
-    adv: Vec<f32>,
-    ret: Vec<f32>,
-    old_log_std: Vec<f32>,
+    ro: Rollout,
     recent: VecDeque<(f64, usize)>,
     pub iteration: usize,
     pub env_steps: u64,
@@ -114,16 +104,7 @@ impl Trainer {
             ws: AcWorkspace::default(),
             obs,
             step_out: VecStep::default(),
-            buf_obs: Vec::new(),
-            buf_act: Vec::new(),
-            buf_dist: Vec::new(),
-            buf_logp: Vec::new(),
-            buf_val: Vec::new(),
-            buf_rew: Vec::new(),
-            buf_done: Vec::new(),
-            adv: Vec::new(),
-            ret: Vec::new(),
-            old_log_std: Vec::new(),
+            ro: Rollout::default(),
             recent: VecDeque::new(),
             iteration: 0,
             env_steps: 0,
@@ -136,7 +117,14 @@ impl Trainer {
         let mut log = IterationLog::default();
         self.collect(&mut log)?;
         let t = Instant::now();
-        self.update(&mut log)?;
+        ppo_update(
+            &mut self.ac,
+            &mut self.ws,
+            &self.ro,
+            &self.config,
+            &mut self.rng,
+            &mut log,
+        )?;
         log.time_update_s = t.elapsed().as_secs_f64();
         self.iteration += 1;
         log.iteration = self.iteration;
@@ -159,15 +147,9 @@ impl Trainer {
             self.ac.actor.dist_width(),
         );
         let total = n * t_len;
-        self.buf_obs.resize(total * d, 0.0);
-        self.buf_act.resize(total * a, 0.0);
-        self.buf_dist.resize(total * p, 0.0);
-        for b in [&mut self.buf_logp, &mut self.buf_val, &mut self.buf_rew] {
-            b.resize(total, 0.0);
-        }
-        self.buf_done.resize(total, false);
+        self.ro.resize(total, d, a, p);
         if let Actor::Gaussian(g) = &self.ac.actor {
-            self.old_log_std = g.log_std().to_vec();
+            self.ro.old_log_std = g.log_std().to_vec();
         }
         let mut values = vec![0.0; n];
         let mut final_values = vec![0.0; n];
@@ -177,10 +159,10 @@ impl Trainer {
             self.ac.load_obs(&mut self.ws, o, true);
             self.ac.forward(&mut self.ws, &mut values);
             let rows = t * n..(t + 1) * n;
-            self.buf_obs[rows.start * d..rows.end * d].copy_from_slice(&self.obs);
+            self.ro.obs[rows.start * d..rows.end * d].copy_from_slice(&self.obs);
             let (acts, logp) = (
-                &mut self.buf_act[rows.start * a..rows.end * a],
-                &mut self.buf_logp[rows.clone()],
+                &mut self.ro.act[rows.start * a..rows.end * a],
+                &mut self.ro.logp[rows.clone()],
             );
             self.ac
                 .actor
@@ -188,22 +170,22 @@ impl Trainer {
             let dist = self.ac.actor.dist(&self.ws.actor);
             for i in 0..n {
                 for j in 0..p {
-                    self.buf_dist[(rows.start + i) * p + j] = dist[(i, j)];
+                    self.ro.dist[(rows.start + i) * p + j] = dist[(i, j)];
                 }
             }
-            self.buf_val[rows.clone()].copy_from_slice(&values);
+            self.ro.val[rows.clone()].copy_from_slice(&values);
             log.time_inference_s += ti.elapsed().as_secs_f64();
 
             let ts = Instant::now();
-            let acts = &self.buf_act[rows.start * a..rows.end * a];
+            let acts = &self.ro.act[rows.start * a..rows.end * a];
             self.env.step(acts, &mut self.obs, &mut self.step_out);
             log.time_sim_s += ts.elapsed().as_secs_f64();
             let s = &self.step_out;
             check_env(&s.rewards, 1, "reward", t)?;
             check_env(&self.obs, d, "observation", t)?;
             for (i, &r) in s.rewards.iter().enumerate() {
-                self.buf_rew[rows.start + i] = r;
-                self.buf_done[rows.start + i] = s.terminated[i] || s.truncated[i];
+                self.ro.rew[rows.start + i] = r;
+                self.ro.done[rows.start + i] = s.terminated[i] || s.truncated[i];
             }
             // Time-limit truncation: bootstrap with V(final observation).
             if s.truncated.iter().any(|&x| x) {
@@ -214,7 +196,7 @@ impl Trainer {
                 self.ac.value_of_loaded(&mut self.ws, &mut final_values);
                 for i in 0..n {
                     if s.truncated[i] {
-                        self.buf_rew[rows.start + i] += self.config.gamma * final_values[i];
+                        self.ro.rew[rows.start + i] += self.config.gamma * final_values[i];
                     }
                 }
                 log.time_inference_s += ti.elapsed().as_secs_f64();
@@ -234,157 +216,21 @@ impl Trainer {
         self.ac.load_obs(&mut self.ws, o, false);
         self.ac.value_of_loaded(&mut self.ws, &mut values);
         log.time_inference_s += ti.elapsed().as_secs_f64();
-        self.adv.resize(total, 0.0);
-        self.ret.resize(total, 0.0);
         let c = &self.config;
         gae(
-            &self.buf_rew,
-            &self.buf_val,
-            &self.buf_done,
+            &self.ro.rew,
+            &self.ro.val,
+            &self.ro.done,
             &values,
             c.gamma,
             c.lambda,
-            &mut self.adv,
-            &mut self.ret,
+            &mut self.ro.adv,
+            &mut self.ro.ret,
         );
-        log.explained_variance = explained_variance(&self.buf_val, &self.ret);
+        log.explained_variance = explained_variance(&self.ro.val, &self.ro.ret);
         if c.normalize_advantages {
-            normalize(&mut self.adv);
+            normalize(&mut self.ro.adv);
         }
-        Ok(())
-    }
-
-    fn update(&mut self, log: &mut IterationLog) -> Result<(), TrainError> {
-        let c = self.config.clone();
-        let total = c.batch_size();
-        let mb = total / c.minibatches;
-        let (d, a, p) = (
-            self.env.obs_dim(),
-            self.env.action_width(),
-            self.ac.actor.dist_width(),
-        );
-        let mut idx: Vec<usize> = (0..total).collect();
-        let (mut obs, mut act, mut old_dist) = (Mat::new(), Mat::new(), Mat::new());
-        let mut v = vec![0.0f32; mb];
-        let mut logp = vec![0.0f32; mb];
-        let mut ent = vec![0.0f32; mb];
-        let mut kl = vec![0.0f32; mb];
-        let mut d_logp = vec![0.0f32; mb];
-        let d_ent = vec![-c.entropy_coef / mb as f32; mb];
-        let mut d_v = Mat::<f32>::zeros(mb, 1);
-        let mut sums = [0.0f64; 6]; // policy, value, entropy, approx_kl, clipfrac, grad norm
-        let mut updates = 0usize;
-        for _ in 0..c.epochs {
-            idx.shuffle(&mut self.rng);
-            for ids in idx.chunks_exact(mb) {
-                gather(&self.buf_obs, d, ids, &mut obs);
-                gather(&self.buf_act, a, ids, &mut act);
-                gather(&self.buf_dist, p, ids, &mut old_dist);
-                self.ac.load_obs(&mut self.ws, obs.as_ref(), false);
-                self.ac.forward(&mut self.ws, &mut v);
-                let actor = &self.ac.actor;
-                actor.log_prob(&self.ws.actor, act.as_ref(), &mut logp);
-                actor.entropy(&self.ws.actor, &mut ent);
-                if c.schedule == Schedule::Adaptive {
-                    actor.kl(
-                        &self.ws.actor,
-                        old_dist.as_ref(),
-                        &self.old_log_std,
-                        &mut kl,
-                    );
-                    let mean_kl = mean(&kl);
-                    let mut lr = self.ac.actor_opt.lr();
-                    if mean_kl > 2.0 * c.desired_kl as f64 {
-                        lr = (lr / 1.5).max(1e-5);
-                    } else if mean_kl < c.desired_kl as f64 / 2.0 && mean_kl > 0.0 {
-                        lr = (lr * 1.5).min(1e-2);
-                    }
-                    self.ac.actor_opt.set_lr(lr);
-                    self.ac.critic_opt.set_lr(lr);
-                }
-                let (mut pl, mut vl, mut akl, mut cf) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
-                for (k, &i) in ids.iter().enumerate() {
-                    let adv = self.adv[i];
-                    let log_ratio = logp[k] - self.buf_logp[i];
-                    let ratio = log_ratio.exp();
-                    let unclipped = -adv * ratio;
-                    let clipped = -adv * ratio.clamp(1.0 - c.clip, 1.0 + c.clip);
-                    pl += unclipped.max(clipped) as f64;
-                    // d/d logp of max(−A·r, −A·clip(r)): −A·r where the
-                    // unclipped term is the larger (or they are equal).
-                    d_logp[k] = if unclipped >= clipped {
-                        -adv * ratio / mb as f32
-                    } else {
-                        0.0
-                    };
-                    akl += ((ratio - 1.0) - log_ratio) as f64;
-                    cf += ((ratio - 1.0).abs() > c.clip) as u8 as f64;
-                    let (ret, old_v) = (self.ret[i], self.buf_val[i]);
-                    let e = v[k] - ret;
-                    let g = if c.clipped_value_loss {
-                        let vc = old_v + (v[k] - old_v).clamp(-c.clip, c.clip);
-                        let ec = vc - ret;
-                        if e * e >= ec * ec {
-                            vl += (e * e) as f64;
-                            2.0 * e
-                        } else {
-                            vl += (ec * ec) as f64;
-                            if (v[k] - old_v).abs() < c.clip {
-                                2.0 * ec
-                            } else {
-                                0.0
-                            }
-                        }
-                    } else {
-                        vl += (e * e) as f64;
-                        2.0 * e
-                    };
-                    d_v[(k, 0)] = c.value_coef * g / mb as f32;
-                }
-                self.ac.actor.params_mut().zero_grad();
-                self.ac.critic.params_mut().zero_grad();
-                self.ac
-                    .actor
-                    .backward(&mut self.ws.actor, act.as_ref(), &d_logp, &d_ent);
-                self.ac.critic.backward(&mut self.ws.critic, d_v.as_ref());
-                let norm = clip_grad_norm(
-                    &mut [
-                        self.ac.actor.params_mut().grads_mut(),
-                        self.ac.critic.params_mut().grads_mut(),
-                    ],
-                    c.max_grad_norm,
-                );
-                if !norm.is_finite() {
-                    let which = [self.ac.actor.params(), self.ac.critic.params()]
-                        .iter()
-                        .find_map(|p| p.check_finite().err())
-                        .map_or("gradient norm".to_string(), |e| format!("gradient ({e})"));
-                    return Err(TrainError::Update(which));
-                }
-                self.ac.actor_opt.step(self.ac.actor.params_mut());
-                self.ac.critic_opt.step(self.ac.critic.params_mut());
-                let n = mb as f64;
-                for (s, x) in
-                    sums.iter_mut()
-                        .zip([pl / n, vl / n, mean(&ent), akl / n, cf / n, norm as f64])
-                {
-                    *s += x;
-                }
-                updates += 1;
-            }
-        }
-        for params in [self.ac.actor.params(), self.ac.critic.params()] {
-            params
-                .check_finite()
-                .map_err(|e| TrainError::Update(format!("parameter ({e})")))?;
-        }
-        let u = updates.max(1) as f64;
-        log.policy_loss = sums[0] / u;
-        log.value_loss = sums[1] / u;
-        log.entropy = sums[2] / u;
-        log.approx_kl = sums[3] / u;
-        log.clipfrac = sums[4] / u;
-        log.grad_norm = sums[5] / u;
         Ok(())
     }
 }
