@@ -8,6 +8,8 @@
 //!   actions, Gymnasium's terminated/truncated split) and two classic-control
 //!   environments that reproduce Gymnasium step for step:
 //!   [`envs::CartPole`] (CartPole-v1) and [`envs::Pendulum`] (Pendulum-v1).
+//! - [`tasks`]: environments on the G1 arena; [`tasks::tracker::TrackerEnv`]
+//!   tracks motion clips with reference state initialisation (Stage I).
 //!
 //! ```
 //! use striker_learner::envs::{CartPole, Env};
@@ -27,3 +29,4 @@
 //! ```
 
 pub mod envs;
+pub mod tasks;

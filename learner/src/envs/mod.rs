@@ -22,5 +22,6 @@ mod env;
 mod pendulum;
 
 pub use cartpole::CartPole;
+pub(crate) use env::check_len;
 pub use env::{ActionSpace, Env, StateError, Step};
 pub use pendulum::Pendulum;

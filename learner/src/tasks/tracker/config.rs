@@ -1,0 +1,285 @@
+//! [`TrackerConfig`]: everything the tracking environment reads besides the
+//! robot model and the motion library. Every field documents its default;
+//! the lead's config file embeds it under `[tracker]`.
+
+use serde::{Deserialize, Serialize};
+use striker_sim::arena::{ArenaConfig, RandomizationConfig};
+
+/// The motion-tracking task (Stage I).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrackerConfig {
+    /// Joint target per unit of action: `q* = q_default + action_scale · a`,
+    /// rad. Default 0.25 (legged_gym).
+    pub action_scale: f64,
+    /// Finite actions are clipped to `[−action_clip, action_clip]` (the
+    /// action box, as Gymnasium clips). Default 100 (legged_gym's
+    /// `clip_actions`).
+    pub action_clip: f32,
+    /// Future reference frames K in the observation. Default 3.
+    pub reference_frames: usize,
+    /// Control steps between consecutive reference frames: frame k
+    /// (1-based) is the reference `k · reference_spacing` steps ahead.
+    /// Default 1 (the next K control steps).
+    pub reference_spacing: usize,
+    /// Episode horizon, s: the episode is truncated after
+    /// `round(max_episode_s / control_dt)` steps. Default 10.
+    pub max_episode_s: f64,
+    /// Reference state initialisation draws the start time uniformly in
+    /// `[0, max(0, duration − start_margin_s)]`, s. Default 1.0.
+    pub start_margin_s: f64,
+    /// Domain randomisation: sets `arena.randomization.enabled`. Default
+    /// true (training); [`super::evaluate`] always runs with it off.
+    pub randomize: bool,
+    /// Links whose positions and orientations the body reward terms
+    /// compare, by name. Default empty: every link of the model.
+    pub body_links: Vec<String>,
+    /// Reward weights and kernel widths.
+    pub reward: RewardConfig,
+    /// Early-termination thresholds.
+    pub termination: TerminationConfig,
+    /// The arena (engine, PD gains, physics step, randomisation ranges,
+    /// `bout.foot_links` for the contact rules). The tracker always runs it
+    /// with `robots = 1` and `randomization.enabled = randomize`, whatever
+    /// these two fields hold. Default: the arena's defaults.
+    pub arena: ArenaConfig,
+}
+
+impl Default for TrackerConfig {
+    fn default() -> Self {
+        TrackerConfig {
+            action_scale: 0.25,
+            action_clip: 100.0,
+            reference_frames: 3,
+            reference_spacing: 1,
+            max_episode_s: 10.0,
+            start_margin_s: 1.0,
+            randomize: true,
+            body_links: Vec::new(),
+            reward: RewardConfig::default(),
+            termination: TerminationConfig::default(),
+            arena: ArenaConfig {
+                robots: 1,
+                randomization: RandomizationConfig {
+                    enabled: true,
+                    ..RandomizationConfig::default()
+                },
+                ..ArenaConfig::default()
+            },
+        }
+    }
+}
+
+/// One exponential tracking term `weight · exp(−err / sigma²)`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KernelTerm {
+    /// Weight of the term in the reward.
+    pub weight: f64,
+    /// Kernel width σ, in the unit of the error's square root (m, rad,
+    /// m/s, rad/s): the term is `e⁻¹` of its weight at `err = σ²`.
+    pub sigma: f64,
+}
+
+impl KernelTerm {
+    const fn new(weight: f64, sigma: f64) -> Self {
+        KernelTerm { weight, sigma }
+    }
+    /// `exp(−err / σ²)`.
+    pub fn kernel(&self, err: f64) -> f64 {
+        (-err / (self.sigma * self.sigma)).exp()
+    }
+}
+
+/// Reward weights and widths; defaults from BeyondMimic (Liao et al. 2025,
+/// `tracking_env_cfg.py`), where its body velocity terms become root
+/// velocity terms here. The reward is the plain weighted sum (not
+/// multiplied by the control period as Isaac Lab does).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RewardConfig {
+    /// Root position, err = `‖p − p_ref‖²` (world, m²). Default weight 0.5, σ 0.3 m.
+    pub root_pos: KernelTerm,
+    /// Root orientation, err = angle(q⁻¹ q_ref)² (rad²). Default weight 0.5, σ 0.4 rad.
+    pub root_ori: KernelTerm,
+    /// Body positions relative to the root, in each root's heading (yaw)
+    /// frame, err = mean over links of `‖Δ‖²` (m²). Default weight 1.0, σ 0.3 m.
+    pub body_pos: KernelTerm,
+    /// Body orientations in each root's heading frame, err = mean over
+    /// links of angle² (rad²). Default weight 1.0, σ 0.4 rad.
+    pub body_ori: KernelTerm,
+    /// Root linear velocity, err = `‖v − v_ref‖²` (world, (m/s)²). Default weight 1.0, σ 1.0 m/s.
+    pub root_lin_vel: KernelTerm,
+    /// Root angular velocity, err = `‖ω − ω_ref‖²` (world, (rad/s)²). Default weight 1.0, σ 3.14 rad/s.
+    pub root_ang_vel: KernelTerm,
+    /// Joint positions, err = mean over joints of `(q − q_ref)²` (rad²).
+    /// Default weight 0 (off, as in BeyondMimic), σ 0.5 rad.
+    pub joint_pos: KernelTerm,
+    /// Weight of `‖a_t − a_{t−1}‖²` (action units²). Default −0.1.
+    pub action_rate: f64,
+    /// Weight of the joint-limit violation `Σ_j max(0, q_j − hi_j) +
+    /// max(0, lo_j − q_j)` beyond the soft limits (rad). Default −10.
+    pub joint_limit: f64,
+    /// Soft limits: each joint range shrunk about its middle to this
+    /// fraction. Default 0.9 (legged_gym `soft_dof_pos_limit`).
+    pub soft_limit_factor: f64,
+    /// Weight of the number of non-foot links touching the ground
+    /// (`arena.bout.foot_links` are the feet). Default −0.1.
+    pub undesired_contacts: f64,
+    /// Ground contact force above which a link counts as touching, N. Default 1.0.
+    pub contact_force: f64,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        RewardConfig {
+            root_pos: KernelTerm::new(0.5, 0.3),
+            root_ori: KernelTerm::new(0.5, 0.4),
+            body_pos: KernelTerm::new(1.0, 0.3),
+            body_ori: KernelTerm::new(1.0, 0.4),
+            root_lin_vel: KernelTerm::new(1.0, 1.0),
+            root_ang_vel: KernelTerm::new(1.0, 3.14),
+            joint_pos: KernelTerm::new(0.0, 0.5),
+            action_rate: -0.1,
+            joint_limit: -10.0,
+            soft_limit_factor: 0.9,
+            undesired_contacts: -0.1,
+            contact_force: 1.0,
+        }
+    }
+}
+
+/// When an episode terminates early (BeyondMimic's thresholds).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TerminationConfig {
+    /// Pose collapse: `|z_root − z_ref_root|` above this, m. Default 0.25.
+    pub root_height: f64,
+    /// Orientation collapse: `|g_z − g_ref_z|` above this, with `g` the unit
+    /// gravity direction in the root frame (0 upright-alike, 2 upside down).
+    /// Default 0.8.
+    pub gravity_z: f64,
+    /// End-effector height error `|z − z_ref|` above this on any of
+    /// `end_effector_links`, m. Default 0.25.
+    pub end_effector_height: f64,
+    /// The links checked against `end_effector_height`. Default the ankle-roll
+    /// (feet) and wrist-yaw (hands) links.
+    pub end_effector_links: Vec<String>,
+    /// Terminate when the arena's fall rule fires (a non-foot link on the
+    /// ground). Default true.
+    pub on_fall: bool,
+}
+
+impl Default for TerminationConfig {
+    fn default() -> Self {
+        TerminationConfig {
+            root_height: 0.25,
+            gravity_z: 0.8,
+            end_effector_height: 0.25,
+            end_effector_links: vec![
+                "left_ankle_roll_link".into(),
+                "right_ankle_roll_link".into(),
+                "left_wrist_yaw_link".into(),
+                "right_wrist_yaw_link".into(),
+            ],
+            on_fall: true,
+        }
+    }
+}
+
+/// A configuration value out of its valid range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("tracker config: `{key}` = {value}: {reason}")]
+pub struct TrackerConfigError {
+    pub key: &'static str,
+    pub value: String,
+    pub reason: &'static str,
+}
+
+impl TrackerConfig {
+    /// The same task for evaluation: randomisation off.
+    pub fn evaluation(&self) -> TrackerConfig {
+        TrackerConfig {
+            randomize: false,
+            ..self.clone()
+        }
+    }
+
+    /// The arena config the tracker actually runs (`robots = 1`,
+    /// randomisation from [`Self::randomize`]).
+    pub fn arena_config(&self) -> ArenaConfig {
+        let mut a = self.arena.clone();
+        a.robots = 1;
+        a.randomization.enabled = self.randomize;
+        a
+    }
+
+    /// Checks ranges; run after parsing and overrides, before building.
+    pub fn validate(&self) -> Result<(), TrackerConfigError> {
+        let err = |key, value: &dyn std::fmt::Display, reason| {
+            Err(TrackerConfigError {
+                key,
+                value: value.to_string(),
+                reason,
+            })
+        };
+        if !(self.action_scale > 0.0 && self.action_scale.is_finite()) {
+            return err("tracker.action_scale", &self.action_scale, "must be > 0");
+        }
+        if !(self.action_clip > 0.0) {
+            return err("tracker.action_clip", &self.action_clip, "must be > 0");
+        }
+        if self.reference_frames == 0 {
+            return err("tracker.reference_frames", &0, "must be >= 1");
+        }
+        if self.reference_spacing == 0 {
+            return err("tracker.reference_spacing", &0, "must be >= 1");
+        }
+        if !(self.max_episode_s > 0.0 && self.max_episode_s.is_finite()) {
+            return err("tracker.max_episode_s", &self.max_episode_s, "must be > 0");
+        }
+        if !(self.start_margin_s >= 0.0 && self.start_margin_s.is_finite()) {
+            return err(
+                "tracker.start_margin_s",
+                &self.start_margin_s,
+                "must be >= 0",
+            );
+        }
+        let r = &self.reward;
+        let kernels = [
+            ("tracker.reward.root_pos.sigma", r.root_pos),
+            ("tracker.reward.root_ori.sigma", r.root_ori),
+            ("tracker.reward.body_pos.sigma", r.body_pos),
+            ("tracker.reward.body_ori.sigma", r.body_ori),
+            ("tracker.reward.root_lin_vel.sigma", r.root_lin_vel),
+            ("tracker.reward.root_ang_vel.sigma", r.root_ang_vel),
+            ("tracker.reward.joint_pos.sigma", r.joint_pos),
+        ];
+        for (key, k) in kernels {
+            if !(k.sigma > 0.0 && k.sigma.is_finite() && k.weight.is_finite()) {
+                return err(key, &k.sigma, "sigma must be > 0, weight finite");
+            }
+        }
+        if !(r.soft_limit_factor > 0.0 && r.soft_limit_factor <= 1.0) {
+            return err(
+                "tracker.reward.soft_limit_factor",
+                &r.soft_limit_factor,
+                "must be in (0, 1]",
+            );
+        }
+        let t = &self.termination;
+        for (key, v) in [
+            ("tracker.termination.root_height", t.root_height),
+            ("tracker.termination.gravity_z", t.gravity_z),
+            (
+                "tracker.termination.end_effector_height",
+                t.end_effector_height,
+            ),
+        ] {
+            if !(v > 0.0) {
+                return err(key, &v, "must be > 0");
+            }
+        }
+        Ok(())
+    }
+}
