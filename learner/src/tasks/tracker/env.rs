@@ -233,9 +233,16 @@ impl TrackerEnv {
             joint_pos: r.joints.clone(),
             joint_vel: r.joint_vel.clone(),
         };
+        let r = &self.reference;
         self.arena.reset_to(std::slice::from_ref(&state));
-        self.prev_action.fill(0.0);
-        self.action.fill(0.0);
+        // The action that holds the start pose, as if the robot had been
+        // following the clip: the first action-rate term does not punish
+        // continuing the motion, and `prev_action` agrees with the state.
+        let (c, scale) = (f64::from(self.config.action_clip), self.config.action_scale);
+        for ((p, q), d) in self.prev_action.iter_mut().zip(&r.joints).zip(&self.default_q) {
+            *p = ((q - d) / scale).clamp(-c, c);
+        }
+        self.action.copy_from_slice(&self.prev_action);
         self.terms = self.compute_terms();
         self.reward = 0.0;
         self.termination = None;

@@ -18,7 +18,7 @@
 //! | 29 | 29 | `joint_vel` | rad/s |
 //! | 58 | 3 | `base_ang_vel`, root frame | rad/s |
 //! | 61 | 3 | `projected_gravity`, unit, root frame | 1 |
-//! | 64 | 29 | `prev_action`, the last action applied (clipped; 0 after reset) | action |
+//! | 64 | 29 | `prev_action`, the last action applied (clipped); after a reset (q_ref(t₀) − q_default) / action_scale, the action holding the start pose | action |
 //! | 93 + 38k | 29 | `ref{k}_joint_pos`, q_ref − q_default | rad |
 //! | 93 + 38k + 29 | 3 | `ref{k}_root_pos`, p_ref − p, in the root's yaw frame | m |
 //! | 93 + 38k + 32 | 6 | `ref{k}_root_rot`, first two columns of R_rootᵀ R_ref | 1 |
