@@ -92,13 +92,23 @@ fn observation_layout_and_reference_window_follow_the_clip() {
     );
     assert_eq!(e.obs_dim(), 207);
     assert_eq!(e.action_space().dim(), 29);
-    let names: Vec<_> = e.obs_layout().fields.iter().map(|f| (f.name.as_str(), f.offset, f.len)).collect();
+    let names: Vec<_> = e
+        .obs_layout()
+        .fields
+        .iter()
+        .map(|f| (f.name.as_str(), f.offset, f.len))
+        .collect();
     assert_eq!(names[4], ("prev_action", 64, 29));
     assert_eq!(names[5], ("ref0_joint_pos", 93, 29));
     assert_eq!(names[6], ("ref0_root_pos", 122, 3));
     assert_eq!(names[7], ("ref0_root_rot", 125, 6));
     assert_eq!(names.last(), Some(&("ref2_root_rot", 93 + 2 * 38 + 32, 6)));
-    let jab = e.library().clips.iter().position(|c| c.name == "jab").unwrap();
+    let jab = e
+        .library()
+        .clips
+        .iter()
+        .position(|c| c.name == "jab")
+        .unwrap();
     let clip = e.library().clips[jab].clone();
     let mut obs = vec![0.0; 207];
     let t0 = 0.37;
@@ -107,20 +117,28 @@ fn observation_layout_and_reference_window_follow_the_clip() {
     let mut action = vec![0.0; 29];
     for n in 0..5 {
         let t = t0 + n as f64 * dt;
-        let frames: Vec<_> = (1..=3).map(|k| clip.sample(t + (2 * k) as f64 * dt).pose()).collect();
-        let mut want = Vec::new();
-        e.arena().observe(0, &e.arena().state(0).joint_pos.iter().map(|_| 0.0).collect::<Vec<_>>(), &mut want);
-        want.truncate(64);
+        let frames: Vec<_> = (1..=3)
+            .map(|k| clip.sample(t + (2 * k) as f64 * dt).pose())
+            .collect();
         let prev: Vec<f64> = obs[64..93].iter().map(|v| f64::from(*v)).collect();
-        want.extend(prev.iter().map(|v| *v as f32));
+        let mut want = Vec::new();
+        e.arena().observe(0, &prev, &mut want);
         write_reference(e.state(), e.default_joint_pos(), &frames, &mut want);
-        assert_eq!(bits(&obs), bits(&want), "step {n}: obs = proprio + clip.sample(t + 2k·dt)");
+        assert_eq!(
+            bits(&obs),
+            bits(&want),
+            "step {n}: obs = proprio + clip.sample(t + 2k·dt)"
+        );
         // The reference the reward compares with is the clip at t.
         assert_eq!(e.reference_frame(), &clip.sample(t), "step {n}");
         replay(&obs, &mut action, 0.25);
         e.step(&action, &mut obs);
         let applied: Vec<f32> = action.clone();
-        assert_eq!(bits(&obs[64..93]), bits(&applied), "prev_action is the action just applied");
+        assert_eq!(
+            bits(&obs[64..93]),
+            bits(&applied),
+            "prev_action is the action just applied"
+        );
     }
 }
 
@@ -164,9 +182,15 @@ fn reset_draws_clips_and_start_times_uniformly() {
         seen[e.clip_index()] += 1;
         let d = e.library().clips[e.clip_index()].duration();
         let t = e.start_time();
-        assert!(t >= 0.0 && t <= (d - 1.0).max(0.0), "start {t} in a {d} s clip");
+        assert!(
+            t >= 0.0 && t <= (d - 1.0).max(0.0),
+            "start {t} in a {d} s clip"
+        );
     }
-    assert!(seen.iter().all(|&c| c > 0), "every clip (mirrors included) drawn: {seen:?}");
+    assert!(
+        seen.iter().all(|&c| c > 0),
+        "every clip (mirrors included) drawn: {seen:?}"
+    );
 }
 
 #[test]
@@ -177,9 +201,18 @@ fn reward_terms_are_at_their_maxima_at_the_start_of_an_rsi_episode() {
         e.reset_to_clip(clip, 0.5, &mut obs);
         let t = e.last_reward_terms();
         let kernels = &t.values()[..7];
-        assert!(kernels.iter().all(|k| *k > 0.999), "{}: {t:?}", e.clip_name());
+        assert!(
+            kernels.iter().all(|k| *k > 0.999),
+            "{}: {t:?}",
+            e.clip_name()
+        );
         assert_eq!(t.values()[7..], [0.0, 0.0, 0.0], "{}: {t:?}", e.clip_name());
-        assert!(e.mpkpe_mm()[0] < 1.0, "{}: {:?}", e.clip_name(), e.mpkpe_mm());
+        assert!(
+            e.mpkpe_mm()[0] < 1.0,
+            "{}: {:?}",
+            e.clip_name(),
+            e.mpkpe_mm()
+        );
     }
 }
 
@@ -192,8 +225,14 @@ fn replaying_the_reference_beats_zero_and_random_actions() {
     let rnd = run_clips(&mut e, &mut random_policy(3));
     eprintln!("replay {rep:?}\nzero {zero:?}\nrandom {rnd:?}");
     for other in [&zero, &rnd] {
-        assert!(rep.steps >= 2 * other.steps, "episodes: replay {rep:?} vs {other:?}");
-        assert!(rep.reward >= 2.0 * other.reward, "return: replay {rep:?} vs {other:?}");
+        assert!(
+            rep.steps >= 2 * other.steps,
+            "episodes: replay {rep:?} vs {other:?}"
+        );
+        assert!(
+            rep.reward >= 2.0 * other.reward,
+            "return: replay {rep:?} vs {other:?}"
+        );
     }
     let per_step = rep.reward / f64::from(rep.steps);
     assert!(per_step > 3.0, "replay earns {per_step} of 5 per step");
@@ -214,7 +253,10 @@ fn extreme_actions_terminate_and_report_why() {
             break s;
         }
     };
-    assert!(last.terminated && !last.truncated, "{last:?} after {steps} steps");
+    assert!(
+        last.terminated && !last.truncated,
+        "{last:?} after {steps} steps"
+    );
     assert!(e.last_termination().is_some());
     assert!(steps < 50, "collapsed after {steps} steps");
 }
@@ -267,9 +309,15 @@ fn non_finite_actions_terminate_the_episode_and_name_the_joint() {
     assert_eq!(e.state(), &before, "the robot was not stepped");
     assert!(obs.iter().all(|v| v.is_finite()));
     let msg = e.last_error().expect("error kept").to_string();
-    assert!(msg.contains("left_knee_joint") && msg.contains("NaN"), "{msg}");
+    assert!(
+        msg.contains("left_knee_joint") && msg.contains("NaN"),
+        "{msg}"
+    );
     action[3] = f32::INFINITY;
-    assert!(e.step(&action, &mut obs).terminated, "infinity is not clipped to the box");
+    assert!(
+        e.step(&action, &mut obs).terminated,
+        "infinity is not clipped to the box"
+    );
     assert_eq!(e.invalid_actions(), 2);
     e.reset(&mut obs);
     assert!(e.last_error().is_none());
@@ -299,13 +347,26 @@ fn evaluation_is_deterministic_serialisable_and_exact_at_the_first_frame() {
     assert_eq!(a, b, "deterministic");
     assert_eq!(a.len(), 2);
     assert_eq!(first.len(), 2);
-    assert!(first.iter().all(|m| *m < 1.0), "MPKPE at the first frame {first:?} mm");
+    assert!(
+        first.iter().all(|m| *m < 1.0),
+        "MPKPE at the first frame {first:?} mm"
+    );
     let steps: u32 = a.iter().map(|c| c.steps).sum();
-    assert_eq!(frames, steps as usize + 2, "start state + one call per step");
+    assert_eq!(
+        frames,
+        steps as usize + 2,
+        "start state + one call per step"
+    );
     let json = serde_json::to_string(&a).unwrap();
-    assert!(json.contains("\"clip\":\"guard\"") && json.contains("mpkpe_mm"), "{json}");
+    assert!(
+        json.contains("\"clip\":\"guard\"") && json.contains("mpkpe_mm"),
+        "{json}"
+    );
     for c in &a {
-        assert!(c.mpkpe_mm.is_finite() && c.mpkpe_mm > 0.0 && c.steps > 0, "{c:?}");
+        assert!(
+            c.mpkpe_mm.is_finite() && c.mpkpe_mm > 0.0 && c.steps > 0,
+            "{c:?}"
+        );
         assert_eq!(c.fell, c.termination.is_some());
         assert!((c.seconds - f64::from(c.steps) * 0.02).abs() < 1e-9);
     }
@@ -323,20 +384,34 @@ fn config_parses_from_partial_toml_and_rejects_bad_values() {
     )
     .unwrap();
     assert_eq!((cfg.action_scale, cfg.reward.body_pos.weight), (0.5, 2.0));
-    assert_eq!(cfg.reward.root_pos, TrackerConfig::default().reward.root_pos);
-    assert_eq!(cfg.arena_config().robots, 1, "the tracker always runs one robot");
+    assert_eq!(
+        cfg.reward.root_pos,
+        TrackerConfig::default().reward.root_pos
+    );
+    assert_eq!(
+        cfg.arena_config().robots,
+        1,
+        "the tracker always runs one robot"
+    );
     assert!(toml::from_str::<TrackerConfig>("action_scal = 1.0").is_err());
     let bad = TrackerConfig {
         reference_frames: 0,
         ..TrackerConfig::default()
     };
-    let err = TrackerEnv::new(model(), builtin(), bad, 0).err().expect("rejected");
-    assert!(err.to_string().contains("tracker.reference_frames"), "{err}");
+    let err = TrackerEnv::new(model(), builtin(), bad, 0)
+        .err()
+        .expect("rejected");
+    assert!(
+        err.to_string().contains("tracker.reference_frames"),
+        "{err}"
+    );
     let bad = TrackerConfig {
         body_links: vec!["tail_link".into()],
         ..TrackerConfig::default()
     };
-    let err = TrackerEnv::new(model(), builtin(), bad, 0).err().expect("rejected");
+    let err = TrackerEnv::new(model(), builtin(), bad, 0)
+        .err()
+        .expect("rejected");
     assert!(err.to_string().contains("tail_link"), "{err}");
 }
 
@@ -367,4 +442,15 @@ fn a_real_lafan_fight_clip_loads_and_steps() {
         }
         assert!(e.steps() > 0);
     }
+}
+
+#[test]
+fn the_commented_config_file_holds_the_defaults() {
+    #[derive(serde::Deserialize)]
+    struct File {
+        tracker: TrackerConfig,
+    }
+    let text = include_str!("../../config/tracker.toml");
+    let file: File = toml::from_str(text).expect("config/tracker.toml parses");
+    assert_eq!(file.tracker, TrackerConfig::default());
 }

@@ -110,7 +110,7 @@ pub struct RewardConfig {
     pub body_ori: KernelTerm,
     /// Root linear velocity, err = `‖v − v_ref‖²` (world, (m/s)²). Default weight 1.0, σ 1.0 m/s.
     pub root_lin_vel: KernelTerm,
-    /// Root angular velocity, err = `‖ω − ω_ref‖²` (world, (rad/s)²). Default weight 1.0, σ 3.14 rad/s.
+    /// Root angular velocity, err = `‖ω − ω_ref‖²` (world, (rad/s)²). Default weight 1.0, σ π rad/s (BeyondMimic's 3.14).
     pub root_ang_vel: KernelTerm,
     /// Joint positions, err = mean over joints of `(q − q_ref)²` (rad²).
     /// Default weight 0 (off, as in BeyondMimic), σ 0.5 rad.
@@ -138,7 +138,7 @@ impl Default for RewardConfig {
             body_pos: KernelTerm::new(1.0, 0.3),
             body_ori: KernelTerm::new(1.0, 0.4),
             root_lin_vel: KernelTerm::new(1.0, 1.0),
-            root_ang_vel: KernelTerm::new(1.0, 3.14),
+            root_ang_vel: KernelTerm::new(1.0, std::f64::consts::PI),
             joint_pos: KernelTerm::new(0.0, 0.5),
             action_rate: -0.1,
             joint_limit: -10.0,
@@ -226,7 +226,7 @@ impl TrackerConfig {
         if !(self.action_scale > 0.0 && self.action_scale.is_finite()) {
             return err("tracker.action_scale", &self.action_scale, "must be > 0");
         }
-        if !(self.action_clip > 0.0) {
+        if self.action_clip.is_nan() || self.action_clip <= 0.0 {
             return err("tracker.action_clip", &self.action_clip, "must be > 0");
         }
         if self.reference_frames == 0 {
@@ -276,7 +276,7 @@ impl TrackerConfig {
                 t.end_effector_height,
             ),
         ] {
-            if !(v > 0.0) {
+            if v.is_nan() || v <= 0.0 {
                 return err(key, &v, "must be > 0");
             }
         }

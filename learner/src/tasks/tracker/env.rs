@@ -89,14 +89,20 @@ pub struct TrackerEnv {
     physics_failures: u64,
 }
 
-fn resolve(model: &RobotModel, key: &'static str, names: &[String]) -> Result<Vec<usize>, TrackerError> {
+fn resolve(
+    model: &RobotModel,
+    key: &'static str,
+    names: &[String],
+) -> Result<Vec<usize>, TrackerError> {
     names
         .iter()
         .map(|n| {
-            model.link_index(n).ok_or_else(|| TrackerError::MissingLink {
-                key,
-                name: n.clone(),
-            })
+            model
+                .link_index(n)
+                .ok_or_else(|| TrackerError::MissingLink {
+                    key,
+                    name: n.clone(),
+                })
         })
         .collect()
 }
@@ -138,7 +144,11 @@ impl TrackerEnv {
             &config.termination.end_effector_links,
         )?;
         let mut is_foot = vec![false; model.links.len()];
-        for i in resolve(model, "tracker.arena.bout.foot_links", &arena_cfg.bout.foot_links)? {
+        for i in resolve(
+            model,
+            "tracker.arena.bout.foot_links",
+            &arena_cfg.bout.foot_links,
+        )? {
             is_foot[i] = true;
         }
         let f = config.reward.soft_limit_factor;
@@ -216,8 +226,14 @@ impl TrackerEnv {
     /// If `clip` is out of range, `start_s` is not finite, or `obs` has the
     /// wrong length.
     pub fn reset_to_clip(&mut self, clip: usize, start_s: f64, obs: &mut [f32]) {
-        assert!(clip < self.library.clips.len(), "tracker: clip index {clip} out of range");
-        assert!(start_s.is_finite(), "tracker: start time {start_s} is not finite");
+        assert!(
+            clip < self.library.clips.len(),
+            "tracker: clip index {clip} out of range"
+        );
+        assert!(
+            start_s.is_finite(),
+            "tracker: start time {start_s} is not finite"
+        );
         crate::envs::check_len("Tracker", "observation", obs, self.obs_dim());
         self.clip = clip;
         self.start_s = start_s.clamp(0.0, self.library.clips[clip].duration());
@@ -239,7 +255,12 @@ impl TrackerEnv {
         // following the clip: the first action-rate term does not punish
         // continuing the motion, and `prev_action` agrees with the state.
         let (c, scale) = (f64::from(self.config.action_clip), self.config.action_scale);
-        for ((p, q), d) in self.prev_action.iter_mut().zip(&r.joints).zip(&self.default_q) {
+        for ((p, q), d) in self
+            .prev_action
+            .iter_mut()
+            .zip(&r.joints)
+            .zip(&self.default_q)
+        {
             *p = ((q - d) / scale).clamp(-c, c);
         }
         self.action.copy_from_slice(&self.prev_action);
@@ -389,9 +410,10 @@ impl Env for TrackerEnv {
             return self.fail(Termination::InvalidAction, err, obs);
         }
         let (c, scale) = (self.config.action_clip, self.config.action_scale);
-        for i in 0..n {
-            self.action[i] = f64::from(action[i].clamp(-c, c));
-            self.targets[i] = self.default_q[i] + scale * self.action[i];
+        let joints = self.action.iter_mut().zip(&mut self.targets);
+        for (((a, t), raw), d) in joints.zip(action).zip(&self.default_q) {
+            *a = f64::from(raw.clamp(-c, c));
+            *t = d + scale * *a;
         }
         let fell = match self.arena.step(&[&self.targets]) {
             Ok(info) => info.end.is_some_and(|e| e.reason == EndReason::Fall),

@@ -45,7 +45,7 @@
 //! | `body_pos` | exp(−mean_links ‖Δp_local‖²/σ²), positions relative to the root in its yaw frame | 1.0 | 0.3 m |
 //! | `body_ori` | exp(−mean_links angle²/σ²), orientations in the root's yaw frame | 1.0 | 0.4 rad |
 //! | `root_lin_vel` | exp(−‖v − v_ref‖²/σ²) | 1.0 | 1.0 m/s |
-//! | `root_ang_vel` | exp(−‖ω − ω_ref‖²/σ²) | 1.0 | 3.14 rad/s |
+//! | `root_ang_vel` | exp(−‖ω − ω_ref‖²/σ²) | 1.0 | π rad/s |
 //! | `joint_pos` | exp(−mean_joints (q − q_ref)²/σ²) | 0 (off) | 0.5 rad |
 //! | `action_rate` | ‖a_t − a_{t−1}‖² | −0.1 | |
 //! | `joint_limit` | Σ violation of the soft limits (0.9 of the range), rad | −10 | |
