@@ -454,3 +454,41 @@ fn the_commented_config_file_holds_the_defaults() {
     let file: File = toml::from_str(text).expect("config/tracker.toml parses");
     assert_eq!(file.tracker, TrackerConfig::default());
 }
+
+#[test]
+fn an_evaluation_rollout_records_robot_and_reference_to_mcap() {
+    use striker_sim::record::{Recorder, RobotVisual, summarize};
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("jab.mcap");
+    let visuals = [
+        RobotVisual {
+            name: "g1".into(),
+            color: [0.8, 0.2, 0.2, 1.0],
+        },
+        RobotVisual {
+            name: "reference".into(),
+            color: [0.5, 0.5, 0.5, 0.4],
+        },
+    ];
+    let mut rec = Recorder::create(&path, model(), &visuals).unwrap();
+    let lib = MotionLibrary {
+        clips: vec![builtin().clips[1].clone()],
+    };
+    let cfg = TrackerConfig {
+        max_episode_s: 0.3,
+        ..TrackerConfig::default()
+    };
+    let mut frames = 0;
+    let mut observer = |s: &EvalStep| {
+        rec.write_frame(s.time_s, &[s.links, s.reference_links])
+            .expect("frame written");
+        frames += 1;
+    };
+    let mut policy = |o: &[f32], a: &mut [f32]| replay(o, a, 0.25);
+    evaluate(model(), lib, &cfg, &mut policy, Some(&mut observer)).unwrap();
+    rec.finish().unwrap();
+    let summary = summarize(&path).expect("the replay reads back");
+    assert_eq!(summary.frames, frames, "{summary:?}");
+    assert!(frames > 1);
+    assert_eq!(summary.robots, ["g1", "reference"], "{summary:?}");
+}
