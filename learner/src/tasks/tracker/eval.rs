@@ -39,7 +39,10 @@ pub struct ClipEval {
 }
 
 /// What the observer of [`evaluate`] sees: the start state (`step` 0) and
-/// the state after every step.
+/// the state after every step. For an MCAP replay with a ghost reference,
+/// open a `sim::record::Recorder` with two robots per clip (`time_s`
+/// restarts at 0 on every clip's step 0) and call
+/// `write_frame(time_s, &[links, reference_links])`.
 pub struct EvalStep<'a> {
     pub clip: &'a str,
     pub step: u32,
