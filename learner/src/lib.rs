@@ -8,6 +8,8 @@
 //!   actions, Gymnasium's terminated/truncated split) and two classic-control
 //!   environments that reproduce Gymnasium step for step:
 //!   [`envs::CartPole`] (CartPole-v1) and [`envs::Pendulum`] (Pendulum-v1).
+//! - [`tasks`]: environments on the G1 arena; [`tasks::tracker::TrackerEnv`]
+//!   tracks motion clips with reference state initialisation (Stage I).
 //!
 //! ```
 //! use striker_learner::envs::{CartPole, Env};
@@ -29,3 +31,4 @@
 pub mod classic;
 pub mod envs;
 pub mod ppo;
+pub mod tasks;
