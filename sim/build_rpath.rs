@@ -1,13 +1,12 @@
-// Shared by the root and `sim` build scripts (`include!`d): with the
-// `mujoco` feature, adds an rpath to `MUJOCO_DYNAMIC_LINK_DIR` (set by
-// .cargo/config.toml) so that binaries and tests load libmujoco without
-// LD_LIBRARY_PATH. `cargo::rustc-link-arg` reaches only the package's own
-// binaries, tests and examples, hence one call per package.
+// Shared by the build scripts of the packages whose binaries and tests may
+// link libmujoco (root, `sim`, `learner`; `include!`d): adds an rpath to
+// `MUJOCO_DYNAMIC_LINK_DIR` (set by .cargo/config.toml) so that they load it
+// without LD_LIBRARY_PATH, which cargo overrides for the processes it
+// starts. `cargo::rustc-link-arg` reaches only the package's own binaries,
+// tests and examples, hence one call per package; the rpath is harmless
+// where the `mujoco` feature is off and nothing links the library.
 fn striker_rpath() {
     println!("cargo::rerun-if-env-changed=MUJOCO_DYNAMIC_LINK_DIR");
-    if std::env::var_os("CARGO_FEATURE_MUJOCO").is_none() {
-        return;
-    }
     if let Ok(dir) = std::env::var("MUJOCO_DYNAMIC_LINK_DIR") {
         println!("cargo::rustc-link-arg=-Wl,-rpath,{dir}");
     }

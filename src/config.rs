@@ -4,17 +4,37 @@
 
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
+use striker_learner::ppo::PpoConfig;
+use striker_learner::tasks::tracker::TrackerConfig;
 use striker_sim::arena::ArenaConfig;
 use striker_sim::record::RecorderConfig;
 
 /// The default configuration, embedded in the binary.
 pub const DEFAULT_CONFIG: &str = include_str!("../config/default.toml");
 
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Config {
     pub arena: ArenaConfig,
     pub record: RecorderConfig,
+    pub tracker: TrackerConfig,
+    pub ppo: PpoConfig,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            arena: ArenaConfig::default(),
+            record: RecorderConfig::default(),
+            tracker: TrackerConfig::default(),
+            ppo: PpoConfig {
+                num_envs: 32,
+                env_threads: 2,
+                init_noise_std: 0.5,
+                ..PpoConfig::default()
+            },
+        }
+    }
 }
 
 /// Merges `over` into `base` table by table.
@@ -80,6 +100,8 @@ pub fn load(file: Option<&std::path::Path>, overrides: &[String]) -> Result<Conf
     }
     let config: Config = root.try_into().context("configuration")?;
     config.arena.validate()?;
+    config.tracker.validate()?;
+    config.ppo.validate()?;
     Ok(config)
 }
 
@@ -93,6 +115,8 @@ mod tests {
         let code = Config::default();
         assert_eq!(from_file.arena, code.arena);
         assert_eq!(from_file.record, code.record);
+        assert_eq!(from_file.tracker, code.tracker);
+        assert_eq!(from_file.ppo, code.ppo);
     }
 
     #[test]

@@ -225,3 +225,102 @@ fn demo_runs_a_recorded_bout() {
     assert_eq!(summary["robots"], serde_json::json!(["red", "blue"]));
     assert_eq!(summary["frames"], v["control_steps"]);
 }
+
+#[test]
+fn train_cartpole_prints_the_curve_and_the_evaluation() {
+    let v = json(&[
+        "--seed", "3", "train", "cartpole", "--steps", "4096", "--json",
+    ]);
+    let curve = v["curve"].as_array().unwrap();
+    assert_eq!(curve.len(), 4, "1,024 steps per iteration");
+    assert_eq!(v["env_steps"], 4096);
+    assert_eq!(v["eval"]["episodes"], 100);
+    assert!(v["eval"]["mean_return"].as_f64().unwrap() >= 8.0);
+    for key in [
+        "approx_kl",
+        "clipfrac",
+        "explained_variance",
+        "steps_per_s",
+        "time_update_s",
+    ] {
+        assert!(curve[0][key].is_number(), "{key}");
+    }
+}
+
+#[test]
+fn train_tracker_writes_a_run_folder_resumes_and_evaluates() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let run_s = run.to_str().unwrap();
+    let common = [
+        "--seed",
+        "2",
+        "--set",
+        "ppo.num_envs=4",
+        "--set",
+        "ppo.steps_per_env=8",
+    ];
+    let mut args: Vec<&str> = common.to_vec();
+    args.extend([
+        "train",
+        "tracker",
+        "--minutes",
+        "0.01",
+        "--eval-every",
+        "1",
+        "--out",
+        run_s,
+        "--json",
+    ]);
+    let first = json(&args);
+    let iterations = first["iterations"].as_u64().unwrap();
+    assert!(iterations >= 1);
+    assert_eq!(first["env_steps"].as_u64().unwrap(), iterations * 32);
+    for f in [
+        "config.toml",
+        "train.csv",
+        "eval.csv",
+        "curves.png",
+        "checkpoints/latest.safetensors",
+    ] {
+        assert!(run.join(f).is_file(), "{f} missing");
+    }
+    let replays = std::fs::read_dir(run.join("replays")).unwrap().count();
+    assert_eq!(replays, 16, "one MCAP per built-in clip (mirrors included)");
+    let png = std::fs::read(run.join("curves.png")).unwrap();
+    assert_eq!(&png[..4], b"\x89PNG");
+    // Resume: the iteration count goes on and the CSV grows.
+    let rows = |p: &str| {
+        std::fs::read_to_string(run.join(p))
+            .unwrap()
+            .lines()
+            .count()
+    };
+    let before = rows("train.csv");
+    let mut args: Vec<&str> = common.to_vec();
+    args.extend([
+        "train",
+        "tracker",
+        "--minutes",
+        "0.01",
+        "--out",
+        run_s,
+        "--resume",
+        "--json",
+    ]);
+    let second = json(&args);
+    assert!(second["iterations"].as_u64().unwrap() > iterations);
+    assert!(rows("train.csv") > before);
+    // Evaluation of the saved run, per clip.
+    let e = json(&["eval", "tracker", run_s, "--motions", "builtin", "--json"]);
+    let clips = e["clips"].as_array().unwrap();
+    assert_eq!(clips.len(), 16);
+    for c in clips {
+        assert!(c["mpkpe_mm"].as_f64().unwrap().is_finite());
+        assert!(c["fell"].is_boolean() && c["seconds"].is_number());
+    }
+    assert_eq!(e["env_steps"], second["env_steps"]);
+    // A missing run is a clear error, not a panic.
+    let (ok, _, err) = striker(&["eval", "tracker", dir.path().join("nope").to_str().unwrap()]);
+    assert!(!ok && err.contains("no checkpoint"), "{err}");
+}

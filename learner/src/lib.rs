@@ -30,5 +30,6 @@
 
 pub mod classic;
 pub mod envs;
+pub mod plot;
 pub mod ppo;
 pub mod tasks;

@@ -24,9 +24,11 @@ fn builtin() -> Arc<MotionLibrary> {
         .clone()
 }
 
-/// Evaluation-style config: randomisation off.
+/// Evaluation-style config: randomisation off; actions offset from the
+/// default pose, so that `replay` is a non-trivial policy.
 fn quiet() -> TrackerConfig {
     TrackerConfig {
+        action_offset: ActionOffset::Default,
         randomize: false,
         ..TrackerConfig::default()
     }
@@ -85,6 +87,7 @@ fn bits(v: &[f32]) -> Vec<u32> {
 fn observation_layout_and_reference_window_follow_the_clip() {
     let mut e = env(
         TrackerConfig {
+            action_offset: ActionOffset::Default,
             reference_spacing: 2,
             ..quiet()
         },
@@ -267,6 +270,7 @@ fn episodes_are_truncated_at_the_horizon_and_at_the_clip_end() {
     // Horizon: 0.2 s = 10 steps, well inside the 2 s guard clip.
     let mut e = env(
         TrackerConfig {
+            action_offset: ActionOffset::Default,
             max_episode_s: 0.2,
             ..quiet()
         },
@@ -329,6 +333,7 @@ fn evaluation_is_deterministic_serialisable_and_exact_at_the_first_frame() {
         clips: builtin().clips[..2].to_vec(),
     };
     let cfg = TrackerConfig {
+        action_offset: ActionOffset::Default,
         max_episode_s: 0.5,
         ..TrackerConfig::default()
     };
@@ -395,6 +400,7 @@ fn config_parses_from_partial_toml_and_rejects_bad_values() {
     );
     assert!(toml::from_str::<TrackerConfig>("action_scal = 1.0").is_err());
     let bad = TrackerConfig {
+        action_offset: ActionOffset::Default,
         reference_frames: 0,
         ..TrackerConfig::default()
     };
@@ -406,6 +412,7 @@ fn config_parses_from_partial_toml_and_rejects_bad_values() {
         "{err}"
     );
     let bad = TrackerConfig {
+        action_offset: ActionOffset::Default,
         body_links: vec!["tail_link".into()],
         ..TrackerConfig::default()
     };
@@ -450,8 +457,8 @@ fn the_commented_config_file_holds_the_defaults() {
     struct File {
         tracker: TrackerConfig,
     }
-    let text = include_str!("../../config/tracker.toml");
-    let file: File = toml::from_str(text).expect("config/tracker.toml parses");
+    let text = include_str!("../../config/default.toml");
+    let file: File = toml::from_str(text).expect("config/default.toml parses");
     assert_eq!(file.tracker, TrackerConfig::default());
 }
 
@@ -475,6 +482,7 @@ fn an_evaluation_rollout_records_robot_and_reference_to_mcap() {
         clips: vec![builtin().clips[1].clone()],
     };
     let cfg = TrackerConfig {
+        action_offset: ActionOffset::Default,
         max_episode_s: 0.3,
         ..TrackerConfig::default()
     };
@@ -491,4 +499,37 @@ fn an_evaluation_rollout_records_robot_and_reference_to_mcap() {
     assert_eq!(summary.frames, frames, "{summary:?}");
     assert!(frames > 1);
     assert_eq!(summary.robots, ["g1", "reference"], "{summary:?}");
+}
+
+#[test]
+fn with_the_reference_offset_a_zero_action_replays_the_clip() {
+    let steps = |cfg: TrackerConfig, policy: &mut dyn FnMut(&[f32], &mut [f32])| {
+        let mut e = env(cfg, 5);
+        let mut obs = vec![0.0; e.obs_dim()];
+        let mut action = vec![0.0; 29];
+        e.reset_to_clip(1, 0.0, &mut obs);
+        let mut rewards = Vec::new();
+        for _ in 0..15 {
+            policy(&obs, &mut action);
+            let s = e.step(&action, &mut obs);
+            rewards.push(s.reward);
+            if s.done() {
+                break;
+            }
+        }
+        rewards
+    };
+    let by_reference = TrackerConfig {
+        action_offset: ActionOffset::Reference,
+        ..quiet()
+    };
+    let zero = steps(by_reference, &mut |_, a| a.fill(0.0));
+    let replayed = steps(quiet(), &mut |o, a| replay(o, a, 0.25));
+    assert_eq!(zero.len(), replayed.len());
+    for (z, r) in zero.iter().zip(&replayed) {
+        assert!(
+            (z - r).abs() < 0.05 * r.abs().max(0.1),
+            "{zero:?} vs {replayed:?}"
+        );
+    }
 }

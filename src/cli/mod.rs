@@ -3,6 +3,7 @@
 mod motion;
 mod robot;
 mod sim;
+mod train;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -59,6 +60,12 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Training: PPO on the classic-control checks, the Stage I tracker.
+    #[command(subcommand)]
+    Train(train::TrainCmd),
+    /// Evaluation of trained runs.
+    #[command(subcommand)]
+    Eval(train::EvalCmd),
     /// Print the effective configuration (defaults, file and overrides) as TOML.
     Config,
 }
@@ -72,6 +79,8 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Robot(c) => robot::run(c),
         Command::Sim(c) => sim::run(c, config, cli.seed),
+        Command::Train(c) => train::run(c, config, cli.seed),
+        Command::Eval(c) => train::eval(c, config),
         Command::Motion(c) => motion::run(c, config),
         Command::Demo {
             seconds,

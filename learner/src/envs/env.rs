@@ -75,6 +75,10 @@ pub trait Env: Send {
     /// discrete index out of range and on a non-finite action: these are
     /// bugs in the caller (usually NaN in the policy output), not data.
     fn step(&mut self, action: &[f32], obs: &mut [f32]) -> Step;
+
+    /// Appends per-step diagnostics of the last step (for logs, e.g. the
+    /// tracker's unweighted reward terms); none by default.
+    fn diagnostics(&self, _out: &mut Vec<f64>) {}
 }
 
 /// A state given to `set_state` that the environment cannot take.

@@ -125,6 +125,13 @@ impl Trainer {
             &mut self.rng,
             &mut log,
         )?;
+        // The normaliser's statistics hold still over a rollout and its
+        // update (the recorded distributions and the ratios then refer to
+        // the same normalisation); the rollout is folded in afterwards.
+        if let Some(norm) = &mut self.ac.obs_norm {
+            let d = self.ro.obs_dim;
+            norm.observe(MatRef::from_row_major_slice(&self.ro.obs, self.ro.len(), d));
+        }
         log.time_update_s = t.elapsed().as_secs_f64();
         self.iteration += 1;
         log.iteration = self.iteration;
@@ -156,7 +163,7 @@ impl Trainer {
         for t in 0..t_len {
             let ti = Instant::now();
             let o = MatRef::from_row_major_slice(&self.obs, n, d);
-            self.ac.load_obs(&mut self.ws, o, true);
+            self.ac.load_obs(&mut self.ws, o, false);
             self.ac.forward(&mut self.ws, &mut values);
             let rows = t * n..(t + 1) * n;
             self.ro.obs[rows.start * d..rows.end * d].copy_from_slice(&self.obs);

@@ -9,7 +9,15 @@ use striker_sim::arena::{ArenaConfig, RandomizationConfig};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TrackerConfig {
-    /// Joint target per unit of action: `q* = q_default + action_scale · a`,
+    /// What the action is added to: "reference" (the reference's joint
+    /// angles at the start of the step: `q* = q_ref + action_scale · a`, so
+    /// a = 0 replays the clip) or "default" (the spawn keyframe:
+    /// `q* = q_default + action_scale · a`, legged_gym's convention).
+    /// Default "reference": with a few CPU cores' worth of samples, a policy
+    /// that starts by replaying the clip keeps its episodes long enough to
+    /// learn from.
+    pub action_offset: ActionOffset,
+    /// Joint target per unit of action (the scale above),
     /// rad. Default 0.25 (legged_gym).
     pub action_scale: f64,
     /// Finite actions are clipped to `[−action_clip, action_clip]` (the
@@ -45,9 +53,18 @@ pub struct TrackerConfig {
     pub arena: ArenaConfig,
 }
 
+/// The joint angles an action is an offset from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ActionOffset {
+    Reference,
+    Default,
+}
+
 impl Default for TrackerConfig {
     fn default() -> Self {
         TrackerConfig {
+            action_offset: ActionOffset::Reference,
             action_scale: 0.25,
             action_clip: 100.0,
             reference_frames: 3,

@@ -1,7 +1,7 @@
 //! [`TrackerEnv`]: the [`Env`] implementation (see the module docs of
 //! [`super`] for the observation, action, reward and termination).
 
-use super::config::{TrackerConfig, TrackerConfigError};
+use super::config::{ActionOffset, TrackerConfig, TrackerConfigError};
 use super::reference::{empty_frame, empty_pose, pose_into, sample_into};
 use super::reward::{RewardContext, RewardTerms, Snapshot, Termination, local_pos, yaw_of};
 use crate::envs::{ActionSpace, Env, Step};
@@ -261,7 +261,10 @@ impl TrackerEnv {
             .zip(&r.joints)
             .zip(&self.default_q)
         {
-            *p = ((q - d) / scale).clamp(-c, c);
+            *p = match self.config.action_offset {
+                ActionOffset::Default => ((q - d) / scale).clamp(-c, c),
+                ActionOffset::Reference => 0.0,
+            };
         }
         self.action.copy_from_slice(&self.prev_action);
         self.terms = self.compute_terms();
@@ -395,6 +398,10 @@ impl Env for TrackerEnv {
     ///
     /// # Panics
     /// Before the first reset or on slices of the wrong length.
+    fn diagnostics(&self, out: &mut Vec<f64>) {
+        out.extend(self.last_reward_terms().values());
+    }
+
     fn step(&mut self, action: &[f32], obs: &mut [f32]) -> Step {
         assert!(self.started, "Tracker: step before reset");
         let n = self.default_q.len();
@@ -410,8 +417,12 @@ impl Env for TrackerEnv {
             return self.fail(Termination::InvalidAction, err, obs);
         }
         let (c, scale) = (self.config.action_clip, self.config.action_scale);
+        let base = match self.config.action_offset {
+            ActionOffset::Default => &self.default_q,
+            ActionOffset::Reference => &self.reference.joints,
+        };
         let joints = self.action.iter_mut().zip(&mut self.targets);
-        for (((a, t), raw), d) in joints.zip(action).zip(&self.default_q) {
+        for (((a, t), raw), d) in joints.zip(action).zip(base) {
             *a = f64::from(raw.clamp(-c, c));
             *t = d + scale * *a;
         }

@@ -83,11 +83,17 @@ mod env;
 mod eval;
 mod reference;
 mod reward;
+mod train;
 
-pub use config::{KernelTerm, RewardConfig, TerminationConfig, TrackerConfig, TrackerConfigError};
+pub use config::{
+    ActionOffset, KernelTerm, RewardConfig, TerminationConfig, TrackerConfig, TrackerConfigError,
+};
 pub use env::{TrackerEnv, TrackerError};
 pub use eval::{ClipEval, EvalStep, evaluate};
 pub use reward::{RewardTerms, Termination};
+pub use train::{
+    EvalSummary, JobError, Progress, TrainOptions, TrainSummary, evaluate_run, plot, train,
+};
 
 #[cfg(doc)]
 use crate::envs::Env;

@@ -1,0 +1,470 @@
+//! `striker train tracker`: PPO on [`TrackerEnv`]s for a wall-clock budget,
+//! writing a run folder people and scripts can read:
+//!
+//! | file | content |
+//! |---|---|
+//! | `config.toml` | the effective configuration of the run (written by the caller) |
+//! | `train.csv` | one row per PPO iteration ([`IterationLog`] fields + reward terms) |
+//! | `eval.csv` | one row per evaluation: env steps, mean MPKPE (mm), fall rate, mean episode length (s) |
+//! | `eval_{iteration}.json` | per-clip [`ClipEval`]s of each evaluation |
+//! | `curves.png` | return, episode length, MPKPE and fall rate against env steps |
+//! | `checkpoints/iter_NNNNNN.safetensors`, `checkpoints/latest.safetensors` | actor, critic, normaliser, Adam states; metadata `run.iteration`, `run.env_steps`, `run.wall_s` |
+//! | `replays/{clip}.mcap` | the final evaluation rollouts, robot and reference, for Foxglove |
+//!
+//! Evaluation (every `eval_every` iterations and at the end) runs every
+//! clip of the library from its start, randomisation off, with the
+//! policy's mean action.
+
+use super::{ClipEval, EvalStep, TrackerConfig, TrackerEnv, TrackerError, evaluate};
+use crate::envs::Env;
+use crate::plot::{Series, curves_png};
+use crate::ppo::{AcWorkspace, ActorCritic, IterationLog, PpoConfig, TrainError, Trainer, VecEnv};
+use serde::Serialize;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+use striker_nn::{Checkpoint, CheckpointError};
+use striker_sim::motion::MotionLibrary;
+use striker_sim::record::{RecordError, Recorder, RobotVisual};
+use striker_sim::robot::RobotModel;
+
+/// What a training job is told.
+#[derive(Clone, Debug)]
+pub struct TrainOptions {
+    pub run_dir: PathBuf,
+    pub minutes: f64,
+    pub seed: u64,
+    /// Iterations between evaluations (and checkpoints).
+    pub eval_every: usize,
+    /// Continue from `run_dir/checkpoints/latest.safetensors`.
+    pub resume: bool,
+}
+
+/// Summary of one evaluation over the library.
+#[derive(Clone, Debug, Serialize)]
+pub struct EvalSummary {
+    pub iteration: usize,
+    pub env_steps: u64,
+    pub mean_mpkpe_mm: f64,
+    pub fall_rate: f64,
+    pub mean_episode_s: f64,
+    pub clips: Vec<ClipEval>,
+}
+
+/// The job's report.
+#[derive(Clone, Debug, Serialize)]
+pub struct TrainSummary {
+    pub run_dir: PathBuf,
+    pub iterations: usize,
+    pub env_steps: u64,
+    pub wall_s: f64,
+    pub steps_per_s: f64,
+    pub first_eval: EvalSummary,
+    pub last_eval: EvalSummary,
+}
+
+/// Errors of a training job, naming the file where one is involved.
+#[derive(Debug, thiserror::Error)]
+pub enum JobError {
+    #[error("{0}")]
+    Tracker(#[from] TrackerError),
+    #[error("{0}")]
+    Train(#[from] TrainError),
+    #[error("checkpoint: {0}")]
+    Checkpoint(#[from] CheckpointError),
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("replay: {0}")]
+    Record(#[from] RecordError),
+    #[error("{path}: {message}")]
+    Plot { path: PathBuf, message: String },
+    #[error("--resume: {0} has no checkpoint to resume from")]
+    NoCheckpoint(PathBuf),
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> JobError + '_ {
+    move |source| JobError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// Progress callback payload.
+pub enum Progress<'a> {
+    Iteration(&'a IterationLog),
+    Eval(&'a EvalSummary),
+}
+
+/// Trains until `minutes` of wall time have passed (whole iterations, at
+/// least one).
+pub fn train(
+    model: &RobotModel,
+    library: MotionLibrary,
+    tracker: &TrackerConfig,
+    ppo: &PpoConfig,
+    opts: &TrainOptions,
+    mut progress: impl FnMut(Progress<'_>),
+) -> Result<TrainSummary, JobError> {
+    let start = Instant::now();
+    let library = Arc::new(library);
+    let ck_dir = opts.run_dir.join("checkpoints");
+    std::fs::create_dir_all(&ck_dir).map_err(io(&ck_dir))?;
+    let envs = (0..ppo.num_envs)
+        .map(|i| {
+            let seed = opts.seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
+            TrackerEnv::new(model, library.clone(), tracker.clone(), seed)
+                .map(|e| Box::new(e) as Box<dyn Env>)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut trainer = Trainer::new(ppo.clone(), VecEnv::new(envs, ppo.env_threads), opts.seed)?;
+    let latest = ck_dir.join("latest.safetensors");
+    let mut wall_before = 0.0;
+    if opts.resume {
+        if !latest.is_file() {
+            return Err(JobError::NoCheckpoint(opts.run_dir.clone()));
+        }
+        let ck = Checkpoint::load(&latest)?;
+        trainer.ac.load(&ck)?;
+        let meta = |k: &str| {
+            ck.metadata(k)
+                .and_then(|v| v.parse::<f64>().ok())
+                .unwrap_or(0.0)
+        };
+        trainer.iteration = meta("run.iteration") as usize;
+        trainer.env_steps = meta("run.env_steps") as u64;
+        wall_before = meta("run.wall_s");
+    }
+    let csv_path = opts.run_dir.join("train.csv");
+    let eval_path = opts.run_dir.join("eval.csv");
+    let mut csv = csv_file(&csv_path, opts.resume, &train_header())?;
+    let mut eval_csv = csv_file(
+        &eval_path,
+        opts.resume,
+        "iteration,env_steps,mean_mpkpe_mm,fall_rate,mean_episode_s",
+    )?;
+    let eval_now = |ac: &ActorCritic, it: usize, steps: u64, record: Option<&Path>| {
+        run_eval(model, library.clone(), tracker, ac, it, steps, record)
+    };
+    let first_eval = eval_now(&trainer.ac, trainer.iteration, trainer.env_steps, None)?;
+    progress(Progress::Eval(&first_eval));
+    write_eval(&opts.run_dir, &mut eval_csv, &first_eval)?;
+    let budget = opts.minutes * 60.0;
+    loop {
+        let log = trainer.iterate()?;
+        progress(Progress::Iteration(&log));
+        let terms = mean_terms(&trainer.env);
+        writeln!(
+            csv,
+            "{}",
+            train_row(&log, wall_before + start.elapsed().as_secs_f64(), &terms)
+        )
+        .map_err(io(&csv_path))?;
+        if trainer.iteration % opts.eval_every.max(1) == 0 {
+            csv.flush().map_err(io(&csv_path))?;
+            let e = eval_now(&trainer.ac, trainer.iteration, trainer.env_steps, None)?;
+            progress(Progress::Eval(&e));
+            write_eval(&opts.run_dir, &mut eval_csv, &e)?;
+            save(
+                &trainer,
+                &ck_dir,
+                wall_before + start.elapsed().as_secs_f64(),
+            )?;
+            plot(&opts.run_dir)?;
+        }
+        if start.elapsed().as_secs_f64() >= budget {
+            break;
+        }
+    }
+    csv.flush().map_err(io(&csv_path))?;
+    let replays = opts.run_dir.join("replays");
+    std::fs::create_dir_all(&replays).map_err(io(&replays))?;
+    let last_eval = eval_now(
+        &trainer.ac,
+        trainer.iteration,
+        trainer.env_steps,
+        Some(&replays),
+    )?;
+    progress(Progress::Eval(&last_eval));
+    write_eval(&opts.run_dir, &mut eval_csv, &last_eval)?;
+    let wall = start.elapsed().as_secs_f64();
+    save(&trainer, &ck_dir, wall_before + wall)?;
+    plot(&opts.run_dir)?;
+    Ok(TrainSummary {
+        run_dir: opts.run_dir.clone(),
+        iterations: trainer.iteration,
+        env_steps: trainer.env_steps,
+        wall_s: wall,
+        steps_per_s: (trainer.env_steps as f64) / (wall_before + wall).max(1e-9),
+        first_eval,
+        last_eval,
+    })
+}
+
+/// Evaluates a saved run's latest checkpoint on `library`.
+pub fn evaluate_run(
+    model: &RobotModel,
+    library: MotionLibrary,
+    tracker: &TrackerConfig,
+    ppo: &PpoConfig,
+    run_dir: &Path,
+) -> Result<EvalSummary, JobError> {
+    let latest = run_dir.join("checkpoints").join("latest.safetensors");
+    if !latest.is_file() {
+        return Err(JobError::NoCheckpoint(run_dir.to_path_buf()));
+    }
+    let ck = Checkpoint::load(&latest)?;
+    let probe = TrackerEnv::new(
+        model,
+        MotionLibrary {
+            clips: vec![
+                library
+                    .clips
+                    .first()
+                    .cloned()
+                    .ok_or(TrackerError::EmptyLibrary)?,
+            ],
+        },
+        tracker.clone(),
+        0,
+    )?;
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+    let mut ac = ActorCritic::new(ppo, probe.obs_dim(), &probe.action_space(), &mut rng);
+    ac.load(&ck)?;
+    let meta = |k: &str| {
+        ck.metadata(k)
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
+    run_eval(
+        model,
+        Arc::new(library),
+        tracker,
+        &ac,
+        meta("run.iteration") as usize,
+        meta("run.env_steps") as u64,
+        None,
+    )
+}
+
+fn run_eval(
+    model: &RobotModel,
+    library: Arc<MotionLibrary>,
+    tracker: &TrackerConfig,
+    ac: &ActorCritic,
+    iteration: usize,
+    env_steps: u64,
+    record: Option<&Path>,
+) -> Result<EvalSummary, JobError> {
+    let mut ws = AcWorkspace::default();
+    let mut policy = |o: &[f32], a: &mut [f32]| ac.act_deterministic(&mut ws, o, a);
+    let clips = match record {
+        None => evaluate(model, library, tracker, &mut policy, None)?,
+        Some(dir) => {
+            let visuals = [
+                RobotVisual {
+                    name: "g1".into(),
+                    color: [0.85, 0.25, 0.2, 1.0],
+                },
+                RobotVisual {
+                    name: "reference".into(),
+                    color: [0.6, 0.6, 0.6, 0.4],
+                },
+            ];
+            let mut current: Option<(String, Recorder)> = None;
+            let mut failure: Option<JobError> = None;
+            let mut observer = |s: &EvalStep| {
+                if current.as_ref().is_none_or(|(c, _)| c != s.clip) {
+                    if let Some((_, rec)) = current.take() {
+                        if let Err(e) = rec.finish() {
+                            failure.get_or_insert(e.into());
+                        }
+                    }
+                    let path = dir.join(format!("{}.mcap", s.clip));
+                    match Recorder::create(&path, model, &visuals) {
+                        Ok(r) => current = Some((s.clip.to_string(), r)),
+                        Err(e) => {
+                            failure.get_or_insert(e.into());
+                        }
+                    }
+                }
+                if let Some((_, rec)) = current.as_mut() {
+                    if let Err(e) = rec.write_frame(s.time_s, &[s.links, s.reference_links]) {
+                        failure.get_or_insert(e.into());
+                    }
+                }
+            };
+            let clips = evaluate(model, library, tracker, &mut policy, Some(&mut observer))?;
+            if let Some((_, rec)) = current.take() {
+                rec.finish()?;
+            }
+            if let Some(e) = failure {
+                return Err(e);
+            }
+            clips
+        }
+    };
+    let n = clips.len().max(1) as f64;
+    Ok(EvalSummary {
+        iteration,
+        env_steps,
+        mean_mpkpe_mm: clips.iter().map(|c| c.mpkpe_mm).sum::<f64>() / n,
+        fall_rate: clips.iter().filter(|c| c.fell).count() as f64 / n,
+        mean_episode_s: clips.iter().map(|c| c.seconds).sum::<f64>() / n,
+        clips,
+    })
+}
+
+fn save(trainer: &Trainer, dir: &Path, wall_s: f64) -> Result<(), JobError> {
+    let mut ck = Checkpoint::new();
+    trainer.ac.save(&mut ck);
+    ck.set_metadata("run.iteration", trainer.iteration.to_string());
+    ck.set_metadata("run.env_steps", trainer.env_steps.to_string());
+    ck.set_metadata("run.wall_s", format!("{wall_s}"));
+    ck.save(dir.join(format!("iter_{:06}.safetensors", trainer.iteration)))?;
+    // Written whole, then renamed: a crash never leaves a torn `latest`.
+    let tmp = dir.join("latest.safetensors.tmp");
+    ck.save(&tmp)?;
+    let latest = dir.join("latest.safetensors");
+    std::fs::rename(&tmp, &latest).map_err(io(&latest))
+}
+
+fn csv_file(
+    path: &Path,
+    append: bool,
+    header: &str,
+) -> Result<std::io::BufWriter<std::fs::File>, JobError> {
+    let exists = path.is_file();
+    let f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(append)
+        .write(true)
+        .truncate(!append)
+        .open(path)
+        .map_err(io(path))?;
+    let mut w = std::io::BufWriter::new(f);
+    if !(append && exists) {
+        writeln!(w, "{header}").map_err(io(path))?;
+    }
+    Ok(w)
+}
+
+const TERM_NAMES: [&str; 10] = super::RewardTerms::NAMES;
+
+fn train_header() -> String {
+    let mut h = String::from(
+        "iteration,env_steps,wall_s,mean_return,mean_episode_length,episodes,policy_loss,value_loss,\
+         entropy,approx_kl,clipfrac,explained_variance,learning_rate,grad_norm,steps_per_s,\
+         time_sim_s,time_inference_s,time_update_s",
+    );
+    for n in TERM_NAMES {
+        h.push_str(",term_");
+        h.push_str(n);
+    }
+    h
+}
+
+fn train_row(l: &IterationLog, wall: f64, terms: &[f64]) -> String {
+    let mut r = format!(
+        "{},{},{:.3},{},{},{},{},{},{},{},{},{},{:e},{},{:.1},{:.4},{:.4},{:.4}",
+        l.iteration,
+        l.env_steps,
+        wall,
+        l.mean_return,
+        l.mean_episode_length,
+        l.episodes,
+        l.policy_loss,
+        l.value_loss,
+        l.entropy,
+        l.approx_kl,
+        l.clipfrac,
+        l.explained_variance,
+        l.learning_rate,
+        l.grad_norm,
+        l.steps_per_s,
+        l.time_sim_s,
+        l.time_inference_s,
+        l.time_update_s
+    );
+    for t in terms {
+        r.push_str(&format!(",{t}"));
+    }
+    r
+}
+
+/// Mean unweighted reward terms of the envs' last step.
+fn mean_terms(env: &VecEnv) -> Vec<f64> {
+    let mut sum = vec![0.0; TERM_NAMES.len()];
+    let mut d = Vec::new();
+    for i in 0..env.num_envs() {
+        d.clear();
+        env.env(i).diagnostics(&mut d);
+        for (s, v) in sum.iter_mut().zip(&d) {
+            *s += v;
+        }
+    }
+    sum.iter().map(|s| s / env.num_envs() as f64).collect()
+}
+
+fn write_eval(dir: &Path, csv: &mut impl Write, e: &EvalSummary) -> Result<(), JobError> {
+    let p = dir.join("eval.csv");
+    writeln!(
+        csv,
+        "{},{},{},{},{}",
+        e.iteration, e.env_steps, e.mean_mpkpe_mm, e.fall_rate, e.mean_episode_s
+    )
+    .and_then(|_| csv.flush())
+    .map_err(io(&p))?;
+    let jp = dir.join(format!("eval_{:06}.json", e.iteration));
+    let text = serde_json::to_string_pretty(e).expect("eval summaries serialise");
+    std::fs::write(&jp, text).map_err(io(&jp))
+}
+
+/// Redraws `curves.png` from the CSV files.
+pub fn plot(dir: &Path) -> Result<(), JobError> {
+    let read = |name: &str| -> Result<Vec<Vec<f64>>, JobError> {
+        let p = dir.join(name);
+        let text = std::fs::read_to_string(&p).map_err(io(&p))?;
+        Ok(text
+            .lines()
+            .skip(1)
+            .map(|l| {
+                l.split(',')
+                    .map(|v| v.parse().unwrap_or(f64::NAN))
+                    .collect()
+            })
+            .collect())
+    };
+    let train = read("train.csv")?;
+    let eval = read("eval.csv")?;
+    let col = |rows: &[Vec<f64>], x: usize, y: usize| -> Vec<(f64, f64)> {
+        rows.iter()
+            .filter(|r| r.len() > y.max(x))
+            .map(|r| (r[x], r[y]))
+            .collect()
+    };
+    let charts = [
+        Series {
+            title: "mean return (last 100 episodes)",
+            points: col(&train, 1, 3),
+        },
+        Series {
+            title: "mean episode length (steps)",
+            points: col(&train, 1, 4),
+        },
+        Series {
+            title: "evaluation MPKPE (mm)",
+            points: col(&eval, 1, 2),
+        },
+        Series {
+            title: "evaluation fall rate",
+            points: col(&eval, 1, 3),
+        },
+    ];
+    let path = dir.join("curves.png");
+    curves_png(&path, "environment steps", &charts, 2)
+        .map_err(|message| JobError::Plot { path, message })
+}

@@ -1,0 +1,230 @@
+//! `striker train cartpole|pendulum|tracker` and `striker eval tracker`.
+
+use crate::config::Config;
+use anyhow::{Context, Result};
+use clap::Subcommand;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+use striker_learner::classic::{Classic, train_classic};
+use striker_learner::tasks::tracker::{self, Progress, TrainOptions};
+use striker_sim::motion::MotionLibrary;
+use striker_sim::robot::{RobotModel, g1};
+
+#[derive(Subcommand, Debug)]
+pub enum TrainCmd {
+    /// PPO on CartPole-v1 (Gymnasium's dynamics); prints the curve and a 100-episode evaluation.
+    Cartpole {
+        #[arg(long, default_value_t = 200_000)]
+        steps: u64,
+        #[arg(long)]
+        json: bool,
+    },
+    /// PPO on Pendulum-v1.
+    Pendulum {
+        #[arg(long, default_value_t = 1_000_000)]
+        steps: u64,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Stage I: PPO tracking motion clips on the G1; writes a run folder.
+    Tracker {
+        /// `builtin`, a LAFAN-style G1 CSV, or a folder of them.
+        #[arg(long, default_value = "builtin")]
+        motions: String,
+        /// Wall-clock budget.
+        #[arg(long, default_value_t = 60.0)]
+        minutes: f64,
+        /// Run folder (default runs/tracker-SEED).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Continue the run in `--out` from its latest checkpoint.
+        #[arg(long)]
+        resume: bool,
+        /// Iterations between evaluations and checkpoints.
+        #[arg(long, default_value_t = 50)]
+        eval_every: usize,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+pub enum EvalCmd {
+    /// Per-clip MPKPE, fall and episode length of a tracker run's latest checkpoint.
+    Tracker {
+        run: PathBuf,
+        #[arg(long, default_value = "builtin")]
+        motions: String,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// The motion library named on the command line.
+pub fn library(spec: &str, model: &RobotModel) -> Result<MotionLibrary> {
+    if spec == "builtin" {
+        return Ok(MotionLibrary::builtin(model));
+    }
+    let lib = MotionLibrary::load(Path::new(spec), model)?;
+    Ok(lib.with_mirrors(model))
+}
+
+fn bar(len: u64, unit: &str) -> ProgressBar {
+    let pb = ProgressBar::new(len);
+    pb.set_style(
+        ProgressStyle::with_template(&format!(
+            "{{elapsed_precise}} [{{bar:30}}] {{pos}}/{{len}} {unit} {{msg}}"
+        ))
+        .expect("valid template"),
+    );
+    pb
+}
+
+/// The tracker's config: the `[tracker]` table run on the `[arena]` one.
+fn tracker_config(config: &Config) -> tracker::TrackerConfig {
+    let mut t = config.tracker.clone();
+    t.arena = config.arena.clone();
+    t
+}
+
+pub fn run(cmd: TrainCmd, config: Config, seed: u64) -> Result<()> {
+    match cmd {
+        TrainCmd::Cartpole { steps, json } => classic(Classic::CartPole, steps, seed, json),
+        TrainCmd::Pendulum { steps, json } => classic(Classic::Pendulum, steps, seed, json),
+        TrainCmd::Tracker {
+            motions,
+            minutes,
+            out,
+            resume,
+            eval_every,
+            json,
+        } => {
+            let model = g1();
+            let lib = library(&motions, &model)?;
+            let run_dir = out.unwrap_or_else(|| PathBuf::from(format!("runs/tracker-{seed}")));
+            std::fs::create_dir_all(&run_dir)
+                .with_context(|| format!("creating {}", run_dir.display()))?;
+            let cfg_path = run_dir.join("config.toml");
+            let config = if resume {
+                crate::config::load(Some(&cfg_path), &[])
+                    .with_context(|| format!("--resume reads {}", cfg_path.display()))?
+            } else {
+                std::fs::write(&cfg_path, toml::to_string(&config)?)
+                    .with_context(|| format!("writing {}", cfg_path.display()))?;
+                config
+            };
+            let opts = TrainOptions {
+                run_dir,
+                minutes,
+                seed,
+                eval_every,
+                resume,
+            };
+            let pb = bar((minutes * 60.0) as u64, "s");
+            let start = std::time::Instant::now();
+            let summary = tracker::train(
+                &model,
+                lib,
+                &tracker_config(&config),
+                &config.ppo,
+                &opts,
+                |p| match p {
+                    Progress::Iteration(l) => {
+                        pb.set_position(start.elapsed().as_secs());
+                        pb.set_message(format!(
+                            "it {} | {} steps | return {:.1} | len {:.0} | {:.0} steps/s",
+                            l.iteration,
+                            l.env_steps,
+                            l.mean_return,
+                            l.mean_episode_length,
+                            l.steps_per_s
+                        ));
+                    }
+                    Progress::Eval(e) => pb.println(format!(
+                        "eval @ {} steps: MPKPE {:.1} mm, fall rate {:.2}, episode {:.2} s",
+                        e.env_steps, e.mean_mpkpe_mm, e.fall_rate, e.mean_episode_s
+                    )),
+                },
+            )?;
+            pb.finish_and_clear();
+            if json {
+                return super::print_json(&summary);
+            }
+            println!(
+                "{} iterations, {} env steps in {:.0} s ({:.0} steps/s); MPKPE {:.1} -> {:.1} mm, fall rate {:.2} -> {:.2}; run folder {}",
+                summary.iterations,
+                summary.env_steps,
+                summary.wall_s,
+                summary.steps_per_s,
+                summary.first_eval.mean_mpkpe_mm,
+                summary.last_eval.mean_mpkpe_mm,
+                summary.first_eval.fall_rate,
+                summary.last_eval.fall_rate,
+                summary.run_dir.display()
+            );
+            Ok(())
+        }
+    }
+}
+
+fn classic(task: Classic, steps: u64, seed: u64, json: bool) -> Result<()> {
+    let config = task.preset();
+    let pb = bar(steps, "steps");
+    let (report, _) = train_classic(task, config, steps, seed, |l| {
+        pb.set_position(l.env_steps.min(steps));
+        pb.set_message(format!("return {:.1}", l.mean_return));
+    })?;
+    pb.finish_and_clear();
+    if json {
+        return super::print_json(&report);
+    }
+    for l in &report.curve {
+        println!(
+            "iteration {:4}  steps {:8}  return {:8.1}  length {:6.1}  kl {:.4}  clipfrac {:.3}  ev {:.3}",
+            l.iteration,
+            l.env_steps,
+            l.mean_return,
+            l.mean_episode_length,
+            l.approx_kl,
+            l.clipfrac,
+            l.explained_variance
+        );
+    }
+    println!(
+        "{:?}: {} steps in {:.1} s; evaluation over {} episodes: mean return {:.1} ± {:.1}",
+        task,
+        report.env_steps,
+        report.wall_s,
+        report.eval.episodes,
+        report.eval.mean_return,
+        report.eval.std_return
+    );
+    Ok(())
+}
+
+pub fn eval(cmd: EvalCmd, config: Config) -> Result<()> {
+    let EvalCmd::Tracker { run, motions, json } = cmd;
+    let model = g1();
+    let lib = library(&motions, &model)?;
+    let cfg_path = run.join("config.toml");
+    let config = if cfg_path.is_file() {
+        crate::config::load(Some(&cfg_path), &[])?
+    } else {
+        config
+    };
+    let e = tracker::evaluate_run(&model, lib, &tracker_config(&config), &config.ppo, &run)?;
+    if json {
+        return super::print_json(&e);
+    }
+    for c in &e.clips {
+        println!(
+            "{:24} MPKPE {:7.1} mm  fell {:5}  {:5.2} s",
+            c.clip, c.mpkpe_mm, c.fell, c.seconds
+        );
+    }
+    println!(
+        "mean MPKPE {:.1} mm, fall rate {:.2}, mean episode {:.2} s (checkpoint at {} steps)",
+        e.mean_mpkpe_mm, e.fall_rate, e.mean_episode_s, e.env_steps
+    );
+    Ok(())
+}
