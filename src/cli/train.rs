@@ -31,6 +31,11 @@ pub enum TrainCmd {
         /// `builtin`, a LAFAN-style G1 CSV, or a folder of them.
         #[arg(long, default_value = "builtin")]
         motions: String,
+        /// Train and evaluate on clips of this length, each clip followed by
+        /// the next that continues it (`MotionLibrary::chained`), e.g. 10 s
+        /// sequences of the short built-in clips.
+        #[arg(long)]
+        clip_seconds: Option<f64>,
         /// Wall-clock budget.
         #[arg(long, default_value_t = 60.0)]
         minutes: f64,
@@ -55,6 +60,11 @@ pub enum EvalCmd {
         run: PathBuf,
         #[arg(long, default_value = "builtin")]
         motions: String,
+        /// Evaluate on clips of this length, each clip followed by the next
+        /// that continues it (`MotionLibrary::chained`), e.g. 10 s sequences
+        /// of the short built-in clips; without it, each clip as it is.
+        #[arg(long)]
+        seconds: Option<f64>,
         #[arg(long)]
         json: bool,
     },
@@ -93,6 +103,7 @@ pub fn run(cmd: TrainCmd, config: Config, seed: u64) -> Result<()> {
         TrainCmd::Pendulum { steps, json } => classic(Classic::Pendulum, steps, seed, json),
         TrainCmd::Tracker {
             motions,
+            clip_seconds,
             minutes,
             out,
             resume,
@@ -100,7 +111,10 @@ pub fn run(cmd: TrainCmd, config: Config, seed: u64) -> Result<()> {
             json,
         } => {
             let model = g1();
-            let lib = library(&motions, &model)?;
+            let mut lib = library(&motions, &model)?;
+            if let Some(s) = clip_seconds {
+                lib = lib.chained(s)?;
+            }
             let run_dir = out.unwrap_or_else(|| PathBuf::from(format!("runs/tracker-{seed}")));
             std::fs::create_dir_all(&run_dir)
                 .with_context(|| format!("creating {}", run_dir.display()))?;
@@ -203,15 +217,25 @@ fn classic(task: Classic, steps: u64, seed: u64, json: bool) -> Result<()> {
 }
 
 pub fn eval(cmd: EvalCmd, config: Config) -> Result<()> {
-    let EvalCmd::Tracker { run, motions, json } = cmd;
+    let EvalCmd::Tracker {
+        run,
+        motions,
+        seconds,
+        json,
+    } = cmd;
     let model = g1();
-    let lib = library(&motions, &model)?;
+    let mut lib = library(&motions, &model)?;
+    let mut config = config;
+    if let Some(s) = seconds {
+        lib = lib.chained(s)?;
+        config.tracker.max_episode_s = config.tracker.max_episode_s.max(s);
+    }
     let cfg_path = run.join("config.toml");
-    let config = if cfg_path.is_file() {
-        crate::config::load(Some(&cfg_path), &[])?
-    } else {
-        config
-    };
+    if cfg_path.is_file() {
+        let max_s = config.tracker.max_episode_s;
+        config = crate::config::load(Some(&cfg_path), &[])?;
+        config.tracker.max_episode_s = config.tracker.max_episode_s.max(max_s);
+    }
     let e = tracker::evaluate_run(&model, lib, &tracker_config(&config), &config.ppo, &run)?;
     if json {
         return super::print_json(&e);

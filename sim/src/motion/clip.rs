@@ -211,6 +211,68 @@ impl MotionClip {
     }
 }
 
+/// Largest joint-angle jump allowed where [`MotionClip::chain`] joins two
+/// clips, rad.
+pub const SEAM_LIMIT_RAD: f64 = 0.05;
+
+impl MotionClip {
+    /// Plays `clips` one after the other as one clip at the first clip's
+    /// rate. Each following clip is moved on the ground (its root's start
+    /// heading and horizontal position put where the previous clip ended);
+    /// its first frame replaces the previous clip's last, and velocities are
+    /// recomputed. The joint angles must meet within [`SEAM_LIMIT_RAD`] at
+    /// every seam (the built-in clips all start and end in the guard
+    /// stance).
+    pub fn chain(name: impl Into<String>, clips: &[&MotionClip]) -> Result<MotionClip, MotionError> {
+        let first = clips.first().expect("chain of at least one clip");
+        let fps = first.fps;
+        let planar = |f: &MotionFrame| {
+            let (_, _, yaw) = f.root_quat.euler_angles();
+            nalgebra::Isometry3::new(Vector3::new(f.root_pos.x, f.root_pos.y, 0.0), Vector3::z() * yaw)
+        };
+        let mut poses: Vec<RobotPose> = Vec::new();
+        let mut prev_name = String::new();
+        for clip in clips {
+            let clip = if clip.fps == fps { (*clip).clone() } else { clip.resample(fps) };
+            let start = &clip.frames[0];
+            let mut shift = nalgebra::Isometry3::identity();
+            if let Some(end) = poses.pop() {
+                let jump = end
+                    .joints
+                    .iter()
+                    .zip(&start.joints)
+                    .map(|(a, b)| (a - b).abs())
+                    .enumerate()
+                    .max_by(|a, b| a.1.total_cmp(&b.1));
+                if let Some((joint, jump)) = jump.filter(|(_, j)| *j > SEAM_LIMIT_RAD) {
+                    return Err(MotionError::Seam {
+                        prev: prev_name,
+                        next: clip.name.clone(),
+                        joint,
+                        jump,
+                        limit: SEAM_LIMIT_RAD,
+                    });
+                }
+                let end_frame = MotionFrame {
+                    root_pos: end.root_pos,
+                    root_quat: end.root_quat,
+                    ..start.clone()
+                };
+                shift = planar(&end_frame) * planar(start).inverse();
+            }
+            for f in &clip.frames {
+                poses.push(RobotPose {
+                    root_pos: (shift * nalgebra::Point3::from(f.root_pos)).coords,
+                    root_quat: shift.rotation * f.root_quat,
+                    joints: f.joints.clone(),
+                });
+            }
+            prev_name = clip.name.clone();
+        }
+        Ok(MotionClip::from_poses(name, fps, poses))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

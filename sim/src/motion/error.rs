@@ -69,6 +69,17 @@ pub enum MotionError {
         expected: usize,
         found: usize,
     },
+    /// Chained clips whose joint angles jump at a seam.
+    #[error(
+        "cannot chain `{next}` after `{prev}`: joint {joint} jumps {jump:.3} rad at the seam (limit {limit} rad)"
+    )]
+    Seam {
+        prev: String,
+        next: String,
+        joint: usize,
+        jump: f64,
+        limit: f64,
+    },
     /// A slice request outside the clip or with `start >= end`.
     #[error("clip `{clip}`: cannot slice [{start}, {end}] s from a clip of {duration} s")]
     BadSlice {

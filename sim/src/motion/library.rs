@@ -4,7 +4,7 @@
 
 use super::builtin::builtin_library;
 use super::cache::{CACHE_MAGIC, read_cache};
-use super::clip::MotionClip;
+use super::clip::{MotionClip, SEAM_LIMIT_RAD};
 use super::csv::load_lafan_csv;
 use super::error::MotionError;
 use super::mirror::MirrorTable;
@@ -86,6 +86,39 @@ impl MotionLibrary {
     }
 
     /// A clip by name.
+    /// Evaluation clips of `seconds` each, one per clip of the library:
+    /// clip i, then each time the next clip in library order (wrapping)
+    /// whose first pose meets the last one within [`SEAM_LIMIT_RAD`] (so
+    /// the built-in clips chain with their own stance, mirrors with
+    /// mirrors), played back to back with [`MotionClip::chain`] until
+    /// `seconds` are covered, then cut there. Named `chain_{first clip}`.
+    pub fn chained(&self, seconds: f64) -> Result<MotionLibrary, MotionError> {
+        let n = self.clips.len();
+        let meets = |a: &MotionClip, b: &MotionClip| {
+            let (end, start) = (&a.frames[a.frames.len() - 1].joints, &b.frames[0].joints);
+            end.iter().zip(start).all(|(x, y)| (x - y).abs() <= SEAM_LIMIT_RAD)
+        };
+        let mut out = Vec::with_capacity(n);
+        for i in 0..n {
+            let mut order = vec![i];
+            let mut total = self.clips[i].duration();
+            while total < seconds {
+                let last = *order.last().expect("starts with clip i");
+                // The next clip that fits; if none does, `chain` names the seam.
+                let next = (1..=n)
+                    .map(|k| (last + k) % n)
+                    .find(|&j| meets(&self.clips[last], &self.clips[j]))
+                    .unwrap_or((last + 1) % n);
+                total += self.clips[next].duration();
+                order.push(next);
+            }
+            let parts: Vec<&MotionClip> = order.iter().map(|&k| &self.clips[k]).collect();
+            let clip = MotionClip::chain(format!("chain_{}", self.clips[i].name), &parts)?;
+            out.push(clip.slice(0.0, seconds.min(clip.duration()))?);
+        }
+        Ok(MotionLibrary { clips: out })
+    }
+
     pub fn get(&self, name: &str) -> Option<&MotionClip> {
         self.clips.iter().find(|c| c.name == name)
     }

@@ -37,7 +37,7 @@ mod mirror;
 
 pub use builtin::{BuiltinClip, FOOT_LINKS, builtin_clip, builtin_names, guard_stance};
 pub use cache::{CACHE_MAGIC, CACHE_VERSION, decode_cache, encode_cache, read_cache, write_cache};
-pub use clip::{CONTROL_FPS, MotionClip, MotionFrame, fix_quaternion_signs};
+pub use clip::{CONTROL_FPS, MotionClip, MotionFrame, SEAM_LIMIT_RAD, fix_quaternion_signs};
 pub use csv::{
     JOINT_LIMIT_TOLERANCE, LAFAN_FPS, QUAT_NORM_TOLERANCE, load_lafan_csv, parse_lafan_csv,
 };
