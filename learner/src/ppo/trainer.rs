@@ -64,7 +64,7 @@ pub enum TrainError {
     },
     #[error("non-finite {0} in the PPO update (learning rate or loss scale too large?)")]
     Update(String),
-    #[error("{0}")]
+    #[error(transparent)]
     Config(#[from] super::config::PpoConfigError),
 }
 
