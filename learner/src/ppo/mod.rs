@@ -8,8 +8,10 @@
 //! - [`VecEnv`]: lockstep environments on threads with auto-reset.
 //! - [`Trainer`]: collect → returns → update, one [`IterationLog`] per iteration.
 //! - [`evaluate`]: mean return of a deterministic policy over episodes.
+//! - [`bench_update`]: samples/s of [`ppo_update`] on synthetic data of a given shape.
 
 mod actor;
+mod bench;
 mod config;
 mod eval;
 mod gae;
@@ -20,6 +22,7 @@ mod update;
 mod vec_env;
 
 pub use actor::{Actor, ActorWorkspace};
+pub use bench::{UpdateBench, UpdateBenchConfig, bench_update};
 pub use config::{PpoConfig, PpoConfigError, Schedule};
 pub use eval::{EvalReport, evaluate};
 pub use gae::gae;
