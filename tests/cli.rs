@@ -225,3 +225,39 @@ fn demo_runs_a_recorded_bout() {
     assert_eq!(summary["robots"], serde_json::json!(["red", "blue"]));
     assert_eq!(summary["frames"], v["control_steps"]);
 }
+
+#[test]
+fn bench_ppo_reports_a_consistent_tiny_update() {
+    let v = json(&[
+        "bench",
+        "ppo",
+        "--obs",
+        "6",
+        "--act",
+        "2",
+        "--batch",
+        "32",
+        "--epochs",
+        "2",
+        "--minibatches",
+        "2",
+        "--hidden",
+        "8,4",
+        "--iterations",
+        "2",
+        "--json",
+    ]);
+    assert_eq!(v["samples"], 32 * 2 * 2);
+    assert_eq!(v["minibatch"], 16);
+    assert_eq!(v["hidden"], serde_json::json!([8, 4]));
+    let (samples, wall) = (
+        v["samples"].as_f64().unwrap(),
+        v["wall_s"].as_f64().unwrap(),
+    );
+    let rate = v["samples_per_s"].as_f64().unwrap();
+    assert!(wall > 0.0 && rate.is_finite() && rate > 0.0, "{v}");
+    assert!((rate - samples / wall).abs() <= 1e-6 * rate, "{v}");
+    // A minibatch count that does not divide the batch is refused, by name.
+    let (ok, _, err) = striker(&["bench", "ppo", "--batch", "10", "--minibatches", "3"]);
+    assert!(!ok && err.contains("bench.minibatches"), "{err}");
+}

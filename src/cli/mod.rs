@@ -1,5 +1,6 @@
 //! Argument definitions and dispatch.
 
+mod bench;
 mod motion;
 mod robot;
 mod sim;
@@ -40,6 +41,9 @@ pub enum Command {
     /// Arena: standing check, benchmark, demo bout.
     #[command(subcommand)]
     Sim(sim::SimCmd),
+    /// Benchmarks: PPO update throughput.
+    #[command(subcommand)]
+    Bench(bench::BenchCmd),
     /// Motion library: inspect, play, built-in clips.
     #[command(subcommand)]
     Motion(motion::MotionCmd),
@@ -72,6 +76,7 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Robot(c) => robot::run(c),
         Command::Sim(c) => sim::run(c, config, cli.seed),
+        Command::Bench(c) => bench::run(c, cli.seed),
         Command::Motion(c) => motion::run(c, config),
         Command::Demo {
             seconds,
