@@ -16,11 +16,13 @@
 //! into one block per thread ([`Threading::Split`]) is as fast or faster
 //! everywhere and clearly so on narrow outputs (the 29-action head), so it
 //! is the default. It also degrades gracefully when the VM is shared: with
-//! a build running beside it, the PPO benchmark (`examples/ppo_update.rs`)
-//! gave Split(2) ≈ 28k samples/s, Seq 21–30k and Faer(2) 8–12k (its
-//! kernel's spinning worker threads fight the other process); undisturbed
-//! it gave Split(2) 56k, Faer(2) 54k, Seq 30k. The table is the undisturbed
-//! best.
+//! a build running beside it, the PPO benchmark (then an example here,
+//! obs 220, 24k samples, minibatches of 6k) gave Split(2) ≈ 28k samples/s,
+//! Seq 21–30k and Faer(2) 8–12k (its kernel's spinning worker threads fight
+//! the other process); undisturbed it gave Split(2) 56k, Faer(2) 54k, Seq
+//! 30k. The table is the undisturbed best. `striker bench ppo` now times the
+//! learner's real update with the default threading, and
+//! `bench/ppo_vs_torch.py` sets it against PyTorch.
 //!
 //! Every strategy is deterministic on a given machine: `Split` blocks are
 //! fixed by the shapes and the thread count, and inside faer's parallel
