@@ -1,5 +1,6 @@
 //! Argument definitions and dispatch.
 
+mod bench;
 mod motion;
 mod robot;
 mod sim;
@@ -41,6 +42,9 @@ pub enum Command {
     /// Arena: standing check, benchmark, demo bout.
     #[command(subcommand)]
     Sim(sim::SimCmd),
+    /// Benchmarks: PPO update throughput.
+    #[command(subcommand)]
+    Bench(bench::BenchCmd),
     /// Motion library: inspect, play, built-in clips.
     #[command(subcommand)]
     Motion(motion::MotionCmd),
@@ -81,6 +85,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Sim(c) => sim::run(c, config, cli.seed),
         Command::Train(c) => train::run(c, config, cli.seed),
         Command::Eval(c) => train::eval(c, config),
+        Command::Bench(c) => bench::run(c, cli.seed),
         Command::Motion(c) => motion::run(c, config),
         Command::Demo {
             seconds,
