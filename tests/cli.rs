@@ -323,6 +323,9 @@ fn train_tracker_writes_a_run_folder_resumes_and_evaluates() {
     // A missing run is a clear error, not a panic.
     let (ok, _, err) = striker(&["eval", "tracker", dir.path().join("nope").to_str().unwrap()]);
     assert!(!ok && err.contains("no checkpoint"), "{err}");
+}
+
+#[test]
 fn bench_ppo_reports_a_consistent_tiny_update() {
     let v = json(&[
         "bench",

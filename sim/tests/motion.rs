@@ -684,18 +684,34 @@ fn builtin_clips_chain_into_continuous_ten_second_clips() {
     let long = lib.chained(10.0).unwrap();
     assert_eq!(long.clips.len(), lib.clips.len());
     for c in &long.clips {
-        assert!((c.duration() - 10.0).abs() < 1e-9, "{}: {} s", c.name, c.duration());
+        assert!(
+            (c.duration() - 10.0).abs() < 1e-9,
+            "{}: {} s",
+            c.name,
+            c.duration()
+        );
         for w in c.frames.windows(2) {
             let dp = (w[1].root_pos - w[0].root_pos).norm();
             let dq = w[1].root_quat.angle_to(&w[0].root_quat);
-            let dj = w[1].joints.iter().zip(&w[0].joints).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            let dj = w[1]
+                .joints
+                .iter()
+                .zip(&w[0].joints)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
             // 50 Hz: no teleport of the root, no jump of a joint at the seams
             // (a punch moves a joint up to ~0.25 rad per frame).
-            assert!(dp < 0.05 && dq < 0.1 && dj < 0.5, "{}: step {dp} m, {dq} rad, joint {dj}", c.name);
+            assert!(
+                dp < 0.05 && dq < 0.1 && dj < 0.5,
+                "{}: step {dp} m, {dq} rad, joint {dj}",
+                c.name
+            );
         }
     }
     // The root keeps the ground height of the clips (moved only on the ground).
-    let z = |c: &striker_sim::motion::MotionClip| c.frames.iter().map(|f| f.root_pos.z).fold(0.0, f64::max);
+    let z = |c: &striker_sim::motion::MotionClip| {
+        c.frames.iter().map(|f| f.root_pos.z).fold(0.0, f64::max)
+    };
     assert!((z(&long.clips[0]) - lib.clips.iter().map(z).fold(0.0, f64::max)).abs() < 0.05);
 }
 
@@ -705,6 +721,8 @@ fn chaining_clips_that_do_not_meet_names_the_seam() {
     let lib = striker_sim::motion::MotionLibrary::builtin(&m);
     let jab = lib.get("jab").unwrap();
     let mid = jab.slice(0.0, jab.duration() / 2.0).unwrap();
-    let e = striker_sim::motion::MotionClip::chain("bad", &[&mid, jab]).unwrap_err().to_string();
+    let e = striker_sim::motion::MotionClip::chain("bad", &[&mid, jab])
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("after `jab`") && e.contains("jumps"), "{e}");
 }

@@ -223,17 +223,27 @@ impl MotionClip {
     /// recomputed. The joint angles must meet within [`SEAM_LIMIT_RAD`] at
     /// every seam (the built-in clips all start and end in the guard
     /// stance).
-    pub fn chain(name: impl Into<String>, clips: &[&MotionClip]) -> Result<MotionClip, MotionError> {
+    pub fn chain(
+        name: impl Into<String>,
+        clips: &[&MotionClip],
+    ) -> Result<MotionClip, MotionError> {
         let first = clips.first().expect("chain of at least one clip");
         let fps = first.fps;
         let planar = |f: &MotionFrame| {
             let (_, _, yaw) = f.root_quat.euler_angles();
-            nalgebra::Isometry3::new(Vector3::new(f.root_pos.x, f.root_pos.y, 0.0), Vector3::z() * yaw)
+            nalgebra::Isometry3::new(
+                Vector3::new(f.root_pos.x, f.root_pos.y, 0.0),
+                Vector3::z() * yaw,
+            )
         };
         let mut poses: Vec<RobotPose> = Vec::new();
         let mut prev_name = String::new();
         for clip in clips {
-            let clip = if clip.fps == fps { (*clip).clone() } else { clip.resample(fps) };
+            let clip = if clip.fps == fps {
+                (*clip).clone()
+            } else {
+                clip.resample(fps)
+            };
             let start = &clip.frames[0];
             let mut shift = nalgebra::Isometry3::identity();
             if let Some(end) = poses.pop() {

@@ -96,7 +96,9 @@ impl MotionLibrary {
         let n = self.clips.len();
         let meets = |a: &MotionClip, b: &MotionClip| {
             let (end, start) = (&a.frames[a.frames.len() - 1].joints, &b.frames[0].joints);
-            end.iter().zip(start).all(|(x, y)| (x - y).abs() <= SEAM_LIMIT_RAD)
+            end.iter()
+                .zip(start)
+                .all(|(x, y)| (x - y).abs() <= SEAM_LIMIT_RAD)
         };
         let mut out = Vec::with_capacity(n);
         for i in 0..n {
