@@ -5,19 +5,13 @@ use striker_learner::classic::{Classic, train_classic};
 use striker_learner::envs::{ActionSpace, Env, Step};
 use striker_learner::ppo::{PpoConfig, TrainError, Trainer, VecEnv};
 
-#[test]
-fn cartpole_mean_return_reaches_475_within_200k_steps() {
-    let (r, _) = train_classic(
-        Classic::CartPole,
-        Classic::CartPole.preset(),
-        200_000,
-        1,
-        |_| {},
-    )
-    .unwrap();
+/// Trains `task` for `steps` from seed 1 and checks the evaluation over
+/// 100 episodes reaches `target` from an untrained return below `poor`.
+fn solves(task: Classic, steps: u64, target: f64, poor: f64) {
+    let (r, _) = train_classic(task, task.preset(), steps, 1, |_| {}).unwrap();
     let first = r.curve.iter().find(|l| l.mean_return.is_finite()).unwrap();
     println!(
-        "cartpole: {} steps in {:.1} s; training return {:.1} -> {:.1}; eval {:.1} ± {:.1} over {}",
+        "{task:?}: {} steps in {:.1} s; training return {:.1} -> {:.1}; eval {:.1} ± {:.1} over {}",
         r.env_steps,
         r.wall_s,
         first.mean_return,
@@ -26,42 +20,24 @@ fn cartpole_mean_return_reaches_475_within_200k_steps() {
         r.eval.std_return,
         r.eval.episodes
     );
-    assert!(r.env_steps <= 200_704);
+    let per_iteration = (task.preset().batch_size()) as u64;
+    assert!(r.env_steps < steps + per_iteration, "{} steps", r.env_steps);
     assert_eq!(r.eval.episodes, 100);
-    assert!(r.eval.mean_return >= 475.0, "eval {:?}", r.eval);
+    assert!(r.eval.mean_return >= target, "eval {:?}", r.eval);
     assert!(
-        first.mean_return < 100.0,
+        first.mean_return < poor,
         "the untrained policy should be poor"
     );
 }
 
 #[test]
+fn cartpole_mean_return_reaches_475_within_200k_steps() {
+    solves(Classic::CartPole, 200_000, 475.0, 100.0);
+}
+
+#[test]
 fn pendulum_mean_return_reaches_minus_250_within_1m_steps() {
-    let (r, _) = train_classic(
-        Classic::Pendulum,
-        Classic::Pendulum.preset(),
-        1_000_000,
-        1,
-        |_| {},
-    )
-    .unwrap();
-    let first = r.curve.iter().find(|l| l.mean_return.is_finite()).unwrap();
-    println!(
-        "pendulum: {} steps in {:.1} s; training return {:.1} -> {:.1}; eval {:.1} ± {:.1} over {}",
-        r.env_steps,
-        r.wall_s,
-        first.mean_return,
-        r.curve.last().unwrap().mean_return,
-        r.eval.mean_return,
-        r.eval.std_return,
-        r.eval.episodes
-    );
-    assert!(r.env_steps <= 1_001_472);
-    assert!(r.eval.mean_return >= -250.0, "eval {:?}", r.eval);
-    assert!(
-        first.mean_return < -900.0,
-        "the untrained policy should be poor"
-    );
+    solves(Classic::Pendulum, 1_000_000, -250.0, -900.0);
 }
 
 fn short(task: Classic, threads: usize) -> PpoConfig {

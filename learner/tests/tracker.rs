@@ -467,16 +467,7 @@ fn an_evaluation_rollout_records_robot_and_reference_to_mcap() {
     use striker_sim::record::{Recorder, RobotVisual, summarize};
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("jab.mcap");
-    let visuals = [
-        RobotVisual {
-            name: "g1".into(),
-            color: [0.8, 0.2, 0.2, 1.0],
-        },
-        RobotVisual {
-            name: "reference".into(),
-            color: [0.5, 0.5, 0.5, 0.4],
-        },
-    ];
+    let visuals = RobotVisual::tracking_pair();
     let mut rec = Recorder::create(&path, model(), &visuals).unwrap();
     let lib = MotionLibrary {
         clips: vec![builtin().clips[1].clone()],

@@ -4,6 +4,8 @@
 
 mod common;
 
+use common::punch_pose;
+
 use striker_sim::arena::{Arena, ArenaConfig, BoutResult, Controller, EndReason, EngineKind};
 use striker_sim::robot::g1;
 
@@ -92,22 +94,6 @@ fn a_single_limp_robot_ends_the_episode_with_a_fall(engine: EngineKind) {
     let end = run(&mut a, 500, &[vec![]]).expect("falls");
     assert_eq!(end.reason, EndReason::Fall);
     assert_eq!(end.result(0), BoutResult::Loss);
-}
-
-/// Joint targets of a straight lead-hand (left) punch to the chest.
-fn punch_pose(a: &Arena, amount: f64) -> Vec<f64> {
-    let m = a.model();
-    let mut q = a.default_joint_pos().to_vec();
-    for (name, value) in [
-        ("left_shoulder_pitch_joint", -2.0),
-        ("left_shoulder_roll_joint", 0.0),
-        ("left_elbow_joint", 1.5),
-        ("waist_pitch_joint", 0.5),
-    ] {
-        let j = m.joint_index(name).unwrap();
-        q[j] += amount * (value - q[j]);
-    }
-    q
 }
 
 fn a_scripted_punch_from_0_65_m_hits_the_torso(engine: EngineKind) {

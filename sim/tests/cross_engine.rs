@@ -5,6 +5,8 @@
 //! Needs the `mujoco` feature.
 #![cfg(feature = "mujoco")]
 
+mod common;
+
 use striker_sim::arena::{Arena, ArenaConfig, BoutEnd, Controller, EngineKind};
 use striker_sim::robot::g1;
 
@@ -27,7 +29,6 @@ fn arena(engine: EngineKind, start_distance: f64) -> Arena {
 /// 0.3 s), then the guard pose for the rest of the run. From 0.65 m it
 /// lands and knocks the opponent down (the striker falls with it).
 fn jab(a: &Arena, step: usize) -> Vec<f64> {
-    let m = a.model();
     let t = step as f64 / 50.0;
     let amount = if t < 0.3 {
         t / 0.3
@@ -38,17 +39,7 @@ fn jab(a: &Arena, step: usize) -> Vec<f64> {
     } else {
         0.0
     };
-    let mut q = a.default_joint_pos().to_vec();
-    for (name, value) in [
-        ("left_shoulder_pitch_joint", -2.0),
-        ("left_shoulder_roll_joint", 0.0),
-        ("left_elbow_joint", 1.5),
-        ("waist_pitch_joint", 0.5),
-    ] {
-        let j = m.joint_index(name).unwrap();
-        q[j] += amount * (value - q[j]);
-    }
-    q
+    common::punch_pose(a, amount)
 }
 
 struct Run {

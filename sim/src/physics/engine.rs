@@ -75,6 +75,21 @@ pub struct ContactForce {
     pub force: f64,
 }
 
+/// Adds `force` (> 0) to the `a`–`b` entry of `contacts`, creating it with
+/// the bodies ordered `a < b`; contacts within one robot are not reported.
+pub(crate) fn add_contact(contacts: &mut Vec<ContactForce>, a: Body, b: Body, force: f64) {
+    let same_robot =
+        matches!((a, b), (Body::Link { robot: ra, .. }, Body::Link { robot: rb, .. }) if ra == rb);
+    if same_robot || !(force > 0.0) {
+        return;
+    }
+    let (a, b) = if a <= b { (a, b) } else { (b, a) };
+    match contacts.iter_mut().find(|c| c.a == a && c.b == b) {
+        Some(c) => c.force += force,
+        None => contacts.push(ContactForce { a, b, force }),
+    }
+}
+
 /// Per-episode physical variations (domain randomisation) applied at reset.
 #[derive(Clone, Debug, PartialEq)]
 pub struct WorldVariation {

@@ -21,7 +21,7 @@
 //! Domain-randomised ground friction and COM offsets are written into the
 //! compiled model at each reset, from the values it was compiled with.
 
-use super::engine::{Body, ContactForce, PhysicsEngine, RobotState, WorldVariation};
+use super::engine::{Body, ContactForce, PhysicsEngine, RobotState, WorldVariation, add_contact};
 use super::mjcf_scene::{MujocoConfig, arena_mjcf};
 use crate::robot::{Kinematics, RobotModel, RobotPose};
 use mujoco_rs::prelude::*;
@@ -160,19 +160,13 @@ impl MujocoEngine {
                 Some((robot, link)) => Body::Link { robot, link },
             };
             let (a, b) = (side(body(c.geom[0])), side(body(c.geom[1])));
-            let same_robot = matches!((a, b), (Body::Link { robot: ra, .. }, Body::Link { robot: rb, .. }) if ra == rb);
-            if same_robot {
-                continue;
-            }
             let f = self.data.contact_force(i);
-            let force = Vector3::new(f[0], f[1], f[2]).norm();
-            if force > 0.0 {
-                let (a, b) = if a <= b { (a, b) } else { (b, a) };
-                match self.contacts.iter_mut().find(|c| c.a == a && c.b == b) {
-                    Some(c) => c.force += force,
-                    None => self.contacts.push(ContactForce { a, b, force }),
-                }
-            }
+            add_contact(
+                &mut self.contacts,
+                a,
+                b,
+                Vector3::new(f[0], f[1], f[2]).norm(),
+            );
         }
     }
 

@@ -16,7 +16,7 @@
 //! inertials are given explicitly). Self-contacts follow MJCF semantics:
 //! parent/child pairs and the model's listed pairs are excluded.
 
-use super::engine::{Body, ContactForce, PhysicsEngine, RobotState, WorldVariation};
+use super::engine::{Body, ContactForce, PhysicsEngine, RobotState, WorldVariation, add_contact};
 use crate::robot::{Kinematics, RobotModel, RobotPose, Shape};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
@@ -394,18 +394,8 @@ impl RapierEngine {
             }
             let a = untag(self.world.colliders[pair.collider1].user_data);
             let b = untag(self.world.colliders[pair.collider2].user_data);
-            let same_robot = matches!((a, b), (Body::Link { robot: ra, .. }, Body::Link { robot: rb, .. }) if ra == rb);
-            if same_robot {
-                continue;
-            }
             let force = pair.total_impulse().length() as f64 * inv_dt;
-            if force > 0.0 {
-                let (a, b) = if a <= b { (a, b) } else { (b, a) };
-                match self.contacts.iter_mut().find(|c| c.a == a && c.b == b) {
-                    Some(c) => c.force += force,
-                    None => self.contacts.push(ContactForce { a, b, force }),
-                }
-            }
+            add_contact(&mut self.contacts, a, b, force);
         }
     }
 }

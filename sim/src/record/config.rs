@@ -16,6 +16,20 @@ pub struct RobotVisual {
 }
 
 impl RobotVisual {
+    /// A tracking rollout: the robot `g1` and its reference, translucent.
+    pub fn tracking_pair() -> [RobotVisual; 2] {
+        [
+            RobotVisual {
+                name: "g1".into(),
+                color: [0.85, 0.25, 0.2, 1.0],
+            },
+            RobotVisual {
+                name: "reference".into(),
+                color: [0.6, 0.6, 0.6, 0.4],
+            },
+        ]
+    }
+
     /// The two corners of a bout: robot 0 `red`, robot 1 `blue`.
     pub fn bout_pair() -> [RobotVisual; 2] {
         [

@@ -15,3 +15,20 @@ macro_rules! per_engine {
         }
     };
 }
+
+/// Joint targets of a straight lead-hand (left) punch to the chest.
+#[allow(dead_code)] // not every test file strikes
+pub fn punch_pose(a: &striker_sim::arena::Arena, amount: f64) -> Vec<f64> {
+    let m = a.model();
+    let mut q = a.default_joint_pos().to_vec();
+    for (name, value) in [
+        ("left_shoulder_pitch_joint", -2.0),
+        ("left_shoulder_roll_joint", 0.0),
+        ("left_elbow_joint", 1.5),
+        ("waist_pitch_joint", 0.5),
+    ] {
+        let j = m.joint_index(name).unwrap();
+        q[j] += amount * (value - q[j]);
+    }
+    q
+}

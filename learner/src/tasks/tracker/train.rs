@@ -264,16 +264,7 @@ fn run_eval(
     let clips = match record {
         None => evaluate(model, library, tracker, &mut policy, None)?,
         Some(dir) => {
-            let visuals = [
-                RobotVisual {
-                    name: "g1".into(),
-                    color: [0.85, 0.25, 0.2, 1.0],
-                },
-                RobotVisual {
-                    name: "reference".into(),
-                    color: [0.6, 0.6, 0.6, 0.4],
-                },
-            ];
+            let visuals = RobotVisual::tracking_pair();
             let mut current: Option<(String, Recorder)> = None;
             let mut failure: Option<JobError> = None;
             let mut observer = |s: &EvalStep| {
