@@ -1,5 +1,5 @@
-//! With the `mujoco` feature, tests find libmujoco at run time through an
-//! rpath to the folder they were linked against.
+//! Tests of the `mujoco` engine find libmujoco at run time through an rpath
+//! to the folder it was linked from (see `build_rpath.rs`).
 fn main() {
     striker_rpath();
 }
