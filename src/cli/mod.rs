@@ -84,7 +84,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Robot(c) => robot::run(c),
         Command::Sim(c) => sim::run(c, config, cli.seed),
         Command::Train(c) => train::run(c, config, cli.seed),
-        Command::Eval(c) => train::eval(c, config),
+        Command::Eval(c) => train::eval(c, config, &overrides),
         Command::Bench(c) => bench::run(c, cli.seed),
         Command::Motion(c) => motion::run(c, config),
         Command::Demo {

@@ -216,7 +216,9 @@ fn classic(task: Classic, steps: u64, seed: u64, json: bool) -> Result<()> {
     Ok(())
 }
 
-pub fn eval(cmd: EvalCmd, config: Config) -> Result<()> {
+/// `overrides` (`--set`, `--engine`) apply on top of the run's own
+/// `config.toml`, e.g. to evaluate a policy on the other engine.
+pub fn eval(cmd: EvalCmd, config: Config, overrides: &[String]) -> Result<()> {
     let EvalCmd::Tracker {
         run,
         motions,
@@ -233,7 +235,7 @@ pub fn eval(cmd: EvalCmd, config: Config) -> Result<()> {
     let cfg_path = run.join("config.toml");
     if cfg_path.is_file() {
         let max_s = config.tracker.max_episode_s;
-        config = crate::config::load(Some(&cfg_path), &[])?;
+        config = crate::config::load(Some(&cfg_path), overrides)?;
         config.tracker.max_episode_s = config.tracker.max_episode_s.max(max_s);
     }
     let e = tracker::evaluate_run(&model, lib, &tracker_config(&config), &config.ppo, &run)?;
