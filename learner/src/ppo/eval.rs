@@ -20,11 +20,7 @@ pub struct EvalReport {
 pub fn evaluate(ac: &ActorCritic, env: &mut dyn Env, episodes: usize) -> EvalReport {
     let mut ws = AcWorkspace::default();
     let mut obs = vec![0.0; env.obs_dim()];
-    let width = match env.action_space() {
-        crate::envs::ActionSpace::Discrete(_) => 1,
-        crate::envs::ActionSpace::Box { low, .. } => low.len(),
-    };
-    let mut action = vec![0.0; width];
+    let mut action = vec![0.0; env.action_space().dim()];
     let (mut returns, mut lengths) = (Vec::new(), Vec::new());
     for _ in 0..episodes {
         env.reset(&mut obs);

@@ -259,7 +259,8 @@ fn check_env(
     }
 }
 
-fn mean(x: &[f32]) -> f64 {
+/// Mean in f64 (0 for an empty slice).
+pub(super) fn mean(x: &[f32]) -> f64 {
     x.iter().map(|&v| v as f64).sum::<f64>() / x.len().max(1) as f64
 }
 

@@ -15,7 +15,7 @@ use super::actor::gather;
 use super::config::{PpoConfig, Schedule};
 use super::policy::{AcWorkspace, ActorCritic};
 use super::rollout::Rollout;
-use super::trainer::{IterationLog, TrainError};
+use super::trainer::{IterationLog, TrainError, mean};
 use faer::Mat;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
@@ -151,8 +151,4 @@ pub fn ppo_update(
     log.clipfrac = sums[4] / u;
     log.grad_norm = sums[5] / u;
     Ok(())
-}
-
-fn mean(x: &[f32]) -> f64 {
-    x.iter().map(|&v| v as f64).sum::<f64>() / x.len().max(1) as f64
 }

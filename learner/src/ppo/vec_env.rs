@@ -57,10 +57,7 @@ impl VecEnv {
             assert_eq!(e.obs_dim(), obs_dim, "env {i}: observation size");
             assert_eq!(e.action_space(), space, "env {i}: action space");
         }
-        let action_width = match &space {
-            ActionSpace::Discrete(_) => 1,
-            ActionSpace::Box { low, .. } => low.len(),
-        };
+        let action_width = space.dim();
         VecEnv {
             lanes: envs
                 .into_iter()

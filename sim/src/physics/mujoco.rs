@@ -266,9 +266,7 @@ impl PhysicsEngine for MujocoEngine {
         let h = &self.robots[robot];
         let qpos = self.data.qpos();
         let qvel = self.data.qvel();
-        let r = &qpos[h.root_q..h.root_q + 7];
-        out.root_pos = Vector3::new(r[0], r[1], r[2]);
-        out.root_quat = UnitQuaternion::from_quaternion(Quaternion::new(r[3], r[4], r[5], r[6]));
+        (out.root_pos, out.root_quat) = root_pose(qpos, h.root_q);
         let v = &qvel[h.root_v..h.root_v + 6];
         out.root_lin_vel = Vector3::new(v[0], v[1], v[2]);
         out.root_ang_vel = out.root_quat * Vector3::new(v[3], v[4], v[5]);
@@ -281,10 +279,10 @@ impl PhysicsEngine for MujocoEngine {
     fn link_poses(&self, robot: usize, out: &mut Vec<Isometry3<f64>>) {
         let h = &self.robots[robot];
         let qpos = self.data.qpos();
-        let r = &qpos[h.root_q..h.root_q + 7];
+        let (root_pos, root_quat) = root_pose(qpos, h.root_q);
         let pose = RobotPose {
-            root_pos: Vector3::new(r[0], r[1], r[2]),
-            root_quat: UnitQuaternion::from_quaternion(Quaternion::new(r[3], r[4], r[5], r[6])),
+            root_pos,
+            root_quat,
             joints: h.joint_q.iter().map(|&a| qpos[a]).collect(),
         };
         self.kin.forward_into(&pose, out);
@@ -305,6 +303,15 @@ impl PhysicsEngine for MujocoEngine {
             qvel[a + k] += delta_v[k];
         }
     }
+}
+
+/// A free joint's `qpos` at `adr`: `[x y z qw qx qy qz]`.
+fn root_pose(qpos: &[f64], adr: usize) -> (Vector3<f64>, UnitQuaternion<f64>) {
+    let r = &qpos[adr..adr + 7];
+    (
+        Vector3::new(r[0], r[1], r[2]),
+        UnitQuaternion::from_quaternion(Quaternion::new(r[3], r[4], r[5], r[6])),
+    )
 }
 
 impl std::fmt::Debug for MujocoEngine {
