@@ -1,0 +1,91 @@
+//! Transports: one interface over an in-process channel, iceoryx2 shared
+//! memory (same host) and Zenoh (across hosts). A transport moves opaque
+//! encoded messages (see [`crate::codec`]) on three channels:
+//!
+//! | channel | direction | delivery |
+//! |---|---|---|
+//! | [`Channel::Trajectory`] | actors → learner | reliable, bounded: a slow learner slows the actors down (backpressure), it never makes them buffer without limit |
+//! | [`Channel::Policy`] | learner → actors | latest value: a late or slow subscriber gets the newest snapshot, older ones are skipped |
+//! | [`Channel::Control`] | actors → learner | reliable (hello, heartbeats) |
+//!
+//! Publishing writes straight into the transport's buffer (for iceoryx2 a
+//! loaned shared-memory slice), receiving lends the bytes to a callback:
+//! no copies beyond the one the encoder makes.
+
+use std::time::Duration;
+
+/// The three logical channels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Channel {
+    Trajectory,
+    Policy,
+    Control,
+}
+
+/// A transport failure, naming the channel and what went wrong.
+#[derive(Debug, thiserror::Error)]
+pub enum TransportError {
+    #[error("{channel:?}: could not open: {reason}")]
+    Open { channel: Channel, reason: String },
+    #[error("{channel:?}: message of {len} bytes exceeds the channel's limit of {max}")]
+    TooLarge {
+        channel: Channel,
+        len: usize,
+        max: usize,
+    },
+    #[error("{channel:?}: no room for {waited:?} (the receiver is not draining)")]
+    Backpressure { channel: Channel, waited: Duration },
+    #[error("{channel:?}: {reason}")]
+    Io { channel: Channel, reason: String },
+    #[error("{channel:?}: the other side is gone")]
+    Closed { channel: Channel },
+}
+
+/// One received message, lent to the callback of [`Subscriber::recv`].
+pub struct Received<'a> {
+    /// The encoded message.
+    pub bytes: &'a [u8],
+    /// The actor id the transport itself vouches for (the Zenoh key the
+    /// message arrived on, which access control restricts per actor);
+    /// `None` where the transport cannot tell.
+    pub from_actor: Option<u32>,
+}
+
+/// Sends on one channel.
+pub trait Publisher: Send {
+    /// Publishes one message of `len` bytes that `fill` writes in place.
+    /// On the trajectory channel this waits while the receiver's buffer is
+    /// full, up to the transport's publish timeout, then fails with
+    /// [`TransportError::Backpressure`] (the message was not sent; retrying
+    /// is safe).
+    fn publish(
+        &mut self,
+        len: usize,
+        fill: &mut dyn FnMut(&mut [u8]),
+    ) -> Result<(), TransportError>;
+}
+
+/// Receives on one channel.
+pub trait Subscriber: Send {
+    /// Waits up to `timeout` for one message (without spinning) and lends
+    /// it to `f`. `Ok(false)`: nothing arrived in time.
+    fn recv(
+        &mut self,
+        timeout: Duration,
+        f: &mut dyn FnMut(Received<'_>),
+    ) -> Result<bool, TransportError>;
+}
+
+/// Opens publishers and subscribers; shared by the threads of a service.
+pub trait Transport: Send + Sync {
+    /// A publisher on `channel`. `actor_id` names the publishing actor on
+    /// the trajectory and control channels (its keys); `None` for the
+    /// learner's policy publisher.
+    fn publisher(
+        &self,
+        channel: Channel,
+        actor_id: Option<u32>,
+    ) -> Result<Box<dyn Publisher>, TransportError>;
+    /// A subscriber to `channel` (all actors' keys for trajectory/control).
+    fn subscriber(&self, channel: Channel) -> Result<Box<dyn Subscriber>, TransportError>;
+}
