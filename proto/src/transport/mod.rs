@@ -11,8 +11,30 @@
 //! Publishing writes straight into the transport's buffer (for iceoryx2 a
 //! loaned shared-memory slice), receiving lends the bytes to a callback:
 //! no copies beyond the one the encoder makes.
+//!
+//! A subscriber receives the messages published after it was created (the
+//! policy channel also hands a new subscriber the latest snapshot published
+//! before); a message published while a channel has no subscriber reaches
+//! no one. Every subscriber gets every message (fan-out, not a work queue).
+//!
+//! Implementations: [`InProcTransport`] (threads of one process),
+//! `Iceoryx2Transport` (feature `iceoryx2`, processes of one host), Zenoh
+//! (feature `zenoh`, across hosts). [`open`] builds the one a
+//! [`TransportConfig`] names. The same conformance suite
+//! (`proto/tests/conformance`) runs against each of them.
 
 use std::time::Duration;
+
+mod config;
+mod inproc;
+
+pub use config::{Iceoryx2Config, TransportConfig, TransportKind, open};
+pub use inproc::{InProcConfig, InProcTransport};
+
+#[cfg(feature = "iceoryx2")]
+pub mod iceoryx2;
+#[cfg(feature = "iceoryx2")]
+pub use self::iceoryx2::Iceoryx2Transport;
 
 /// The three logical channels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -39,6 +61,10 @@ pub enum TransportError {
     Io { channel: Channel, reason: String },
     #[error("{channel:?}: the other side is gone")]
     Closed { channel: Channel },
+    /// The transport itself could not be set up (invalid configuration,
+    /// a feature left out of the build, the shared-memory node refused).
+    #[error("transport setup: {reason}")]
+    Setup { reason: String },
 }
 
 /// One received message, lent to the callback of [`Subscriber::recv`].
@@ -46,18 +72,23 @@ pub struct Received<'a> {
     /// The encoded message.
     pub bytes: &'a [u8],
     /// The actor id the transport itself vouches for (the Zenoh key the
-    /// message arrived on, which access control restricts per actor);
-    /// `None` where the transport cannot tell.
+    /// message arrived on, which access control restricts per actor; the
+    /// in-process publisher's `actor_id`); `None` where the transport
+    /// cannot tell (iceoryx2: any process of the host may open any port).
     pub from_actor: Option<u32>,
 }
 
 /// Sends on one channel.
 pub trait Publisher: Send {
     /// Publishes one message of `len` bytes that `fill` writes in place.
-    /// On the trajectory channel this waits while the receiver's buffer is
-    /// full, up to the transport's publish timeout, then fails with
-    /// [`TransportError::Backpressure`] (the message was not sent; retrying
-    /// is safe).
+    /// `fill` must write all `len` bytes: the buffer it gets may hold the
+    /// bytes of an earlier message. It may be called more than once for
+    /// one publish (iceoryx2 resends to a subscriber that had not yet
+    /// connected) and must write the same message each time.
+    /// On the trajectory and control channels this waits while a
+    /// receiver's buffer is full, up to the transport's publish timeout,
+    /// then fails with [`TransportError::Backpressure`] (the message was
+    /// not sent; retrying is safe).
     fn publish(
         &mut self,
         len: usize,
