@@ -48,6 +48,7 @@ fn mutate(rng: &mut ChaCha8Rng, valid: &[u8]) -> Vec<u8> {
 /// Mutates `valid` ROUNDS times; returns how many mutants decoded.
 fn fuzz(seed: u64, valid: &[u8], dec: fn(&[u8]) -> Result<Message, DecodeError>) -> usize {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let own = dec(valid).expect("a valid seed").kind();
     let mut accepted = 0;
     for round in 0..ROUNDS {
         let input = mutate(&mut rng, valid);
@@ -64,8 +65,11 @@ fn fuzz(seed: u64, valid: &[u8], dec: fn(&[u8]) -> Result<Message, DecodeError>)
                 assert_eq!(generic.unwrap(), msg, "round {round}");
             }
             Err(err) => {
-                assert!(
-                    generic.is_err(),
+                // `decode` may accept another kind, never this decoder's.
+                let kind = generic.map(|m| m.kind());
+                assert_ne!(
+                    kind,
+                    Ok(own),
                     "round {round}: decode accepted what {err} refused"
                 );
                 assert!(!err.to_string().is_empty());
