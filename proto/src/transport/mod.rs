@@ -14,6 +14,9 @@
 
 use std::time::Duration;
 
+#[cfg(feature = "zenoh")]
+pub mod zenoh;
+
 /// The three logical channels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Channel {
@@ -39,6 +42,14 @@ pub enum TransportError {
     Io { channel: Channel, reason: String },
     #[error("{channel:?}: the other side is gone")]
     Closed { channel: Channel },
+    /// A failure of the transport's session rather than of one channel:
+    /// an invalid configuration, a session that cannot be opened (refused
+    /// credentials, unreachable endpoint), the status query.
+    #[error("{transport} session: {reason}")]
+    Session {
+        transport: &'static str,
+        reason: String,
+    },
 }
 
 /// One received message, lent to the callback of [`Subscriber::recv`].

@@ -1,0 +1,111 @@
+//! The Zenoh transport: Striker's channels across hosts, with TLS,
+//! user/password authentication and access control (cargo feature `zenoh`).
+//!
+//! # Keys and delivery
+//!
+//! | channel | key | delivery |
+//! |---|---|---|
+//! | trajectory | `{prefix}/traj/{actor_id}` | reliable, in order per actor, bounded (backpressure) |
+//! | control | `{prefix}/control/{actor_id}` | reliable, in order per actor, bounded |
+//! | policy | `{prefix}/policy` | latest value; late joiners get the current snapshot |
+//! | status | `{prefix}/status` | query: [`ZenohTransport::serve_status`] / [`query_status`] |
+//!
+//! The learner's subscribers cover every actor (`{prefix}/traj/*`);
+//! [`crate::transport::Received::from_actor`] is the id in the key the
+//! message arrived on, which the ACL restricts to that actor's own user.
+//! All puts use `CongestionControl::Block`, so nothing is dropped under
+//! load; messages of any size up to [`ZenohConfig::max_message_bytes`]
+//! (64 MiB by default) are fragmented into zenoh's 64 KiB batches and
+//! reassembled. How a learner that stops draining slows its actors down is
+//! in [`publisher`] and [`subscriber`]:
+//!
+//! - `publish` on trajectory/control waits up to
+//!   [`ZenohConfig::publish_timeout_ms`] for the previous message to be
+//!   handed to zenoh, then fails with
+//!   [`crate::transport::TransportError::Backpressure`] (nothing sent,
+//!   retry is safe). Memory stays bounded: ≤ 2 messages per publisher,
+//!   zenoh's fixed link queues, the kernel's socket buffers,
+//!   `receive_queue` messages at the subscriber.
+//! - A message blocked for [`ZenohConfig::blocked_close_ms`] (10 min by
+//!   default; zenoh's own default is 5 s) makes zenoh close the link (that
+//!   message is lost) and reconnect. A dead learner is noticed sooner by the
+//!   link lease (10 s without keep-alives).
+//! - Trajectory/control publishers hold a message until a matching
+//!   subscriber exists, so an actor started before the learner loses
+//!   nothing (its `publish` reports backpressure meanwhile).
+//! - Dropping a publisher gives its last message `publish_timeout_ms` to
+//!   reach zenoh.
+//!
+//! # Modes and defaults
+//!
+//! Peer mode (default) for the learner and for actors connecting straight
+//! to it; client mode for nodes behind a router and for `striker status`.
+//! The defaults listen nowhere, connect nowhere and never scout: the
+//! learner is given `listen = ["tcp/0.0.0.0:7447"]` (or `tls/...`), actors
+//! `connect = ["tcp/<learner>:7447"]`. Multicast and gossip scouting are on
+//! only with `scouting = true`. Opening with an unreachable or refusing
+//! `connect` endpoint fails after `connect_timeout_ms` (5 s).
+//!
+//! # Security
+//!
+//! Three layers, each optional, set in [`ZenohConfig`]:
+//!
+//! 1. TLS ([`TlsConfig`]): every endpoint `tls/host:port`; plain TCP is then
+//!    refused. The learner presents a certificate whose SAN names the host
+//!    actors connect to; actors check it against `root_ca`. With
+//!    `mtls = true` on both sides actors also present a certificate signed by
+//!    the same CA, and connectors without one are refused.
+//! 2. User/password: the learner's `users_file` holds `user:password`
+//!    lines; actors set `user` and `password` (or `password_file`). A
+//!    connector with no or wrong credentials is refused during the
+//!    handshake; its `open` fails after `connect_timeout_ms`.
+//! 3. Access control ([`AclConfig`], on the learner): default deny; actor
+//!    `n` (user `actor-n`) may put only on `traj/n` and `control/n`, only
+//!    the learner's own session publishes the policy, anyone authenticated
+//!    may query status ([`acl`] lists every rule).
+//!
+//! Certificates for a test CA (`openssl` 3):
+//!
+//! ```text
+//! openssl req -x509 -newkey rsa:2048 -nodes -days 365 -subj /CN=striker-ca \
+//!     -keyout ca.key -out ca.pem
+//! # the learner: SAN = every name/address actors connect to
+//! openssl req -newkey rsa:2048 -nodes -subj /CN=learner -keyout learner.key -out learner.csr
+//! printf 'subjectAltName=DNS:localhost,DNS:learner-host,IP:127.0.0.1\n' > learner.ext
+//! openssl x509 -req -in learner.csr -CA ca.pem -CAkey ca.key -CAcreateserial \
+//!     -days 365 -extfile learner.ext -out learner.pem
+//! # one per actor (mTLS), CN = its identity; the extensions make it a v3
+//! # certificate (rustls/webpki refuse v1 ones, which `x509 -req` makes
+//! # without -extfile)
+//! printf 'basicConstraints=CA:FALSE\nextendedKeyUsage=clientAuth\n' > client.ext
+//! openssl req -newkey rsa:2048 -nodes -subj /CN=actor-1 -keyout actor-1.key -out actor-1.csr
+//! openssl x509 -req -in actor-1.csr -CA ca.pem -CAkey ca.key -CAcreateserial \
+//!     -days 365 -extfile client.ext -out actor-1.pem
+//! ```
+//!
+//! and the learner's config:
+//!
+//! ```toml
+//! listen = ["tls/0.0.0.0:7447"]
+//! users_file = "users.txt"      # lines "actor-1:<password>"
+//! tls = { root_ca = "ca.pem", cert = "learner.pem", key = "learner.key", mtls = true }
+//! acl = { learner = "learner", actors = [{ id = 1 }] }
+//! ```
+//!
+//! an actor's: `connect = ["tls/learner-host:7447"]`, `user = "actor-1"`,
+//! `password_file = "actor-1.pw"`, `tls = { root_ca = "ca.pem", cert =
+//! "actor-1.pem", key = "actor-1.key", mtls = true }`.
+//!
+//! # Measured
+//!
+//! MEASURED
+
+pub mod acl;
+pub mod config;
+pub mod publisher;
+pub mod subscriber;
+mod transport;
+
+pub use acl::{AclActor, AclConfig, AclIdentity};
+pub use config::{TlsConfig, ZenohConfig, ZenohMode};
+pub use transport::{StatusServer, ZenohTransport, query_status};

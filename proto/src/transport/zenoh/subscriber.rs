@@ -1,0 +1,198 @@
+//! The Zenoh subscribers.
+//!
+//! - Reliable channels: a zenoh subscriber on `{prefix}/traj/*` (or
+//!   `control/*`) with a bounded FIFO of `receive_queue` samples. When it is
+//!   full, zenoh's receive task blocks in the callback, the link stops being
+//!   read, TCP's window closes and the publishers' `put`s block: that is the
+//!   backpressure. (The blocked task is one of zenoh's receive threads, two
+//!   per process by default, `ZENOH_RUNTIME='(rx: (worker_threads: N))'`
+//!   raises it; other messages on the same link wait too.)
+//! - Policy: a callback keeping only the newest snapshot (a ring of one,
+//!   ordered by the publisher's attachment tag), plus one query of the
+//!   publisher's queryable at creation so a late joiner gets the current
+//!   snapshot without waiting for the next one.
+
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
+
+use ::zenoh::Wait;
+use ::zenoh::bytes::ZBytes;
+use ::zenoh::handlers::{FifoChannel, FifoChannelHandler};
+use ::zenoh::query::ConsolidationMode;
+use ::zenoh::sample::Sample;
+
+use super::publisher::{Seq, seq_from_bytes};
+use crate::transport::{Channel, Received, Subscriber, TransportError};
+
+/// A reliable-channel [`Subscriber`] over every actor's key.
+pub(crate) struct FifoSubscriber {
+    channel: Channel,
+    /// `{prefix}/traj/` (or `control/`): the actor id follows.
+    key_base: String,
+    sub: ::zenoh::pubsub::Subscriber<FifoChannelHandler<Sample>>,
+}
+
+impl FifoSubscriber {
+    pub(crate) fn open(
+        session: &::zenoh::Session,
+        channel: Channel,
+        key_base: String,
+        capacity: usize,
+    ) -> Result<Self, TransportError> {
+        let key = format!("{key_base}*");
+        let sub = session
+            .declare_subscriber(key.clone())
+            .with(FifoChannel::new(capacity))
+            .wait()
+            .map_err(|e| TransportError::Open {
+                channel,
+                reason: format!("subscriber on `{key}`: {e}"),
+            })?;
+        Ok(Self {
+            channel,
+            key_base,
+            sub,
+        })
+    }
+}
+
+impl Subscriber for FifoSubscriber {
+    fn recv(
+        &mut self,
+        timeout: Duration,
+        f: &mut dyn FnMut(Received<'_>),
+    ) -> Result<bool, TransportError> {
+        match self.sub.recv_timeout(timeout) {
+            Ok(Some(sample)) => {
+                let from_actor = sample
+                    .key_expr()
+                    .as_str()
+                    .strip_prefix(&self.key_base)
+                    .and_then(|id| id.parse::<u32>().ok());
+                let bytes = sample.payload().to_bytes();
+                f(Received {
+                    bytes: &bytes,
+                    from_actor,
+                });
+                Ok(true)
+            }
+            Ok(None) => Ok(false),
+            Err(_) => Err(TransportError::Closed {
+                channel: self.channel,
+            }),
+        }
+    }
+}
+
+#[derive(Default)]
+struct Latest {
+    value: Option<ZBytes>,
+    /// The newest tag offered so far (delivered or waiting).
+    newest: Option<Seq>,
+}
+
+/// The newest policy snapshot, filled by the subscriber callback and the
+/// start-up query.
+#[derive(Default)]
+struct LatestSlot {
+    state: Mutex<Latest>,
+    cv: Condvar,
+}
+
+impl LatestSlot {
+    /// Keeps `bytes` unless a snapshot at least as new was already offered
+    /// (the start-up query's answer can arrive after a newer put). Untagged
+    /// snapshots cannot be ordered and are taken as newest.
+    fn offer(&self, seq: Option<Seq>, bytes: ZBytes) {
+        let mut st = self.state.lock().unwrap_or_else(|e| e.into_inner());
+        if let (Some(s), Some(n)) = (seq, st.newest)
+            && s <= n
+        {
+            return;
+        }
+        st.newest = seq.or(st.newest);
+        st.value = Some(bytes);
+        self.cv.notify_all();
+    }
+}
+
+/// The latest-value policy [`Subscriber`].
+pub(crate) struct LatestSubscriber {
+    slot: Arc<LatestSlot>,
+    _sub: ::zenoh::pubsub::Subscriber<()>,
+}
+
+impl LatestSubscriber {
+    pub(crate) fn open(
+        session: &::zenoh::Session,
+        key: String,
+        query_timeout: Duration,
+    ) -> Result<Self, TransportError> {
+        let open_err = |what: &str, e: ::zenoh::Error| TransportError::Open {
+            channel: Channel::Policy,
+            reason: format!("{what} on `{key}`: {e}"),
+        };
+        let slot = Arc::new(LatestSlot::default());
+        let s = slot.clone();
+        let sub = session
+            .declare_subscriber(key.clone())
+            .callback(move |sample| {
+                s.offer(
+                    seq_from_bytes(sample.attachment()),
+                    sample.payload().clone(),
+                )
+            })
+            .wait()
+            .map_err(|e| open_err("subscriber", e))?;
+        let s = slot.clone();
+        session
+            .get(key.clone())
+            .consolidation(ConsolidationMode::None)
+            .timeout(query_timeout)
+            .callback(move |reply| {
+                if let Ok(sample) = reply.result() {
+                    s.offer(
+                        seq_from_bytes(sample.attachment()),
+                        sample.payload().clone(),
+                    );
+                }
+            })
+            .wait()
+            .map_err(|e| open_err("snapshot query", e))?;
+        Ok(Self { slot, _sub: sub })
+    }
+}
+
+impl Subscriber for LatestSubscriber {
+    fn recv(
+        &mut self,
+        timeout: Duration,
+        f: &mut dyn FnMut(Received<'_>),
+    ) -> Result<bool, TransportError> {
+        let deadline = Instant::now() + timeout;
+        let value = {
+            let mut st = self.slot.state.lock().unwrap_or_else(|e| e.into_inner());
+            loop {
+                if let Some(v) = st.value.take() {
+                    break v;
+                }
+                let now = Instant::now();
+                if now >= deadline {
+                    return Ok(false);
+                }
+                st = self
+                    .slot
+                    .cv
+                    .wait_timeout(st, deadline - now)
+                    .unwrap_or_else(|e| e.into_inner())
+                    .0;
+            }
+        };
+        let bytes = value.to_bytes();
+        f(Received {
+            bytes: &bytes,
+            from_actor: None,
+        });
+        Ok(true)
+    }
+}

@@ -1,0 +1,187 @@
+//! Shared by the Zenoh test files: free loopback ports, a learner that
+//! listens on one, bounded receives, and a throwaway CA made with the
+//! `openssl` CLI.
+#![allow(dead_code)]
+
+use std::net::TcpListener;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use striker_proto::transport::zenoh::{ZenohConfig, ZenohTransport};
+use striker_proto::transport::{Subscriber, TransportError};
+
+/// Long enough for any loopback delivery on a loaded 2-core machine; only
+/// ever waited in full when a test fails.
+pub const WAIT: Duration = Duration::from_secs(20);
+
+/// A port nobody listens on right now (the OS picks it).
+pub fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .expect("bind 127.0.0.1:0")
+        .port()
+}
+
+/// Opens a learner listening on `{proto}/127.0.0.1:<free port>` with
+/// `config` for everything else; returns it and its endpoint. A port taken
+/// between picking and binding is retried with another.
+pub fn open_learner(proto: &str, config: ZenohConfig) -> (ZenohTransport, String) {
+    let mut last = None;
+    for _ in 0..5 {
+        let endpoint = format!("{proto}/127.0.0.1:{}", free_port());
+        let c = ZenohConfig {
+            listen: vec![endpoint.clone()],
+            ..config.clone()
+        };
+        match ZenohTransport::open(c) {
+            Ok(t) => return (t, endpoint),
+            Err(e) => last = Some(e),
+        }
+    }
+    panic!("learner did not open on any free port: {last:?}");
+}
+
+/// A config connecting to `endpoint`.
+pub fn connecting(endpoint: &str, base: ZenohConfig) -> ZenohConfig {
+    ZenohConfig {
+        connect: vec![endpoint.to_string()],
+        ..base
+    }
+}
+
+/// A received message: its bytes and the actor id the transport vouches for.
+pub type Msg = (Vec<u8>, Option<u32>);
+
+/// One message within `timeout`, or `None`.
+pub fn recv(sub: &mut dyn Subscriber, timeout: Duration) -> Result<Option<Msg>, TransportError> {
+    let mut got = None;
+    let deadline = Instant::now() + timeout;
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        if sub.recv(left, &mut |r| got = Some((r.bytes.to_vec(), r.from_actor)))? {
+            return Ok(got);
+        }
+        if left.is_zero() {
+            return Ok(None);
+        }
+    }
+}
+
+/// Like [`recv`], panicking if nothing comes.
+pub fn expect_msg(sub: &mut dyn Subscriber) -> Msg {
+    recv(sub, WAIT)
+        .expect("recv")
+        .expect("a message within the wait")
+}
+
+/// A throwaway PKI: a CA, the learner's certificate (SAN localhost and
+/// 127.0.0.1), client certificates by common name, and one client
+/// certificate from an unrelated CA.
+pub struct Pki {
+    pub dir: tempfile::TempDir,
+}
+
+fn openssl(dir: &Path, args: &[&str]) {
+    let out = Command::new("openssl")
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run openssl (is it installed?)");
+    assert!(
+        out.status.success(),
+        "openssl {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+impl Pki {
+    pub fn new(clients: &[&str]) -> Self {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let d = dir.path();
+        for ca in ["ca", "rogue-ca"] {
+            openssl(
+                d,
+                &[
+                    "req",
+                    "-x509",
+                    "-newkey",
+                    "rsa:2048",
+                    "-nodes",
+                    "-days",
+                    "2",
+                    "-subj",
+                    &format!("/CN={ca}"),
+                    "-keyout",
+                    &format!("{ca}.key"),
+                    "-out",
+                    &format!("{ca}.pem"),
+                ],
+            );
+        }
+        std::fs::write(
+            d.join("learner.ext"),
+            "subjectAltName=DNS:localhost,IP:127.0.0.1\n",
+        )
+        .unwrap();
+        // Extensions make v3 certificates (webpki refuses v1 ones).
+        std::fs::write(
+            d.join("client.ext"),
+            "basicConstraints=CA:FALSE\nextendedKeyUsage=clientAuth\n",
+        )
+        .unwrap();
+        let sign = |name: &str, ca: &str, ext: &str| {
+            openssl(
+                d,
+                &[
+                    "req",
+                    "-newkey",
+                    "rsa:2048",
+                    "-nodes",
+                    "-subj",
+                    &format!("/CN={name}"),
+                    "-keyout",
+                    &format!("{name}.key"),
+                    "-out",
+                    &format!("{name}.csr"),
+                ],
+            );
+            let args = [
+                "x509",
+                "-req",
+                "-in",
+                &format!("{name}.csr"),
+                "-CA",
+                &format!("{ca}.pem"),
+                "-CAkey",
+                &format!("{ca}.key"),
+                "-CAcreateserial",
+                "-days",
+                "2",
+                "-out",
+                &format!("{name}.pem"),
+                "-extfile",
+                ext,
+            ];
+            openssl(d, &args);
+        };
+        sign("learner", "ca", "learner.ext");
+        for c in clients {
+            sign(c, "ca", "client.ext");
+        }
+        sign("rogue", "rogue-ca", "client.ext");
+        Self { dir }
+    }
+
+    pub fn path(&self, name: &str) -> PathBuf {
+        self.dir.path().join(name)
+    }
+
+    /// Writes `user:password` lines to `users.txt` and returns its path.
+    pub fn users_file(&self, users: &[(&str, &str)]) -> PathBuf {
+        let text: String = users.iter().map(|(u, p)| format!("{u}:{p}\n")).collect();
+        let p = self.path("users.txt");
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+}
