@@ -26,10 +26,20 @@
 //!   retry is safe). Memory stays bounded: ≤ 2 messages per publisher,
 //!   zenoh's fixed link queues, the kernel's socket buffers,
 //!   `receive_queue` messages at the subscriber.
-//! - A message blocked for [`ZenohConfig::blocked_close_ms`] (10 min by
-//!   default; zenoh's own default is 5 s) makes zenoh close the link (that
-//!   message is lost) and reconnect. A dead learner is noticed sooner by the
-//!   link lease (10 s without keep-alives).
+//! - Delivery is reliable while a link lives. A message blocked for
+//!   [`ZenohConfig::blocked_close_ms`] (10 min by default; zenoh's own
+//!   default of 5 s would disconnect actors whenever the learner pauses)
+//!   makes zenoh close the link and reconnect: measured with 3 s, the
+//!   messages in flight and every put of the next ~2 s (until zenoh drops
+//!   the route; those `publish` calls succeed) were lost, then delivery
+//!   resumed on the new link. A dead learner is noticed by the link lease
+//!   (10 s without keep-alives) or the closed socket, with the same kind
+//!   of loss. Receivers detect such gaps from the messages' own sequence
+//!   numbers ([`crate::TrajectoryChunk::seq`] has no gaps).
+//! - While one publisher is blocked the session stays usable: declaring
+//!   publishers and subscribers and receiving policies took < 2 ms.
+//!   Dropping a transport whose link is blocked took 4.9 s (zenoh's
+//!   close waits for the stuck link).
 //! - Trajectory/control publishers hold a message until a matching
 //!   subscriber exists, so an actor started before the learner loses
 //!   nothing (its `publish` reports backpressure meanwhile).

@@ -18,8 +18,9 @@
 //! Latest-value channel (policy): `publish` never waits; a newer message
 //! replaces one still in the slot, and becomes the answer of the policy
 //! queryable at once (late joiners get it). Each message carries a
-//! 16-byte attachment `(epoch_ns: u64 LE, counter: u64 LE)` so subscribers
-//! can drop snapshots older than one they already have.
+//! 16-byte attachment `(epoch_ns: u64 LE, counter: u64 LE)` (epoch: the
+//! publisher's creation time) so subscribers can drop a snapshot older than
+//! one they already have from the same publisher.
 
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread;

@@ -100,19 +100,31 @@ struct LatestSlot {
 }
 
 impl LatestSlot {
-    /// Keeps `bytes` unless a snapshot at least as new was already offered
-    /// (the start-up query's answer can arrive after a newer put). Untagged
-    /// snapshots cannot be ordered and are taken as newest.
+    /// Keeps `bytes` unless a snapshot at least as new from the same
+    /// publisher was already offered (the start-up query's answer can
+    /// arrive after a newer put). A different epoch is a restarted learner
+    /// and is taken as newest whatever its clock says, and so are untagged
+    /// snapshots, which cannot be ordered.
     fn offer(&self, seq: Option<Seq>, bytes: ZBytes) {
         let mut st = self.state.lock().unwrap_or_else(|e| e.into_inner());
-        if let (Some(s), Some(n)) = (seq, st.newest)
-            && s <= n
+        if let (Some((epoch, counter)), Some((newest_epoch, newest_counter))) = (seq, st.newest)
+            && epoch == newest_epoch
+            && counter <= newest_counter
         {
             return;
         }
         st.newest = seq.or(st.newest);
         st.value = Some(bytes);
         self.cv.notify_all();
+    }
+
+    #[cfg(test)]
+    fn take(&self) -> Option<ZBytes> {
+        self.state
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .value
+            .take()
     }
 }
 
@@ -194,5 +206,51 @@ impl Subscriber for LatestSubscriber {
             from_actor: None,
         });
         Ok(true)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn offer(slot: &LatestSlot, seq: Option<Seq>, v: u8) {
+        slot.offer(seq, ZBytes::from(vec![v]));
+    }
+
+    fn take(slot: &LatestSlot) -> Option<u8> {
+        slot.take().map(|b| b.to_bytes()[0])
+    }
+
+    #[test]
+    fn only_the_newest_snapshot_is_kept() {
+        let slot = LatestSlot::default();
+        for c in 1..=5 {
+            offer(&slot, Some((7, c)), c as u8);
+        }
+        assert_eq!(take(&slot), Some(5));
+        assert_eq!(take(&slot), None);
+    }
+
+    #[test]
+    fn an_older_or_repeated_snapshot_of_the_same_publisher_is_dropped() {
+        let slot = LatestSlot::default();
+        offer(&slot, Some((7, 3)), 3);
+        assert_eq!(take(&slot), Some(3));
+        // The start-up query's answer (2) and a duplicate of 3 arriving late.
+        offer(&slot, Some((7, 2)), 2);
+        offer(&slot, Some((7, 3)), 3);
+        assert_eq!(take(&slot), None);
+        offer(&slot, Some((7, 4)), 4);
+        assert_eq!(take(&slot), Some(4));
+    }
+
+    #[test]
+    fn a_restarted_publisher_is_taken_even_with_an_earlier_clock() {
+        let slot = LatestSlot::default();
+        offer(&slot, Some((100, 9)), 9);
+        offer(&slot, Some((50, 1)), 1);
+        assert_eq!(take(&slot), Some(1));
+        offer(&slot, None, 0);
+        assert_eq!(take(&slot), Some(0));
     }
 }
