@@ -276,3 +276,30 @@ fn status_query_returns_the_learners_payload() {
         vec![br#"{"actors":2,"policy_version":7}"#.to_vec()]
     );
 }
+
+#[test]
+fn a_pair_carries_every_channel_across_the_link() {
+    let pair = ZenohPair::open(ZenohConfig::default(), ZenohConfig::default());
+    for channel in [Channel::Trajectory, Channel::Control, Channel::Policy] {
+        let mut sub = pair.subscriber(channel).unwrap();
+        let mut publisher = pair.publisher(channel, Some(9)).unwrap();
+        // The policy subscription may reach the learner after a put: the
+        // next put (or the snapshot query) delivers then.
+        let mut got = None;
+        for seq in 0..100 {
+            send(&mut *publisher, seq, 64).unwrap();
+            got = recv(&mut *sub, Duration::from_millis(200)).unwrap();
+            if got.is_some() {
+                break;
+            }
+        }
+        let (bytes, from) = got.unwrap_or_else(|| panic!("{channel:?}: nothing arrived"));
+        check_msg(&bytes);
+        let want = if channel == Channel::Policy {
+            None
+        } else {
+            Some(9)
+        };
+        assert_eq!(from, want, "{channel:?}");
+    }
+}

@@ -9,7 +9,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use striker_proto::transport::zenoh::{ZenohConfig, ZenohTransport};
-use striker_proto::transport::{Subscriber, TransportError};
+use striker_proto::transport::{Channel, Publisher, Subscriber, Transport, TransportError};
 
 /// Long enough for any loopback delivery on a loaded 2-core machine; only
 /// ever waited in full when a test fails.
@@ -183,5 +183,42 @@ impl Pki {
         let p = self.path("users.txt");
         std::fs::write(&p, text).unwrap();
         p
+    }
+}
+
+/// A learner listening on loopback and an actor session connected to it,
+/// seen as one [`Transport`]: trajectory/control publishers and the policy
+/// subscriber are the actor's, the rest the learner's, so every message
+/// crosses the TCP link. For the generic transport tests.
+pub struct ZenohPair {
+    pub learner: ZenohTransport,
+    pub actor: ZenohTransport,
+}
+
+impl ZenohPair {
+    pub fn open(learner: ZenohConfig, actor: ZenohConfig) -> Self {
+        let (learner, endpoint) = open_learner("tcp", learner);
+        let actor = ZenohTransport::open(connecting(&endpoint, actor)).expect("actor opens");
+        Self { learner, actor }
+    }
+}
+
+impl Transport for ZenohPair {
+    fn publisher(
+        &self,
+        channel: Channel,
+        actor_id: Option<u32>,
+    ) -> Result<Box<dyn Publisher>, TransportError> {
+        match channel {
+            Channel::Policy => self.learner.publisher(channel, actor_id),
+            Channel::Trajectory | Channel::Control => self.actor.publisher(channel, actor_id),
+        }
+    }
+
+    fn subscriber(&self, channel: Channel) -> Result<Box<dyn Subscriber>, TransportError> {
+        match channel {
+            Channel::Policy => self.actor.subscriber(channel),
+            Channel::Trajectory | Channel::Control => self.learner.subscriber(channel),
+        }
     }
 }

@@ -316,13 +316,13 @@ impl Drop for ZenohPublisher {
     /// Gives the last message up to `publish_timeout` to reach zenoh, then
     /// stops the sender thread (which finishes a `put` it is inside).
     fn drop(&mut self) {
-        let deadline = Instant::now() + self.publish_timeout;
+        let deadline = Instant::now().checked_add(self.publish_timeout);
         let mut st = self.shared.lock();
         while st.pending.is_some() || st.busy {
             let now = Instant::now();
-            if now >= deadline {
+            let Some(deadline) = deadline.filter(|d| now < *d) else {
                 break;
-            }
+            };
             st = self
                 .shared
                 .cv

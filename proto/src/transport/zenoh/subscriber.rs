@@ -62,7 +62,12 @@ impl Subscriber for FifoSubscriber {
         timeout: Duration,
         f: &mut dyn FnMut(Received<'_>),
     ) -> Result<bool, TransportError> {
-        match self.sub.recv_timeout(timeout) {
+        // A timeout too long for an Instant (Duration::MAX) waits forever.
+        let got = match Instant::now().checked_add(timeout) {
+            Some(deadline) => self.sub.recv_deadline(deadline),
+            None => self.sub.recv().map(Some),
+        };
+        match got {
             Ok(Some(sample)) => {
                 let from_actor = sample
                     .key_expr()
@@ -181,23 +186,28 @@ impl Subscriber for LatestSubscriber {
         timeout: Duration,
         f: &mut dyn FnMut(Received<'_>),
     ) -> Result<bool, TransportError> {
-        let deadline = Instant::now() + timeout;
+        // A timeout too long for an Instant (Duration::MAX) waits forever.
+        let deadline = Instant::now().checked_add(timeout);
         let value = {
             let mut st = self.slot.state.lock().unwrap_or_else(|e| e.into_inner());
             loop {
                 if let Some(v) = st.value.take() {
                     break v;
                 }
-                let now = Instant::now();
-                if now >= deadline {
-                    return Ok(false);
-                }
-                st = self
-                    .slot
-                    .cv
-                    .wait_timeout(st, deadline - now)
-                    .unwrap_or_else(|e| e.into_inner())
-                    .0;
+                st = match deadline {
+                    Some(deadline) => {
+                        let now = Instant::now();
+                        if now >= deadline {
+                            return Ok(false);
+                        }
+                        self.slot
+                            .cv
+                            .wait_timeout(st, deadline - now)
+                            .unwrap_or_else(|e| e.into_inner())
+                            .0
+                    }
+                    None => self.slot.cv.wait(st).unwrap_or_else(|e| e.into_inner()),
+                };
             }
         };
         let bytes = value.to_bytes();
