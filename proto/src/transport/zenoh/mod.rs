@@ -108,7 +108,25 @@
 //!
 //! # Measured
 //!
-//! MEASURED
+//! Loopback, learner and actor sessions in one process, debug profile
+//! (opt-level 1), 2 shared vCPUs under other load; put→receive of one
+//! message at a time on the trajectory channel (median, min of 20–200), and
+//! throughput of a burst with the learner draining concurrently
+//! (`cargo run --example zenoh_loopback`):
+//!
+//! | size | plain TCP | TLS + mTLS + user/password |
+//! |---|---|---|
+//! | 4 KiB | 23–38 µs (14 µs), 160–200 MB/s | 25 µs (20 µs), 190 MB/s |
+//! | 1 MiB | 0.77–1.2 ms (0.53 ms), 1.1 GB/s | 1.2 ms (0.87 ms), 0.72 GB/s |
+//! | 8 MiB | 5.6–5.8 ms (5.0 ms), 1.2–1.4 GB/s | 9.0 ms (7.7 ms), 0.77 GB/s |
+//!
+//! Small messages are bound by the hand-off to the sender thread (one
+//! wake-up per message), large ones by copies (the fill, zenoh's
+//! reassembly, the contiguous copy handed to `recv`). With
+//! `receive_queue = 2` and 1 MiB messages the publisher reported
+//! backpressure after ~10 MiB in flight. A refused connector (wrong
+//! password, plain TCP to TLS, missing client certificate) fails its `open`
+//! after `connect_timeout_ms`.
 
 pub mod acl;
 pub mod config;
