@@ -35,6 +35,8 @@ pub use inproc::{InProcConfig, InProcTransport};
 pub mod iceoryx2;
 #[cfg(feature = "iceoryx2")]
 pub use self::iceoryx2::Iceoryx2Transport;
+#[cfg(feature = "zenoh")]
+pub mod zenoh;
 
 /// The three logical channels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -65,6 +67,14 @@ pub enum TransportError {
     /// a feature left out of the build, the shared-memory node refused).
     #[error("transport setup: {reason}")]
     Setup { reason: String },
+    /// A failure of the transport's session rather than of one channel:
+    /// an invalid configuration, a session that cannot be opened (refused
+    /// credentials, unreachable endpoint), the status query.
+    #[error("{transport} session: {reason}")]
+    Session {
+        transport: &'static str,
+        reason: String,
+    },
 }
 
 /// One received message, lent to the callback of [`Subscriber::recv`].
