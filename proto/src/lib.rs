@@ -8,7 +8,9 @@
 //! - [`codec`]: their byte layout (a `repr(C)` header then flat, 8-byte
 //!   padded arrays), the same on iceoryx2 shared memory and on Zenoh, with
 //!   decoders that validate every size, float and flag;
-//! - [`transport`]: the channels that carry encoded messages.
+//! - [`transport`]: the channels that carry encoded messages;
+//! - `bench` (features `iceoryx2` and `zenoh`): chunk hand-off latency and
+//!   throughput over each transport against a memcpy bound.
 //!
 //! The codec builds without the default `iceoryx2`/`zenoh` features.
 //!
@@ -32,6 +34,8 @@
 //! # Ok::<(), striker_proto::codec::DecodeError>(())
 //! ```
 
+#[cfg(all(feature = "iceoryx2", feature = "zenoh"))]
+pub mod bench;
 pub mod codec;
 pub mod messages;
 pub mod transport;
