@@ -360,3 +360,67 @@ fn bench_ppo_reports_a_consistent_tiny_update() {
     let (ok, _, err) = striker(&["bench", "ppo", "--batch", "10", "--minibatches", "3"]);
     assert!(!ok && err.contains("bench.minibatches"), "{err}");
 }
+
+/// `striker bench transport --json` across processes (the binary starts
+/// itself as the actor end): every row present, every figure finite and
+/// positive. No speed is asserted.
+#[test]
+fn bench_transport_json_has_every_row_with_finite_figures() {
+    let v = json(&[
+        "bench",
+        "transport",
+        "--json",
+        "--sizes",
+        "4K,64K",
+        "--seconds",
+        "0.02",
+        "--min-round-trips",
+        "5",
+        "--warmup",
+        "1",
+    ]);
+    assert_eq!(v["config"]["sizes"], serde_json::json!([4096, 65536]));
+    assert!(v["cpus"].as_u64().unwrap() >= 1);
+    let rows = v["rows"].as_array().expect("rows");
+    let keys: Vec<(String, String, u64)> = rows
+        .iter()
+        .map(|r| {
+            let s = |k: &str| r[k].as_str().unwrap_or_default().to_string();
+            (s("transport"), s("placement"), r["size"].as_u64().unwrap())
+        })
+        .collect();
+    let mut expected = Vec::new();
+    for size in [4096u64, 65536] {
+        for (t, p) in [
+            ("memcpy", "in-process"),
+            ("encode+view", "in-process"),
+            ("iceoryx2", "processes"),
+            ("zenoh", "processes"),
+        ] {
+            expected.push((t.to_string(), p.to_string(), size));
+        }
+    }
+    assert_eq!(keys, expected);
+    for r in rows {
+        for path in [
+            &["latency", "median_us"][..],
+            &["latency", "p99_us"],
+            &["throughput", "messages_per_s"],
+            &["throughput", "gb_per_s"],
+            &["latency_vs_memcpy"],
+            &["throughput_vs_memcpy"],
+        ] {
+            let x = path.iter().fold(r, |v, k| &v[*k]).as_f64();
+            assert!(
+                x.is_some_and(|x| x.is_finite() && x > 0.0),
+                "{path:?} in {r}"
+            );
+        }
+        if r["placement"] == "processes" {
+            assert!(r["validated"].as_u64().unwrap() > 0, "{r}");
+        }
+    }
+    // A bad size is refused with the value named.
+    let (ok, _, err) = striker(&["bench", "transport", "--sizes", "12Q"]);
+    assert!(!ok && err.contains("12Q"), "{err}");
+}

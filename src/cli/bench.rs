@@ -1,8 +1,14 @@
 //! `striker bench ppo`: throughput of the learner's PPO update.
+//! `striker bench transport`: chunk hand-off latency and throughput over
+//! iceoryx2 and Zenoh against a memcpy bound (`striker_proto::bench`).
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Subcommand;
+use std::process::Command;
 use striker_learner::ppo::{UpdateBenchConfig, bench_update};
+use striker_proto::bench::{
+    BenchTransport, Placement, TransportBenchConfig, parse_size, run_child, run_transport_bench,
+};
 
 #[derive(Subcommand, Debug)]
 pub enum BenchCmd {
@@ -32,6 +38,37 @@ pub enum BenchCmd {
         iterations: usize,
         #[arg(long)]
         json: bool,
+    },
+    /// One-way latency (ping-pong / 2, median and p99) and streaming
+    /// throughput of a TrajectoryChunk hand-off, per payload size, over
+    /// iceoryx2 and Zenoh on loopback (actor end in a child process by
+    /// default), next to a memcpy bound.
+    Transport {
+        /// Payload sizes, comma-separated (K, M: binary units).
+        #[arg(long, value_delimiter = ',', value_parser = parse_size, default_value = "64K,1M,8M")]
+        sizes: Vec<usize>,
+        /// Seconds of each measurement (per size: 2 bounds, then a latency
+        /// and a streaming phase per transport and placement).
+        #[arg(long, default_value_t = TransportBenchConfig::default().seconds)]
+        seconds: f64,
+        /// Round trips / streamed chunks measured at least per phase.
+        #[arg(long, default_value_t = TransportBenchConfig::default().min_round_trips)]
+        min_round_trips: usize,
+        /// Untimed round trips before each latency phase.
+        #[arg(long, default_value_t = TransportBenchConfig::default().warmup)]
+        warmup: usize,
+        /// Transports, comma-separated: iceoryx2, zenoh.
+        #[arg(long, value_delimiter = ',', default_value = "iceoryx2,zenoh")]
+        transports: Vec<BenchTransport>,
+        /// Where the actor end runs, comma-separated: processes, threads.
+        #[arg(long, value_delimiter = ',', default_value = "processes")]
+        placement: Vec<Placement>,
+        #[arg(long)]
+        json: bool,
+        /// Internal: run as the actor end of a process pair (the spec is
+        /// the parent's JSON) and print its figures.
+        #[arg(long, hide = true)]
+        child: Option<String>,
     },
 }
 
@@ -76,6 +113,42 @@ pub fn run(cmd: BenchCmd, seed: u64) -> Result<()> {
                 r.best_update_ms,
                 r.iterations
             );
+            Ok(())
+        }
+        BenchCmd::Transport {
+            sizes,
+            seconds,
+            min_round_trips,
+            warmup,
+            transports,
+            placement,
+            json,
+            child,
+        } => {
+            if let Some(spec) = child {
+                println!("{}", run_child(&spec)?);
+                return Ok(());
+            }
+            let config = TransportBenchConfig {
+                sizes,
+                seconds,
+                min_round_trips,
+                warmup,
+                transports,
+                placements: placement,
+                ..TransportBenchConfig::default()
+            };
+            let exe = std::env::current_exe().context("locating the striker binary")?;
+            let launcher = move |spec: &str| {
+                let mut c = Command::new(&exe);
+                c.args(["bench", "transport", "--child", spec]);
+                c
+            };
+            let report = run_transport_bench(&config, Some(&launcher))?;
+            if json {
+                return super::print_json(&report);
+            }
+            print!("{report}");
             Ok(())
         }
     }

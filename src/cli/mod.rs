@@ -42,7 +42,7 @@ pub enum Command {
     /// Arena: standing check, benchmark, demo bout.
     #[command(subcommand)]
     Sim(sim::SimCmd),
-    /// Benchmarks: PPO update throughput.
+    /// Benchmarks: PPO update throughput, transport hand-offs.
     #[command(subcommand)]
     Bench(bench::BenchCmd),
     /// Motion library: inspect, play, built-in clips.
