@@ -227,6 +227,46 @@ fn an_actor_started_before_the_learner_subscribes_loses_nothing() {
 }
 
 #[test]
+fn after_the_learner_left_publish_never_waits_and_the_next_learner_gets_the_newest() {
+    let (learner, endpoint) = learner();
+    let actor = ZenohTransport::open(connecting(
+        &endpoint,
+        ZenohConfig {
+            publish_timeout_ms: 200,
+            ..Default::default()
+        },
+    ))
+    .unwrap();
+    let mut traj = learner.subscriber(Channel::Trajectory).unwrap();
+    let mut publisher = actor.publisher(Channel::Trajectory, Some(5)).unwrap();
+    send(&mut *publisher, 0, 32).unwrap();
+    assert_eq!(check_msg(&expect_msg(&mut *traj).0), 0);
+    drop(traj);
+    // Many more than the slot and the link's buffers hold: none waits.
+    for seq in 1..=2000 {
+        send(&mut *publisher, seq, 32).expect("no wait for a subscriber that is gone");
+    }
+    let mut traj = learner.subscriber(Channel::Trajectory).unwrap();
+    send(&mut *publisher, 9999, 32).unwrap();
+    // Messages still in flight when it subscribed may come first, in order.
+    let mut before = Vec::new();
+    loop {
+        let seq = check_msg(&expect_msg(&mut *traj).0);
+        if seq == 9999 {
+            break;
+        }
+        before.push(seq);
+    }
+    assert!(before.windows(2).all(|w| w[0] < w[1]), "{before:?}");
+    assert!(before.iter().all(|s| (1..=2000).contains(s)), "{before:?}");
+    assert!(
+        recv(&mut *traj, Duration::from_millis(300))
+            .unwrap()
+            .is_none()
+    );
+}
+
+#[test]
 fn messages_over_the_limit_and_publishers_without_ids_are_refused() {
     let t = ZenohTransport::open(ZenohConfig {
         max_message_bytes: 1000,

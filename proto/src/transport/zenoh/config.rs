@@ -7,6 +7,7 @@
 //! [`ZenohConfig::scouting`] is set, and connecting fails after
 //! [`ZenohConfig::connect_timeout_ms`] instead of retrying forever.
 
+use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -110,6 +111,12 @@ pub struct ZenohConfig {
     /// Listening side (the learner): who may publish and subscribe what.
     /// Default: none (no access control).
     pub acl: Option<AclConfig>,
+    /// Raw zenoh configuration keys (`/`-separated paths of zenoh's
+    /// `DEFAULT_CONFIG.json5`) set after everything above, for tuning this
+    /// config does not name, e.g. `"transport/link/tx/batch_size" = 8192`.
+    /// They can undo the safe defaults; set only what you mean. Default:
+    /// none.
+    pub extra: BTreeMap<String, Value>,
 }
 
 impl Default for ZenohConfig {
@@ -131,6 +138,7 @@ impl Default for ZenohConfig {
             password_file: None,
             users_file: None,
             acl: None,
+            extra: BTreeMap::new(),
         }
     }
 }
@@ -155,6 +163,8 @@ impl fmt::Debug for ZenohConfig {
             .field("password_file", &self.password_file)
             .field("users_file", &self.users_file)
             .field("acl", &self.acl)
+            // Values may hold secrets.
+            .field("extra", &self.extra.keys().collect::<Vec<_>>())
             .finish()
     }
 }
@@ -322,8 +332,9 @@ impl ZenohConfig {
         if let Some(acl) = &self.acl {
             entries.push(("access_control", acl.zenoh_json(&self.prefix)));
         }
+        let extra = self.extra.iter().map(|(k, v)| (k.as_str(), v.clone()));
         let mut config = ::zenoh::Config::default();
-        for (key, value) in entries {
+        for (key, value) in entries.into_iter().chain(extra) {
             let text = value.to_string();
             config.insert_json5(key, &text).map_err(|e| {
                 // Values may hold a password: name the key only.
@@ -431,6 +442,31 @@ mod tests {
             let e = c.zenoh_config().unwrap_err().to_string();
             assert!(e.contains("config:"), "{e}");
         }
+    }
+
+    #[test]
+    fn extra_keys_are_applied_last() {
+        let c = ZenohConfig {
+            extra: [
+                ("transport/link/tx/batch_size".to_string(), json!(8192)),
+                ("scouting/gossip/enabled".to_string(), json!(true)),
+            ]
+            .into(),
+            ..Default::default()
+        };
+        let z = c.zenoh_config().unwrap();
+        assert_eq!(get(&z, "transport/link/tx/batch_size"), json!(8192));
+        assert_eq!(get(&z, "scouting/gossip/enabled"), json!(true));
+        let bad = ZenohConfig {
+            extra: [("no/such/key".to_string(), json!(1))].into(),
+            ..Default::default()
+        };
+        assert!(
+            bad.zenoh_config()
+                .unwrap_err()
+                .to_string()
+                .contains("no/such/key")
+        );
     }
 
     #[test]

@@ -40,9 +40,13 @@
 //!   publishers and subscribers and receiving policies took < 2 ms.
 //!   Dropping a transport whose link is blocked took 4.9 s (zenoh's
 //!   close waits for the stuck link).
-//! - Trajectory/control publishers hold a message until a matching
-//!   subscriber exists, so an actor started before the learner loses
-//!   nothing (its `publish` reports backpressure meanwhile).
+//! - Without a subscriber: until the first one appears, a trajectory or
+//!   control publisher holds its message (`publish` reports backpressure),
+//!   so an actor started before the learner loses nothing; once one has
+//!   been there and is gone, `publish` never waits and only the newest
+//!   message is kept for the next subscriber. (Subscriptions of another
+//!   session become known a moment after they are made, so a new
+//!   subscriber can still get messages that were in flight before it.)
 //! - Dropping a publisher gives its last message `publish_timeout_ms` to
 //!   reach zenoh.
 //!

@@ -9,15 +9,26 @@
 //!
 //! Reliable channels (trajectory, control): `publish` waits while the slot
 //! is full, i.e. while the previous message is still not handed to zenoh
-//! because zenoh's link queue is full (the receiver is not draining) or no
-//! subscriber is there yet; after `publish_timeout` it fails with
-//! [`TransportError::Backpressure`] and the new message is not sent, so a
-//! retry cannot duplicate it. At most two messages per publisher are ever
-//! held here (one in the slot, one inside the blocked `put`).
+//! because zenoh's link queue is full (the receiver is not draining); after
+//! `publish_timeout` it fails with [`TransportError::Backpressure`] and the
+//! new message is not sent, so a retry cannot duplicate it. At most two
+//! messages per publisher are ever held here (one in the slot, one inside
+//! the blocked `put`).
+//!
+//! Without a subscriber (zenoh's matching status; remote subscriptions
+//! become known a moment after they are made):
+//!
+//! - before the first one appears, the slot's message waits for it, so
+//!   `publish` reports backpressure meanwhile and nothing is lost when an
+//!   actor starts before the learner subscribes;
+//! - once one has been seen and is gone again (the learner left), `publish`
+//!   never waits: the slot keeps only the newest message, sent to the next
+//!   subscriber.
 //!
 //! Latest-value channel (policy): `publish` never waits; a newer message
 //! replaces one still in the slot, and becomes the answer of the policy
-//! queryable at once (late joiners get it). Each message carries a
+//! queryable at once (late joiners get it; a query with
+//! `newer_than=<epoch>.<counter>` is answered only if there is news). Each message carries a
 //! 16-byte attachment `(epoch_ns: u64 LE, counter: u64 LE)` (epoch: the
 //! publisher's creation time) so subscribers can drop a snapshot older than
 //! one they already have from the same publisher.
@@ -51,6 +62,24 @@ pub(crate) fn seq_from_bytes(attachment: Option<&ZBytes>) -> Option<Seq> {
     ))
 }
 
+/// The query parameter a subscriber sends with the tag it already has.
+pub(crate) const NEWER_THAN: &str = "newer_than";
+
+/// `seq` supersedes `have`: a later counter of the same publisher, or
+/// another publisher (a restarted learner) whatever its clock says.
+pub(crate) fn is_newer(seq: Seq, have: Seq) -> bool {
+    seq.0 != have.0 || seq.1 > have.1
+}
+
+pub(crate) fn format_seq(seq: Seq) -> String {
+    format!("{}.{}", seq.0, seq.1)
+}
+
+pub(crate) fn parse_seq(text: &str) -> Option<Seq> {
+    let (e, c) = text.split_once('.')?;
+    Some((e.parse().ok()?, c.parse().ok()?))
+}
+
 /// The policy publisher's newest snapshot, shared with its queryable.
 pub(crate) type LatestValue = Arc<Mutex<Option<(Seq, ZBytes)>>>;
 
@@ -67,6 +96,8 @@ struct State {
     busy: bool,
     /// A matching subscriber exists (only waited for on reliable channels).
     matching: bool,
+    /// One has existed since the publisher was made.
+    ever_matched: bool,
     /// The publisher was dropped: the sender thread exits.
     closed: bool,
     /// The sender thread could not start or a `put` failed; reported by the
@@ -126,7 +157,11 @@ impl ZenohPublisher {
             .declare_queryable(p.key.clone())
             .callback(move |query| {
                 let current = value.lock().unwrap_or_else(|e| e.into_inner()).clone();
-                if let Some((seq, bytes)) = current {
+                // `newer_than=<epoch>.<counter>`: answer only with news.
+                let have = query.parameters().get(NEWER_THAN).and_then(parse_seq);
+                if let Some((seq, bytes)) = current
+                    && have.is_none_or(|h| is_newer(seq, h))
+                {
                     // A failed reply (the querier left) needs no retry: the
                     // querier also gets every later put.
                     let _ = query
@@ -171,7 +206,9 @@ impl ZenohPublisher {
             let listener = publisher
                 .matching_listener()
                 .callback(move |status| {
-                    s.lock().matching = status.matching();
+                    let mut st = s.lock();
+                    st.matching = status.matching();
+                    st.ever_matched |= st.matching;
                     s.cv.notify_all();
                 })
                 .wait()
@@ -181,7 +218,8 @@ impl ZenohPublisher {
                 .wait()
                 .map_err(|e| open_err("matching status", e))?;
             let mut st = shared.lock();
-            st.matching = st.matching || now.matching();
+            st.matching |= now.matching();
+            st.ever_matched |= st.matching;
             Some(listener)
         } else {
             None
@@ -272,7 +310,8 @@ impl Publisher for ZenohPublisher {
             let mut st = self.shared.lock();
             self.check_failed(&mut st)?;
             if self.latest.is_none() {
-                while st.pending.is_some() {
+                // A subscriber that is gone is not waited for (see above).
+                while st.pending.is_some() && (st.matching || !st.ever_matched) {
                     let waited = start.elapsed();
                     if waited >= self.publish_timeout {
                         return Err(TransportError::Backpressure {
@@ -304,7 +343,8 @@ impl Publisher for ZenohPublisher {
             }
             None => None,
         };
-        // Policy: a snapshot still in the slot is superseded (latest value).
+        // A message still in the slot here is superseded: a policy snapshot
+        // (latest value), or one no subscriber is there for.
         let mut st = self.shared.lock();
         st.pending = Some(Outgoing { bytes, seq });
         self.shared.cv.notify_all();
@@ -313,12 +353,17 @@ impl Publisher for ZenohPublisher {
 }
 
 impl Drop for ZenohPublisher {
-    /// Gives the last message up to `publish_timeout` to reach zenoh, then
-    /// stops the sender thread (which finishes a `put` it is inside).
+    /// Gives the last message up to `publish_timeout` to reach zenoh
+    /// (unless the subscribers have come and gone), then stops the sender
+    /// thread (which finishes a `put` it is inside).
     fn drop(&mut self) {
         let deadline = Instant::now().checked_add(self.publish_timeout);
         let mut st = self.shared.lock();
-        while st.pending.is_some() || st.busy {
+        // Waits only while something can still go out: not for a
+        // subscriber that has come and gone.
+        while st.busy
+            || (st.pending.is_some() && (st.matching || !st.ever_matched || self.latest.is_some()))
+        {
             let now = Instant::now();
             let Some(deadline) = deadline.filter(|d| now < *d) else {
                 break;

@@ -8,9 +8,17 @@
 //!   per process by default, `ZENOH_RUNTIME='(rx: (worker_threads: N))'`
 //!   raises it; other messages on the same link wait too.)
 //! - Policy: a callback keeping only the newest snapshot (a ring of one,
-//!   ordered by the publisher's attachment tag), plus one query of the
-//!   publisher's queryable at creation so a late joiner gets the current
-//!   snapshot without waiting for the next one.
+//!   ordered by the publisher's attachment tag, so a late query answer
+//!   never replaces a newer put), plus a query of the publisher's
+//!   queryable whenever one appears (zenoh's matching status of a querier),
+//!   so a late joiner gets the current snapshot without waiting for the
+//!   next one, and a subscriber made before the publisher gets the
+//!   snapshots the publisher sent before it knew of the subscriber.
+//!   Before `recv` hands a snapshot over it asks the publisher (query with
+//!   `newer_than`, bounded by the time left of `recv`'s timeout) whether a
+//!   newer one exists, so a reader that fell behind gets the newest even
+//!   while newer puts are still in flight: one round trip per received
+//!   snapshot; `recv` with a zero timeout skips it.
 
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
@@ -21,7 +29,7 @@ use ::zenoh::handlers::{FifoChannel, FifoChannelHandler};
 use ::zenoh::query::ConsolidationMode;
 use ::zenoh::sample::Sample;
 
-use super::publisher::{Seq, seq_from_bytes};
+use super::publisher::{NEWER_THAN, Seq, format_seq, is_newer, seq_from_bytes};
 use crate::transport::{Channel, Received, Subscriber, TransportError};
 
 /// A reliable-channel [`Subscriber`] over every actor's key.
@@ -94,10 +102,12 @@ struct Latest {
     value: Option<ZBytes>,
     /// The newest tag offered so far (delivered or waiting).
     newest: Option<Seq>,
+    /// A policy queryable appeared: the next `recv` asks it.
+    query_wanted: bool,
 }
 
 /// The newest policy snapshot, filled by the subscriber callback and the
-/// start-up query.
+/// snapshot queries.
 #[derive(Default)]
 struct LatestSlot {
     state: Mutex<Latest>,
@@ -105,16 +115,19 @@ struct LatestSlot {
 }
 
 impl LatestSlot {
+    fn lock(&self) -> std::sync::MutexGuard<'_, Latest> {
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
     /// Keeps `bytes` unless a snapshot at least as new from the same
-    /// publisher was already offered (the start-up query's answer can
-    /// arrive after a newer put). A different epoch is a restarted learner
+    /// publisher was already offered (a query's answer can arrive after a
+    /// newer put, or repeat one). A different epoch is a restarted learner
     /// and is taken as newest whatever its clock says, and so are untagged
     /// snapshots, which cannot be ordered.
     fn offer(&self, seq: Option<Seq>, bytes: ZBytes) {
-        let mut st = self.state.lock().unwrap_or_else(|e| e.into_inner());
-        if let (Some((epoch, counter)), Some((newest_epoch, newest_counter))) = (seq, st.newest)
-            && epoch == newest_epoch
-            && counter <= newest_counter
+        let mut st = self.lock();
+        if let (Some(seq), Some(newest)) = (seq, st.newest)
+            && !is_newer(seq, newest)
         {
             return;
         }
@@ -133,10 +146,24 @@ impl LatestSlot {
     }
 }
 
+/// How long a `recv` without deadline waits for the freshness answer.
+const CONFIRM_WAIT: Duration = Duration::from_secs(10);
+
+fn query_error(e: ::zenoh::Error) -> TransportError {
+    TransportError::Io {
+        channel: Channel::Policy,
+        reason: format!("snapshot query: {e}"),
+    }
+}
+
 /// The latest-value policy [`Subscriber`].
 pub(crate) struct LatestSubscriber {
     slot: Arc<LatestSlot>,
+    /// Asks the policy publisher's queryable for its current snapshot.
+    querier: ::zenoh::query::Querier<'static>,
     _sub: ::zenoh::pubsub::Subscriber<()>,
+    /// Sets `Latest::query_wanted` whenever a queryable appears.
+    _listener: ::zenoh::matching::MatchingListener<()>,
 }
 
 impl LatestSubscriber {
@@ -161,11 +188,50 @@ impl LatestSubscriber {
             })
             .wait()
             .map_err(|e| open_err("subscriber", e))?;
-        let s = slot.clone();
-        session
-            .get(key.clone())
+        let querier = session
+            .declare_querier(key.clone())
             .consolidation(ConsolidationMode::None)
             .timeout(query_timeout)
+            .wait()
+            .map_err(|e| open_err("querier", e))?;
+        // The publisher's queryable may be known only later (it is remote,
+        // or made after this subscriber): query whenever one appears. The
+        // query itself is sent by `recv`, which owns the querier.
+        let s = slot.clone();
+        let listener = querier
+            .matching_listener()
+            .callback(move |status| {
+                if status.matching() {
+                    s.lock().query_wanted = true;
+                    s.cv.notify_all();
+                }
+            })
+            .wait()
+            .map_err(|e| open_err("matching listener", e))?;
+        let this = Self {
+            slot,
+            querier,
+            _sub: sub,
+            _listener: listener,
+        };
+        if this
+            .querier
+            .matching_status()
+            .wait()
+            .map_err(|e| open_err("matching status", e))?
+            .matching()
+        {
+            this.slot.lock().query_wanted = false;
+            this.query()?;
+        }
+        Ok(this)
+    }
+
+    /// Sends one snapshot query; its answer lands in the slot.
+    fn query(&self) -> Result<(), TransportError> {
+        let s = self.slot.clone();
+        self.querier
+            .get()
             .callback(move |reply| {
                 if let Ok(sample) = reply.result() {
                     s.offer(
@@ -175,8 +241,28 @@ impl LatestSubscriber {
                 }
             })
             .wait()
-            .map_err(|e| open_err("snapshot query", e))?;
-        Ok(Self { slot, _sub: sub })
+            .map_err(query_error)
+    }
+
+    /// Asks the publisher for a snapshot newer than `have` and waits for
+    /// the answer until `deadline` (an answer lands in the slot).
+    fn query_newer(&self, have: Seq, deadline: Instant) -> Result<(), TransportError> {
+        let replies = self
+            .querier
+            .get()
+            .parameters(format!("{NEWER_THAN}={}", format_seq(have)))
+            .wait()
+            .map_err(query_error)?;
+        // Ends when the query is done (no answer means nothing newer).
+        while let Ok(Some(reply)) = replies.recv_deadline(deadline) {
+            if let Ok(sample) = reply.result() {
+                self.slot.offer(
+                    seq_from_bytes(sample.attachment()),
+                    sample.payload().clone(),
+                );
+            }
+        }
+        Ok(())
     }
 }
 
@@ -189,10 +275,31 @@ impl Subscriber for LatestSubscriber {
         // A timeout too long for an Instant (Duration::MAX) waits forever.
         let deadline = Instant::now().checked_add(timeout);
         let value = {
-            let mut st = self.slot.state.lock().unwrap_or_else(|e| e.into_inner());
+            let mut st = self.slot.lock();
             loop {
+                if st.query_wanted {
+                    st.query_wanted = false;
+                    drop(st);
+                    self.query()?;
+                    st = self.slot.lock();
+                    continue;
+                }
                 if let Some(v) = st.value.take() {
-                    break v;
+                    // With time left, confirm with the publisher that no
+                    // newer snapshot is on its way (a put still in flight
+                    // when this one arrived).
+                    let confirm = match (st.newest, deadline) {
+                        (Some(have), Some(d)) if d > Instant::now() => Some((have, d)),
+                        (Some(have), None) => Some((have, Instant::now() + CONFIRM_WAIT)),
+                        _ => None,
+                    };
+                    drop(st);
+                    let Some((have, until)) = confirm else {
+                        break v;
+                    };
+                    self.query_newer(have, until)?;
+                    st = self.slot.lock();
+                    break st.value.take().unwrap_or(v);
                 }
                 st = match deadline {
                     Some(deadline) => {
