@@ -156,7 +156,9 @@ impl Actor {
     }
 
     /// KL(old ‖ new) per row, `old` the distribution parameters recorded at
-    /// collection (`old_log_std` for the Gaussian) and new the last forward.
+    /// collection and new the last forward. `old_log_std` (Gaussian only) is
+    /// either `[A]`, shared by every row, or `[B, A]` row-major, one per row
+    /// (a batch mixing several policy versions).
     pub fn kl(
         &self,
         ws: &ActorWorkspace,
@@ -167,10 +169,20 @@ impl Actor {
         match self {
             Actor::Gaussian(g) => {
                 let mean = ws.gauss.mean();
+                let a = g.action_dim();
+                let per_row = old_log_std.len() != a;
+                debug_assert!(!per_row || old_log_std.len() == out.len() * a);
                 out.fill(0.0);
-                for (j, (&sn, &so)) in g.log_std().iter().zip(old_log_std).enumerate() {
-                    let (vn, vo) = ((2.0 * sn).exp(), (2.0 * so).exp());
+                for (j, &sn) in g.log_std().iter().enumerate() {
+                    let vn = (2.0 * sn).exp();
+                    let shared = (2.0 * old_log_std[j]).exp();
                     for (i, o) in out.iter_mut().enumerate() {
+                        let (so, vo) = if per_row {
+                            let so = old_log_std[i * a + j];
+                            (so, (2.0 * so).exp())
+                        } else {
+                            (old_log_std[j], shared)
+                        };
                         let d = old[(i, j)] - mean[(i, j)];
                         *o += sn - so + (vo + d * d) / (2.0 * vn) - 0.5;
                     }

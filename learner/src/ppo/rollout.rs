@@ -21,7 +21,9 @@ pub struct Rollout {
     pub done: Vec<bool>,
     pub adv: Vec<f32>,
     pub ret: Vec<f32>,
-    /// Gaussian log-std at collection (state-independent).
+    /// Gaussian log-std at collection (state-independent): `[A]` for the
+    /// whole rollout, or `[T·N, A]` per sample when the rollout mixes
+    /// policy versions (the learner's batches of actor chunks).
     pub old_log_std: Vec<f32>,
 }
 

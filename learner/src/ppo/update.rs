@@ -43,6 +43,10 @@ pub fn ppo_update(
     let mut d_logp = vec![0.0f32; mb];
     let d_ent = vec![-c.entropy_coef / mb as f32; mb];
     let mut d_v = Mat::<f32>::zeros(mb, 1);
+    // Per-sample behaviour log-std `[total, A]` (a batch of several policy
+    // versions) is gathered per minibatch; a shared `[A]` is used as is.
+    let per_sample_std = !ro.old_log_std.is_empty() && ro.old_log_std.len() == total * a;
+    let mut mb_log_std = Vec::new();
     let mut sums = [0.0f64; 6]; // policy, value, entropy, approx_kl, clipfrac, grad norm
     let mut updates = 0usize;
     for _ in 0..c.epochs {
@@ -57,7 +61,16 @@ pub fn ppo_update(
             actor.log_prob(&ws.actor, act.as_ref(), &mut logp);
             actor.entropy(&ws.actor, &mut ent);
             if c.schedule == Schedule::Adaptive {
-                actor.kl(&ws.actor, old_dist.as_ref(), &ro.old_log_std, &mut kl);
+                let old_log_std = if per_sample_std {
+                    mb_log_std.clear();
+                    for &i in ids {
+                        mb_log_std.extend_from_slice(&ro.old_log_std[i * a..(i + 1) * a]);
+                    }
+                    &mb_log_std
+                } else {
+                    &ro.old_log_std
+                };
+                actor.kl(&ws.actor, old_dist.as_ref(), old_log_std, &mut kl);
                 let mean_kl = mean(&kl);
                 let mut lr = ac.actor_opt.lr();
                 if mean_kl > 2.0 * c.desired_kl as f64 {

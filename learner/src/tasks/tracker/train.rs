@@ -156,7 +156,7 @@ pub fn train(
     loop {
         let log = trainer.iterate()?;
         progress(Progress::Iteration(&log));
-        let terms = mean_terms(&trainer.env);
+        let terms = mean_terms(trainer.env());
         writeln!(
             csv,
             "{}",

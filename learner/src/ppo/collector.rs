@@ -1,0 +1,261 @@
+//! Rollout collection, shared by the local [`Trainer`](super::Trainer) and
+//! the distributed actors: a [`VecEnv`], its current observations, the
+//! sampling RNG, scratch space and the recent finished episodes.
+//!
+//! One [`Collector::collect`] call steps every env `T` times under a given
+//! [`ActorCritic`] and fills, step-major `[T, N]` (sample `t·N + e`):
+//!
+//! - a [`Rollout`]: raw observations, sampled actions, distribution
+//!   parameters, log-probabilities, values `V(s_t)`, rewards with
+//!   `γ·V(final observation)` added on truncated steps, done flags;
+//! - a [`Segment`]: what a [`TrajectoryChunk`](striker_proto::TrajectoryChunk)
+//!   carries besides that: the raw rewards, `terminated` and `truncated`
+//!   separately, `V(final observation)` on truncated steps, `V(s_T)` of the
+//!   observation after the last step `[N]`, and the episodes that ended.
+//!
+//! Returns and advantages are left to the caller ([`compute_returns`]), so
+//! the learner can compute them over several actors' segments exactly as
+//! the local trainer does over one.
+
+use super::actor::Actor;
+use super::config::PpoConfig;
+use super::gae::gae;
+use super::policy::{AcWorkspace, ActorCritic};
+use super::rollout::Rollout;
+use super::trainer::{IterationLog, TrainError, explained_variance, normalize};
+use super::vec_env::{Episode, VecEnv, VecStep};
+use faer::MatRef;
+use rand_chacha::ChaCha8Rng;
+use std::collections::VecDeque;
+use std::time::Instant;
+
+/// Episodes kept for the running mean return and length.
+pub const RECENT_EPISODES: usize = 100;
+
+/// What one collection produced besides the [`Rollout`], step-major `[T, N]`.
+#[derive(Clone, Debug, Default)]
+pub struct Segment {
+    /// Steps per env `T`.
+    pub steps: usize,
+    /// Rewards as the envs returned them (no bootstrap added) `[T·N]`.
+    pub rewards: Vec<f32>,
+    /// The episode ended in a terminal state after this step `[T·N]`.
+    pub terminated: Vec<bool>,
+    /// A time limit cut the episode after this step `[T·N]`.
+    pub truncated: Vec<bool>,
+    /// `V(final observation)` on truncated steps, 0 elsewhere `[T·N]`.
+    pub truncation_values: Vec<f32>,
+    /// `V(s_T)` of the observation after the last step `[N]`.
+    pub last_values: Vec<f32>,
+    /// Episodes that ended during the collection, in step order.
+    pub episodes: Vec<Episode>,
+}
+
+/// Lockstep envs plus everything needed to act in them.
+pub struct Collector {
+    pub env: VecEnv,
+    rng: ChaCha8Rng,
+    ws: AcWorkspace,
+    obs: Vec<f32>,
+    step_out: VecStep,
+    values: Vec<f32>,
+    final_values: Vec<f32>,
+    recent: VecDeque<(f64, usize)>,
+    /// Environment steps collected so far (all envs).
+    pub env_steps: u64,
+}
+
+impl Collector {
+    /// Resets the envs; `rng` draws the sampled actions.
+    pub fn new(mut env: VecEnv, rng: ChaCha8Rng) -> Self {
+        let mut obs = vec![0.0; env.num_envs() * env.obs_dim()];
+        env.reset(&mut obs);
+        Collector {
+            env,
+            rng,
+            ws: AcWorkspace::default(),
+            obs,
+            step_out: VecStep::default(),
+            values: Vec::new(),
+            final_values: Vec::new(),
+            recent: VecDeque::new(),
+            env_steps: 0,
+        }
+    }
+
+    /// The sampling RNG (the local trainer also shuffles minibatches with it).
+    pub fn rng_mut(&mut self) -> &mut ChaCha8Rng {
+        &mut self.rng
+    }
+
+    /// The current observations `[N, obs]` (the next step's input).
+    pub fn obs(&self) -> &[f32] {
+        &self.obs
+    }
+
+    /// Mean return and length of the last [`RECENT_EPISODES`] finished
+    /// episodes (NaN before the first one ends).
+    pub fn recent_means(&self) -> (f64, f64) {
+        recent_means(&self.recent)
+    }
+
+    /// Steps every env `steps` times under `ac`, filling `ro` and `seg`
+    /// (resized here) and the time and episode fields of `log`.
+    /// `gamma` scales the truncation bootstrap added to `ro.rew`.
+    pub fn collect(
+        &mut self,
+        ac: &mut ActorCritic,
+        steps: usize,
+        gamma: f32,
+        ro: &mut Rollout,
+        seg: &mut Segment,
+        log: &mut IterationLog,
+    ) -> Result<(), TrainError> {
+        let n = self.env.num_envs();
+        let (d, a, p) = (
+            self.env.obs_dim(),
+            self.env.action_width(),
+            ac.actor.dist_width(),
+        );
+        let total = n * steps;
+        ro.resize(total, d, a, p);
+        ro.old_log_std.clear();
+        if let Actor::Gaussian(g) = &ac.actor {
+            ro.old_log_std.extend_from_slice(g.log_std());
+        }
+        seg.steps = steps;
+        seg.rewards.resize(total, 0.0);
+        seg.terminated.resize(total, false);
+        seg.truncated.resize(total, false);
+        seg.truncation_values.clear();
+        seg.truncation_values.resize(total, 0.0);
+        seg.last_values.resize(n, 0.0);
+        seg.episodes.clear();
+        self.values.resize(n, 0.0);
+        self.final_values.resize(n, 0.0);
+        for t in 0..steps {
+            let ti = Instant::now();
+            let o = MatRef::from_row_major_slice(&self.obs, n, d);
+            ac.load_obs(&mut self.ws, o, false);
+            ac.forward(&mut self.ws, &mut self.values);
+            let rows = t * n..(t + 1) * n;
+            ro.obs[rows.start * d..rows.end * d].copy_from_slice(&self.obs);
+            let (acts, logp) = (
+                &mut ro.act[rows.start * a..rows.end * a],
+                &mut ro.logp[rows.clone()],
+            );
+            ac.actor
+                .act(&self.ws.actor, &mut self.rng, false, acts, logp);
+            let dist = ac.actor.dist(&self.ws.actor);
+            for i in 0..n {
+                for j in 0..p {
+                    ro.dist[(rows.start + i) * p + j] = dist[(i, j)];
+                }
+            }
+            ro.val[rows.clone()].copy_from_slice(&self.values);
+            log.time_inference_s += ti.elapsed().as_secs_f64();
+
+            let ts = Instant::now();
+            let acts = &ro.act[rows.start * a..rows.end * a];
+            self.env.step(acts, &mut self.obs, &mut self.step_out);
+            log.time_sim_s += ts.elapsed().as_secs_f64();
+            let s = &self.step_out;
+            check_env(&s.rewards, 1, "reward", t)?;
+            check_env(&self.obs, d, "observation", t)?;
+            for (i, &r) in s.rewards.iter().enumerate() {
+                let k = rows.start + i;
+                ro.rew[k] = r;
+                ro.done[k] = s.terminated[i] || s.truncated[i];
+                seg.rewards[k] = r;
+                seg.terminated[k] = s.terminated[i];
+                seg.truncated[k] = s.truncated[i];
+            }
+            // Time-limit truncation: bootstrap with V(final observation).
+            if s.truncated.iter().any(|&x| x) {
+                let ti = Instant::now();
+                check_env(&s.final_obs, d, "final observation", t)?;
+                let fo = MatRef::from_row_major_slice(&s.final_obs, n, d);
+                ac.load_obs(&mut self.ws, fo, false);
+                ac.value_of_loaded(&mut self.ws, &mut self.final_values);
+                for i in 0..n {
+                    if s.truncated[i] {
+                        ro.rew[rows.start + i] += gamma * self.final_values[i];
+                        seg.truncation_values[rows.start + i] = self.final_values[i];
+                    }
+                }
+                log.time_inference_s += ti.elapsed().as_secs_f64();
+            }
+            for e in &s.episodes {
+                push_recent(&mut self.recent, e.ret, e.len);
+                seg.episodes.push(*e);
+                log.episodes += 1;
+            }
+        }
+        self.env_steps += total as u64;
+        let ti = Instant::now();
+        let o = MatRef::from_row_major_slice(&self.obs, n, d);
+        ac.load_obs(&mut self.ws, o, false);
+        ac.value_of_loaded(&mut self.ws, &mut seg.last_values);
+        log.time_inference_s += ti.elapsed().as_secs_f64();
+        Ok(())
+    }
+}
+
+/// Appends one episode to a window of the last [`RECENT_EPISODES`].
+pub fn push_recent(recent: &mut VecDeque<(f64, usize)>, ret: f64, len: usize) {
+    if recent.len() == RECENT_EPISODES {
+        recent.pop_front();
+    }
+    recent.push_back((ret, len));
+}
+
+/// Mean return and length of a window (NaN when empty).
+pub fn recent_means(recent: &VecDeque<(f64, usize)>) -> (f64, f64) {
+    let (n, r, l) = recent.iter().fold((0, 0.0, 0.0), |(n, r, l), e| {
+        (n + 1, r + e.0, l + e.1 as f64)
+    });
+    if n > 0 {
+        (r / n as f64, l / n as f64)
+    } else {
+        (f64::NAN, f64::NAN)
+    }
+}
+
+/// GAE advantages and returns over a filled rollout (`last_values`
+/// `V(s_T)` `[N]`, `ro.rew` already bootstrapped on truncated steps), then
+/// advantage normalisation if configured. Returns the explained variance
+/// of the values before the update.
+pub fn compute_returns(ro: &mut Rollout, last_values: &[f32], c: &PpoConfig) -> f64 {
+    gae(
+        &ro.rew,
+        &ro.val,
+        &ro.done,
+        last_values,
+        c.gamma,
+        c.lambda,
+        &mut ro.adv,
+        &mut ro.ret,
+    );
+    let ev = explained_variance(&ro.val, &ro.ret);
+    if c.normalize_advantages {
+        normalize(&mut ro.adv);
+    }
+    ev
+}
+
+/// Fails on the first non-finite value of a row-major `[N, width]` buffer.
+fn check_env(
+    values: &[f32],
+    width: usize,
+    what: &'static str,
+    step: usize,
+) -> Result<(), TrainError> {
+    match values.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(i) => Err(TrainError::EnvOutput {
+            what,
+            env: i / width,
+            step,
+        }),
+    }
+}
