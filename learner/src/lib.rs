@@ -8,6 +8,10 @@
 //!   actions, Gymnasium's terminated/truncated split) and two classic-control
 //!   environments that reproduce Gymnasium step for step:
 //!   [`envs::CartPole`] (CartPole-v1) and [`envs::Pendulum`] (Pendulum-v1).
+//! - [`ppo`]: PPO (collector, GAE, update, the local trainer).
+//! - [`service`]: the distributed learner ([`service::LearnerCore`],
+//!   [`service::run`]) and the actor's deterministic part
+//!   ([`service::RolloutWorker`]).
 //! - [`tasks`]: environments on the G1 arena; [`tasks::tracker::TrackerEnv`]
 //!   tracks motion clips with reference state initialisation (Stage I).
 //!
@@ -32,4 +36,5 @@ pub mod classic;
 pub mod envs;
 pub mod plot;
 pub mod ppo;
+pub mod service;
 pub mod tasks;

@@ -60,6 +60,20 @@ impl RunningNorm {
         self.count
     }
 
+    /// Replaces the statistics (e.g. with a learner's broadcast copy);
+    /// `eps`, `update` and `until` are kept. The caller checks the values
+    /// (finite, `var >= 0`).
+    ///
+    /// # Panics
+    /// If `mean` or `var` is not `[dim]`.
+    pub fn set_statistics(&mut self, mean: &[f32], var: &[f32], count: u64) {
+        assert_eq!(mean.len(), self.dim(), "RunningNorm mean");
+        assert_eq!(var.len(), self.dim(), "RunningNorm var");
+        self.mean.copy_from_slice(mean);
+        self.var.copy_from_slice(var);
+        self.count = count;
+    }
+
     /// Folds the rows of x: [B, d] into the statistics (unless frozen by
     /// `until`; `update` is only consulted by [`RunningNorm::forward`]).
     pub fn observe(&mut self, x: MatRef<'_, f32>) {

@@ -1,0 +1,151 @@
+//! The learner service's settings ([`LearnerServiceConfig`]) and the tasks
+//! it can train ([`ServiceTask`]).
+
+use crate::classic::Classic;
+use crate::envs::Env;
+use crate::ppo::{PpoConfig, PpoConfigError};
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// A task served over the network; actors and learner agree on its name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ServiceTask {
+    Classic(Classic),
+}
+
+/// A task name no service knows.
+#[derive(Debug, thiserror::Error, PartialEq)]
+#[error("unknown task `{0}` (known: cartpole, pendulum)")]
+pub struct UnknownTask(pub String);
+
+impl ServiceTask {
+    /// `cartpole` or `pendulum`.
+    pub fn from_name(name: &str) -> Result<Self, UnknownTask> {
+        match name {
+            "cartpole" => Ok(ServiceTask::Classic(Classic::CartPole)),
+            "pendulum" => Ok(ServiceTask::Classic(Classic::Pendulum)),
+            _ => Err(UnknownTask(name.to_string())),
+        }
+    }
+
+    /// The environment with global index `index` of a run seeded `seed`.
+    pub fn env(self, seed: u64, index: usize) -> Box<dyn Env> {
+        match self {
+            ServiceTask::Classic(c) => c.env(seed, index),
+        }
+    }
+
+    /// PPO settings known to solve the task.
+    pub fn preset(self) -> PpoConfig {
+        match self {
+            ServiceTask::Classic(c) => c.preset(),
+        }
+    }
+}
+
+/// Everything the learner service needs; every field documents its default.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LearnerServiceConfig {
+    /// PPO hyperparameters. `ppo.num_envs` is the number of environments
+    /// (summed over actors) one update consumes, `ppo.steps_per_env` the
+    /// chunk length `T` every chunk must have. Default: the CartPole preset
+    /// ([`Classic::preset`]: 8 envs × 128 steps).
+    pub ppo: PpoConfig,
+    /// The task (`cartpole`, `pendulum`). Default `cartpole`.
+    pub task: String,
+    /// Chunks produced by a policy more than this many versions behind the
+    /// current one are dropped (counted as `stale`). Default 2.
+    pub max_policy_lag: u64,
+    /// Decoded messages waiting for the training loop; when full, the ingest
+    /// threads stop receiving and the transports push back on the actors.
+    /// Default 64.
+    pub queue_capacity: usize,
+    /// Checkpoint after every this many updates (0: never). Default 10.
+    pub checkpoint_every: u64,
+    /// Stop after this many updates (0: no limit). Default 0.
+    pub max_updates: u64,
+    /// Stop once the mean return of the last 100 episodes reaches this
+    /// (needs 100 finished episodes). Default none.
+    pub target_return: Option<f64>,
+    /// Seeds the networks' initialisation and the minibatch shuffles.
+    /// Default 0.
+    pub seed: u64,
+    /// Where `checkpoints/latest.safetensors` and `updates.jsonl` go.
+    /// Default `runs/learner`.
+    pub run_dir: PathBuf,
+    /// Continue from `run_dir/checkpoints/latest.safetensors`. Default false.
+    pub resume: bool,
+    /// After stopping, keep accounting arriving chunks for up to this many
+    /// seconds, until every actor run's final heartbeat and chunks are in.
+    /// Default 2.
+    pub drain_s: f64,
+}
+
+impl Default for LearnerServiceConfig {
+    fn default() -> Self {
+        LearnerServiceConfig {
+            ppo: Classic::CartPole.preset(),
+            task: "cartpole".into(),
+            max_policy_lag: 2,
+            queue_capacity: 64,
+            checkpoint_every: 10,
+            max_updates: 0,
+            target_return: None,
+            seed: 0,
+            run_dir: PathBuf::from("runs/learner"),
+            resume: false,
+            drain_s: 2.0,
+        }
+    }
+}
+
+/// A learner setting out of range; names the key and the value.
+#[derive(Debug, thiserror::Error)]
+pub enum LearnerConfigError {
+    #[error(transparent)]
+    Ppo(#[from] PpoConfigError),
+    #[error("learner config: `task`: {0}")]
+    Task(#[from] UnknownTask),
+    #[error("learner config: `{key}` = {value}: {reason}")]
+    Range {
+        key: &'static str,
+        value: String,
+        reason: &'static str,
+    },
+}
+
+impl LearnerServiceConfig {
+    /// Checks ranges and the task name; run after parsing and overrides.
+    pub fn validate(&self) -> Result<ServiceTask, LearnerConfigError> {
+        self.ppo.validate()?;
+        let task = ServiceTask::from_name(&self.task)?;
+        if self.queue_capacity == 0 {
+            return Err(LearnerConfigError::Range {
+                key: "queue_capacity",
+                value: "0".into(),
+                reason: "must be >= 1",
+            });
+        }
+        if !(self.drain_s >= 0.0 && self.drain_s.is_finite()) {
+            return Err(LearnerConfigError::Range {
+                key: "drain_s",
+                value: self.drain_s.to_string(),
+                reason: "must be a finite number >= 0",
+            });
+        }
+        if self.target_return.is_some_and(|t| !t.is_finite()) {
+            return Err(LearnerConfigError::Range {
+                key: "target_return",
+                value: format!("{:?}", self.target_return),
+                reason: "must be finite",
+            });
+        }
+        Ok(task)
+    }
+
+    /// `run_dir/checkpoints/latest.safetensors`.
+    pub fn checkpoint_path(&self) -> PathBuf {
+        self.run_dir.join("checkpoints").join("latest.safetensors")
+    }
+}

@@ -1,0 +1,509 @@
+//! [`ActorCritic`] ↔ [`PolicySnapshot`]: what the learner broadcasts after
+//! every update and what an actor needs to act and to compute values.
+//!
+//! Manifest (all `f32`, row-major, back to back in `weights`):
+//!
+//! | tensor | shape |
+//! |---|---|
+//! | `actor.{2k}.weight` / `actor.{2k}.bias` | `[out, in]` / `[out]` |
+//! | `actor.log_std` (Gaussian only) | `[A]` |
+//! | `critic.{2k}.weight` / `critic.{2k}.bias` | `[out, in]` / `[out]` |
+//! | `obs_norm.mean`, `obs_norm.var` (with observation normalisation) | `[obs_dim]` |
+//!
+//! Metadata (`key=value`, see [`PolicyArch`]): `task`, `obs_dim`,
+//! `action_space` (`discrete:N` or `box:A`), `action_low` / `action_high`
+//! (box bounds, comma-separated), `actor_hidden` / `critic_hidden`
+//! (comma-separated widths), `activation`, `normalize_observations`,
+//! `steps_per_env` (the chunk length `T` the learner accepts),
+//! `obs_norm.count` (exact, so not a float tensor) and a human-readable
+//! `architecture`.
+//!
+//! [`apply_snapshot`] checks every name, shape, offset and value before it
+//! changes anything, so a bad snapshot leaves the policy as it was.
+
+use crate::envs::ActionSpace;
+use crate::ppo::{ActorCritic, PpoConfig};
+use rand::SeedableRng;
+use striker_proto::{PolicySnapshot, TensorEntry};
+
+/// A snapshot that does not fit the policy; names the tensor or key.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum SnapshotError {
+    #[error("policy snapshot v{version}: tensor `{name}` missing from the manifest")]
+    Missing { version: u64, name: String },
+    #[error("policy snapshot v{version}: unexpected tensor `{name}` in the manifest")]
+    Unknown { version: u64, name: String },
+    #[error("policy snapshot v{version}: tensor `{name}` listed twice")]
+    Duplicate { version: u64, name: String },
+    #[error(
+        "policy snapshot v{version}: tensor `{name}` has shape {found:?}, the policy needs {expected:?}"
+    )]
+    Shape {
+        version: u64,
+        name: String,
+        expected: Vec<usize>,
+        found: Vec<u32>,
+    },
+    #[error(
+        "policy snapshot v{version}: tensor `{name}` at offset {offset} (+{len}) lies outside the {weights} weights"
+    )]
+    OutOfRange {
+        version: u64,
+        name: String,
+        offset: u64,
+        len: usize,
+        weights: usize,
+    },
+    #[error(
+        "policy snapshot v{version}: tensor `{name}`[{index}] = {value} (non-finite, or a negative variance)"
+    )]
+    BadValue {
+        version: u64,
+        name: String,
+        index: usize,
+        value: f32,
+    },
+    #[error("policy snapshot v{version}: metadata `{key}`: {problem}")]
+    Metadata {
+        version: u64,
+        key: String,
+        problem: String,
+    },
+}
+
+/// The shape of a policy: enough to build an [`ActorCritic`] that a
+/// snapshot's weights fit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PolicyArch {
+    pub task: String,
+    pub obs_dim: usize,
+    pub action_space: ActionSpace,
+    pub actor_hidden: Vec<usize>,
+    pub critic_hidden: Vec<usize>,
+    pub activation: String,
+    pub normalize_observations: bool,
+    /// Steps per chunk `T` (the learner's `ppo.steps_per_env`).
+    pub steps_per_env: usize,
+}
+
+fn widths(w: &[usize]) -> String {
+    w.iter()
+        .map(|x| x.to_string())
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+impl PolicyArch {
+    /// The architecture the learner trains for `task` under `ppo`.
+    pub fn new(task: &str, obs_dim: usize, action_space: ActionSpace, ppo: &PpoConfig) -> Self {
+        PolicyArch {
+            task: task.to_string(),
+            obs_dim,
+            action_space,
+            actor_hidden: ppo.actor_hidden.clone(),
+            critic_hidden: ppo.critic_hidden.clone(),
+            activation: ppo.activation.clone(),
+            normalize_observations: ppo.normalize_observations,
+            steps_per_env: ppo.steps_per_env,
+        }
+    }
+
+    /// A [`PpoConfig`] whose network fields build this architecture.
+    fn ppo(&self) -> PpoConfig {
+        PpoConfig {
+            actor_hidden: self.actor_hidden.clone(),
+            critic_hidden: self.critic_hidden.clone(),
+            activation: self.activation.clone(),
+            normalize_observations: self.normalize_observations,
+            steps_per_env: self.steps_per_env,
+            ..PpoConfig::default()
+        }
+    }
+
+    /// A policy of this architecture (weights to be overwritten by
+    /// [`apply_snapshot`]).
+    pub fn build(&self) -> ActorCritic {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        ActorCritic::new(&self.ppo(), self.obs_dim, &self.action_space, &mut rng)
+    }
+
+    /// The snapshot metadata entries.
+    pub fn to_metadata(&self) -> Vec<(String, String)> {
+        let mut m = vec![
+            ("task".to_string(), self.task.clone()),
+            ("obs_dim".into(), self.obs_dim.to_string()),
+        ];
+        match &self.action_space {
+            ActionSpace::Discrete(n) => m.push(("action_space".into(), format!("discrete:{n}"))),
+            ActionSpace::Box { low, high } => {
+                let list = |v: &[f32]| {
+                    v.iter()
+                        .map(|x| x.to_string())
+                        .collect::<Vec<_>>()
+                        .join(",")
+                };
+                m.push(("action_space".into(), format!("box:{}", low.len())));
+                m.push(("action_low".into(), list(low)));
+                m.push(("action_high".into(), list(high)));
+            }
+        }
+        // Network outputs: logits per choice or means per action.
+        let out = match &self.action_space {
+            ActionSpace::Discrete(n) => *n,
+            ActionSpace::Box { low, .. } => low.len(),
+        };
+        m.extend([
+            ("actor_hidden".into(), widths(&self.actor_hidden)),
+            ("critic_hidden".into(), widths(&self.critic_hidden)),
+            ("activation".into(), self.activation.clone()),
+            (
+                "normalize_observations".into(),
+                self.normalize_observations.to_string(),
+            ),
+            ("steps_per_env".into(), self.steps_per_env.to_string()),
+            (
+                "architecture".into(),
+                format!(
+                    "mlp actor {}-[{}]-{out} critic {}-[{}]-1 {}",
+                    self.obs_dim,
+                    widths(&self.actor_hidden),
+                    self.obs_dim,
+                    widths(&self.critic_hidden),
+                    self.activation
+                ),
+            ),
+        ]);
+        m
+    }
+
+    /// Reads what [`PolicyArch::to_metadata`] wrote.
+    pub fn from_snapshot(snap: &PolicySnapshot) -> Result<Self, SnapshotError> {
+        let version = snap.version;
+        let bad = |key: &str, problem: String| SnapshotError::Metadata {
+            version,
+            key: key.into(),
+            problem,
+        };
+        let get = |key: &str| {
+            meta(snap, key).ok_or_else(|| SnapshotError::Metadata {
+                version,
+                key: key.into(),
+                problem: "missing".into(),
+            })
+        };
+        let int = |key: &str| -> Result<usize, SnapshotError> {
+            let v = get(key)?;
+            v.parse()
+                .map_err(|_| bad(key, format!("`{v}` is not a count")))
+        };
+        let list = |key: &str| -> Result<Vec<usize>, SnapshotError> {
+            let v = get(key)?;
+            if v.is_empty() {
+                return Ok(Vec::new());
+            }
+            v.split(',')
+                .map(|x| x.parse().map_err(|_| bad(key, format!("`{v}`: bad width"))))
+                .collect()
+        };
+        let floats = |key: &str| -> Result<Vec<f32>, SnapshotError> {
+            let v = get(key)?;
+            v.split(',')
+                .map(|x| {
+                    x.parse()
+                        .map_err(|_| bad(key, format!("`{v}`: bad number")))
+                })
+                .collect()
+        };
+        let space = get("action_space")?;
+        let action_space = match space.split_once(':') {
+            Some(("discrete", n)) => ActionSpace::Discrete(
+                n.parse()
+                    .map_err(|_| bad("action_space", format!("`{space}`")))?,
+            ),
+            Some(("box", _)) => {
+                let (low, high) = (floats("action_low")?, floats("action_high")?);
+                if low.len() != high.len() || low.is_empty() {
+                    return Err(bad("action_high", "bounds of different lengths".into()));
+                }
+                ActionSpace::Box { low, high }
+            }
+            _ => return Err(bad("action_space", format!("`{space}`"))),
+        };
+        let activation = get("activation")?.to_string();
+        if !["elu", "tanh", "relu"].contains(&activation.as_str()) {
+            return Err(bad("activation", format!("`{activation}`")));
+        }
+        let normalize_observations = match get("normalize_observations")? {
+            "true" => true,
+            "false" => false,
+            v => return Err(bad("normalize_observations", format!("`{v}`"))),
+        };
+        Ok(PolicyArch {
+            task: get("task")?.to_string(),
+            obs_dim: int("obs_dim")?,
+            action_space,
+            actor_hidden: list("actor_hidden")?,
+            critic_hidden: list("critic_hidden")?,
+            activation,
+            normalize_observations,
+            steps_per_env: int("steps_per_env")?,
+        })
+    }
+}
+
+/// The value of metadata entry `key`.
+pub fn meta<'a>(snap: &'a PolicySnapshot, key: &str) -> Option<&'a str> {
+    snap.metadata
+        .iter()
+        .find(|(k, _)| k == key)
+        .map(|(_, v)| v.as_str())
+}
+
+/// The tensors a snapshot of `ac` holds, in manifest order, with their values.
+fn tensors(ac: &ActorCritic) -> Vec<(String, Vec<usize>, &[f32])> {
+    let mut out = Vec::new();
+    for p in [ac.actor.params(), ac.critic.params()] {
+        for t in p.tensors() {
+            out.push((t.name.clone(), t.shape.clone(), p.tensor(t)));
+        }
+    }
+    if let Some(n) = &ac.obs_norm {
+        out.push(("obs_norm.mean".into(), vec![n.dim()], n.mean()));
+        out.push(("obs_norm.var".into(), vec![n.dim()], n.var()));
+    }
+    out
+}
+
+/// The snapshot of `ac` as version `version` of learner run `learner_run_id`.
+pub fn snapshot_of(
+    ac: &ActorCritic,
+    arch: &PolicyArch,
+    version: u64,
+    learner_run_id: u64,
+) -> PolicySnapshot {
+    let mut manifest = Vec::new();
+    let mut weights = Vec::new();
+    for (name, shape, values) in tensors(ac) {
+        manifest.push(TensorEntry {
+            name,
+            shape: shape.iter().map(|&s| s as u32).collect(),
+            offset: weights.len() as u64,
+        });
+        weights.extend_from_slice(values);
+    }
+    let mut metadata = arch.to_metadata();
+    if let Some(n) = &ac.obs_norm {
+        metadata.push(("obs_norm.count".into(), n.count().to_string()));
+    }
+    PolicySnapshot {
+        version,
+        learner_run_id,
+        metadata,
+        manifest,
+        weights,
+    }
+}
+
+/// Overwrites `ac`'s actor, critic and normaliser statistics with the
+/// snapshot's, after checking that every expected tensor is listed once
+/// with the right shape, nothing else is listed, every value is finite and
+/// no variance is negative. On error `ac` is unchanged. Optimiser states
+/// are not part of a snapshot and stay as they are.
+pub fn apply_snapshot(ac: &mut ActorCritic, snap: &PolicySnapshot) -> Result<(), SnapshotError> {
+    let version = snap.version;
+    let expected: Vec<(String, Vec<usize>)> =
+        tensors(ac).into_iter().map(|(n, s, _)| (n, s)).collect();
+    let mut ranges: Vec<Option<std::ops::Range<usize>>> = vec![None; expected.len()];
+    for e in &snap.manifest {
+        let Some(k) = expected.iter().position(|(n, _)| *n == e.name) else {
+            return Err(SnapshotError::Unknown {
+                version,
+                name: e.name.clone(),
+            });
+        };
+        if ranges[k].is_some() {
+            return Err(SnapshotError::Duplicate {
+                version,
+                name: e.name.clone(),
+            });
+        }
+        let shape = &expected[k].1;
+        if e.shape.len() != shape.len() || e.shape.iter().zip(shape).any(|(&a, &b)| a as usize != b)
+        {
+            return Err(SnapshotError::Shape {
+                version,
+                name: e.name.clone(),
+                expected: shape.clone(),
+                found: e.shape.clone(),
+            });
+        }
+        let len: usize = shape.iter().product();
+        let start = usize::try_from(e.offset).ok();
+        match start.and_then(|s| s.checked_add(len).map(|end| s..end)) {
+            Some(r) if r.end <= snap.weights.len() => ranges[k] = Some(r),
+            _ => {
+                return Err(SnapshotError::OutOfRange {
+                    version,
+                    name: e.name.clone(),
+                    offset: e.offset,
+                    len,
+                    weights: snap.weights.len(),
+                });
+            }
+        }
+    }
+    let mut slices = Vec::with_capacity(expected.len());
+    for ((name, _), r) in expected.iter().zip(&ranges) {
+        let Some(r) = r else {
+            return Err(SnapshotError::Missing {
+                version,
+                name: name.clone(),
+            });
+        };
+        let values = &snap.weights[r.clone()];
+        let is_var = name == "obs_norm.var";
+        if let Some((index, &value)) = values
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !v.is_finite() || (is_var && **v < 0.0))
+        {
+            return Err(SnapshotError::BadValue {
+                version,
+                name: name.clone(),
+                index,
+                value,
+            });
+        }
+        slices.push(values);
+    }
+    let count = match &ac.obs_norm {
+        None => 0,
+        Some(_) => {
+            let v = meta(snap, "obs_norm.count").ok_or_else(|| SnapshotError::Metadata {
+                version,
+                key: "obs_norm.count".into(),
+                problem: "missing".into(),
+            })?;
+            v.parse::<u64>().map_err(|_| SnapshotError::Metadata {
+                version,
+                key: "obs_norm.count".into(),
+                problem: format!("`{v}` is not a count"),
+            })?
+        }
+    };
+    // Everything checked: write.
+    let mut it = slices.into_iter();
+    for p in [ac.actor.params_mut(), ac.critic.params_mut()] {
+        let infos = p.tensors().to_vec();
+        for t in infos {
+            let src = it.next().expect("one slice per expected tensor");
+            p.values_mut()[t.range()].copy_from_slice(src);
+        }
+    }
+    if let Some(n) = &mut ac.obs_norm {
+        let (mean, var) = (it.next().expect("mean"), it.next().expect("var"));
+        n.set_statistics(mean, var, count);
+    }
+    Ok(())
+}
+
+/// Builds the policy a snapshot describes ([`PolicyArch::from_snapshot`])
+/// and loads its weights.
+pub fn policy_from_snapshot(
+    snap: &PolicySnapshot,
+) -> Result<(ActorCritic, PolicyArch), SnapshotError> {
+    let arch = PolicyArch::from_snapshot(snap)?;
+    let mut ac = arch.build();
+    apply_snapshot(&mut ac, snap)?;
+    Ok((ac, arch))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::classic::Classic;
+
+    fn policy(task: Classic) -> (ActorCritic, PolicyArch) {
+        let ppo = PpoConfig {
+            normalize_observations: true,
+            ..task.preset()
+        };
+        let env = task.env(0, 0);
+        let arch = PolicyArch::new("t", env.obs_dim(), env.action_space(), &ppo);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut ac = ActorCritic::new(&ppo, env.obs_dim(), &env.action_space(), &mut rng);
+        let obs: Vec<f32> = (0..8 * env.obs_dim()).map(|i| i as f32 * 0.37).collect();
+        let n = ac.obs_norm.as_mut().unwrap();
+        n.observe(faer::MatRef::from_row_major_slice(&obs, 8, env.obs_dim()));
+        (ac, arch)
+    }
+
+    fn all_values(ac: &ActorCritic) -> Vec<u32> {
+        let n = ac.obs_norm.as_ref().unwrap();
+        ac.actor
+            .params()
+            .values()
+            .iter()
+            .chain(ac.critic.params().values())
+            .chain(n.mean())
+            .chain(n.var())
+            .map(|v| v.to_bits())
+            .chain([n.count() as u32])
+            .collect()
+    }
+
+    #[test]
+    fn round_trips_bit_for_bit_for_both_action_spaces() {
+        for task in [Classic::CartPole, Classic::Pendulum] {
+            let (ac, arch) = policy(task);
+            let snap = snapshot_of(&ac, &arch, 7, 99);
+            assert_eq!((snap.version, snap.learner_run_id), (7, 99));
+            let (back, arch2) = policy_from_snapshot(&snap).unwrap();
+            assert_eq!(arch2, arch);
+            assert_eq!(all_values(&back), all_values(&ac), "{task:?}");
+            let names: Vec<&str> = snap.manifest.iter().map(|e| e.name.as_str()).collect();
+            assert!(names.contains(&"critic.0.weight") && names.contains(&"obs_norm.var"));
+            assert_eq!(names.contains(&"actor.log_std"), task == Classic::Pendulum);
+        }
+    }
+
+    #[test]
+    fn bad_snapshots_are_refused_and_leave_the_policy_unchanged() {
+        let (ac, arch) = policy(Classic::Pendulum);
+        let good = snapshot_of(&ac, &arch, 3, 1);
+        let (mut target, _) = policy(Classic::Pendulum);
+        for v in target.actor.params_mut().values_mut() {
+            *v += 1.0;
+        }
+        let before = all_values(&target);
+        let mut cases: Vec<(PolicySnapshot, &str)> = Vec::new();
+        let mut s = good.clone();
+        s.manifest.remove(0);
+        cases.push((s, "missing"));
+        let mut s = good.clone();
+        s.manifest[1].name = "actor.9.bias".into();
+        cases.push((s, "unexpected"));
+        let mut s = good.clone();
+        s.manifest[0].shape = vec![1, 1];
+        cases.push((s, "shape"));
+        let mut s = good.clone();
+        s.manifest.last_mut().unwrap().offset = u64::MAX - 1;
+        cases.push((s, "outside"));
+        let mut s = good.clone();
+        s.weights[5] = f32::NAN;
+        cases.push((s, "non-finite"));
+        let mut s = good.clone();
+        *s.weights.last_mut().unwrap() = -1.0;
+        cases.push((s, "negative"));
+        let mut s = good.clone();
+        s.metadata.retain(|(k, _)| k != "obs_norm.count");
+        cases.push((s, "obs_norm.count"));
+        for (s, want) in cases {
+            let err = apply_snapshot(&mut target, &s).unwrap_err().to_string();
+            assert!(err.contains(want), "{err}");
+            assert_eq!(all_values(&target), before, "{err}");
+        }
+        apply_snapshot(&mut target, &good).unwrap();
+        assert_eq!(all_values(&target), all_values(&ac));
+    }
+}
