@@ -436,8 +436,10 @@ impl LearnerCore {
             num_envs: envs,
             ..self.config.ppo.clone()
         };
-        let mut log = IterationLog::default();
-        log.explained_variance = batch_returns(&refs, &ppo, &mut self.ro, &mut self.last_values);
+        let mut log = IterationLog {
+            explained_variance: batch_returns(&refs, &ppo, &mut self.ro, &mut self.last_values),
+            ..IterationLog::default()
+        };
         ppo_update(
             &mut self.ac,
             &mut self.ws,

@@ -18,7 +18,7 @@ pub mod batch;
 mod checkpoint;
 mod config;
 mod core;
-// mod run;
+mod run;
 mod shutdown;
 pub mod snapshot;
 mod status;
@@ -28,7 +28,7 @@ pub use accounting::{Accounting, Counters, RejectCounts, RejectReason, RunAccoun
 pub use checkpoint::ResumeError;
 pub use config::{LearnerConfigError, LearnerServiceConfig, ServiceTask, UnknownTask};
 pub use core::{Accepted, CoreError, LagStats, LearnerCore, Reject, UpdateReport};
-// pub use run::{LearnerReport, ServiceError, run};
+pub use run::{LearnerReport, ServiceError, StopReason, run};
 pub use shutdown::Shutdown;
 pub use snapshot::{PolicyArch, SnapshotError, apply_snapshot, policy_from_snapshot, snapshot_of};
 pub use status::{ActorStatus, Phase, StatusBoard, StatusReport};

@@ -1,0 +1,72 @@
+//! [`ActorConfig`]: one actor process's settings.
+
+use serde::{Deserialize, Serialize};
+use striker_learner::service::{ServiceTask, UnknownTask};
+
+/// Everything an actor needs; every field documents its default.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ActorConfig {
+    /// This actor's stable id (its transport keys; env ids
+    /// `actor_id·envs ..`). Default 0.
+    pub actor_id: u32,
+    /// Environments hosted. Default 4.
+    pub envs: usize,
+    /// Threads stepping them (1 = inline). Default 1.
+    pub threads: usize,
+    /// The task (`cartpole`, `pendulum`); must be the learner's. Default `cartpole`.
+    pub task: String,
+    /// Seeds the envs and the action sampling (with the actor id). Default 0.
+    pub seed: u64,
+    /// Heartbeat period, ms. Before the first snapshot the Hello is
+    /// repeated at this period too. Default 1000.
+    pub heartbeat_ms: u64,
+    /// Pause between attempts to reopen a failed transport, ms. Default 200.
+    pub reconnect_backoff_ms: u64,
+    /// How long the final heartbeat may wait for room, ms. Default 2000.
+    pub final_heartbeat_ms: u64,
+    /// Stop after this many chunks (0: until shutdown). Default 0.
+    pub max_chunks: u64,
+}
+
+impl Default for ActorConfig {
+    fn default() -> Self {
+        ActorConfig {
+            actor_id: 0,
+            envs: 4,
+            threads: 1,
+            task: "cartpole".into(),
+            seed: 0,
+            heartbeat_ms: 1000,
+            reconnect_backoff_ms: 200,
+            final_heartbeat_ms: 2000,
+            max_chunks: 0,
+        }
+    }
+}
+
+/// An actor setting out of range; names the key and the value.
+#[derive(Debug, thiserror::Error)]
+pub enum ActorConfigError {
+    #[error("actor config: `task`: {0}")]
+    Task(#[from] UnknownTask),
+    #[error("actor config: `{key}` = {value}: must be >= 1")]
+    Zero { key: &'static str, value: u64 },
+}
+
+impl ActorConfig {
+    /// Checks ranges and the task; run after parsing and overrides.
+    pub fn validate(&self) -> Result<ServiceTask, ActorConfigError> {
+        let task = ServiceTask::from_name(&self.task)?;
+        for (key, value) in [
+            ("envs", self.envs as u64),
+            ("threads", self.threads as u64),
+            ("heartbeat_ms", self.heartbeat_ms),
+        ] {
+            if value == 0 {
+                return Err(ActorConfigError::Zero { key, value });
+            }
+        }
+        Ok(task)
+    }
+}

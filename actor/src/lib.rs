@@ -1,0 +1,38 @@
+//! # striker-actor
+//!
+//! The actor service: hosts `N` environments of a task (stepped on
+//! threads), acts with the newest policy snapshot the learner published,
+//! and streams `T`-step [`TrajectoryChunk`](striker_proto::TrajectoryChunk)s
+//! to the learner over any [`Transport`](striker_proto::transport::Transport),
+//! with heartbeats, backpressure retries and reconnects.
+//!
+//! - [`ActorConfig`]: actor id, envs, threads, task, seed, heartbeat period.
+//! - [`run`]: the loop, until a [`Shutdown`](striker_learner::service::Shutdown);
+//!   returns an [`ActorReport`].
+//!
+//! Crash-only: an actor keeps no state on disk; every start draws a new
+//! random run id from OS entropy, and the learner drops what an earlier
+//! run of the same actor id left behind (SEED RL). The deterministic part
+//! (envs, sampling, chunk numbering) is
+//! [`RolloutWorker`](striker_learner::service::RolloutWorker): for a given
+//! seed, actor id and sequence of snapshots the chunks are the same.
+//!
+//! ```no_run
+//! use std::sync::Arc;
+//! use striker_actor::{ActorConfig, run};
+//! use striker_learner::service::Shutdown;
+//! use striker_proto::transport::{InProcConfig, InProcTransport};
+//!
+//! let transport = Arc::new(InProcTransport::new(InProcConfig::default()).unwrap());
+//! let shutdown = Shutdown::new();
+//! // (a learner on the same transport publishes the policy)
+//! let report = run(ActorConfig { actor_id: 3, envs: 4, ..ActorConfig::default() },
+//!                  transport, &shutdown).unwrap();
+//! println!("sent {} chunks", report.chunks_sent);
+//! ```
+
+mod config;
+mod run;
+
+pub use config::{ActorConfig, ActorConfigError};
+pub use run::{ActorError, ActorReport, ActorStop, rss_bytes, run};

@@ -1,0 +1,412 @@
+//! [`run`]: the actor loop.
+//!
+//! ```text
+//! run id ← OS entropy; Hello ─▶ control
+//! wait for the first snapshot (repeating the Hello each heartbeat period)
+//! loop: newest snapshot? ─▶ collect T steps ─▶ encode the chunk into the
+//!       publisher's buffer ─▶ (backpressure: retry; closed / I/O: reopen
+//!       the transport and retry the same chunk) ─▶ heartbeat each period
+//! final heartbeat (`last`) on a graceful stop
+//! ```
+//!
+//! Crash-only: nothing is written to disk; a restart is a new run id, and
+//! the learner drops whatever the previous run left queued.
+
+use super::config::{ActorConfig, ActorConfigError};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use striker_learner::service::{RolloutWorker, Shutdown, WorkerError};
+use striker_proto::codec::{Encode, Message, decode};
+use striker_proto::transport::{Channel, Publisher, Subscriber, Transport, TransportError};
+use striker_proto::{Heartbeat, Hello, PolicySnapshot};
+
+/// Why an actor stopped with an error (a restart is always safe).
+#[derive(Debug, thiserror::Error)]
+pub enum ActorError {
+    #[error(transparent)]
+    Config(#[from] ActorConfigError),
+    #[error("actor {actor_id}: {source}")]
+    Worker {
+        actor_id: u32,
+        #[source]
+        source: WorkerError,
+    },
+    #[error("actor {actor_id}: {source}")]
+    Transport {
+        actor_id: u32,
+        #[source]
+        source: TransportError,
+    },
+}
+
+/// Why the loop ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ActorStop {
+    Shutdown,
+    MaxChunks,
+}
+
+/// A finished actor run.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ActorReport {
+    pub actor_id: u32,
+    pub run_id: u64,
+    pub stop: ActorStop,
+    /// Chunks published (the learner's `sent`).
+    pub chunks_sent: u64,
+    pub env_steps: u64,
+    /// The policy version in use at the end (`None`: no snapshot came).
+    pub policy_version: Option<u64>,
+    /// Snapshots taken in and refused (undecodable or not fitting the envs).
+    pub snapshots: u64,
+    pub bad_snapshots: u64,
+    /// Publishes that met a full receiver and were retried.
+    pub backpressure_retries: u64,
+    /// Times the transport's publishers/subscribers were reopened.
+    pub reconnects: u64,
+    pub heartbeats: u64,
+    /// The final heartbeat (`last`) was published.
+    pub said_goodbye: bool,
+    pub wall_s: f64,
+}
+
+/// The actor's publishers and policy subscriber on one transport.
+struct Conn {
+    traj: Box<dyn Publisher>,
+    control: Box<dyn Publisher>,
+    policy: Box<dyn Subscriber>,
+}
+
+impl Conn {
+    fn open(t: &dyn Transport, actor_id: u32) -> Result<Self, TransportError> {
+        Ok(Conn {
+            traj: t.publisher(Channel::Trajectory, Some(actor_id))?,
+            control: t.publisher(Channel::Control, Some(actor_id))?,
+            policy: t.subscriber(Channel::Policy)?,
+        })
+    }
+}
+
+/// Does a failure call for reopening the transport (vs. retrying or giving up)?
+fn lost_connection(e: &TransportError) -> bool {
+    matches!(
+        e,
+        TransportError::Closed { .. } | TransportError::Io { .. } | TransportError::Open { .. }
+    )
+}
+
+struct Actor<'a> {
+    config: ActorConfig,
+    transport: Arc<dyn Transport>,
+    shutdown: &'a Shutdown,
+    conn: Option<Conn>,
+    worker: RolloutWorker,
+    report: ActorReport,
+    last_beat: Instant,
+    last_beat_steps: u64,
+}
+
+impl Actor<'_> {
+    fn id(&self) -> u32 {
+        self.config.actor_id
+    }
+
+    /// The connection, reopening it (with a pause between attempts) until
+    /// it opens or shutdown; `None` on shutdown.
+    fn conn(&mut self) -> Option<&mut Conn> {
+        let backoff = Duration::from_millis(self.config.reconnect_backoff_ms);
+        while self.conn.is_none() {
+            if self.shutdown.is_triggered() {
+                return None;
+            }
+            match Conn::open(self.transport.as_ref(), self.id()) {
+                Ok(c) => self.conn = Some(c),
+                Err(_) => {
+                    if self.shutdown.wait_timeout(backoff) {
+                        return None;
+                    }
+                }
+            }
+        }
+        self.conn.as_mut()
+    }
+
+    /// Drops the connection after a failure; the next use reopens it.
+    fn disconnect(&mut self) {
+        if self.conn.take().is_some() {
+            self.report.reconnects += 1;
+        }
+    }
+
+    fn hello(&self) -> Hello {
+        Hello {
+            actor_id: self.id(),
+            run_id: self.report.run_id,
+            envs: self.config.envs as u32,
+            threads: self.config.threads as u32,
+            task: self.config.task.clone(),
+            hostname: hostname(),
+            software: concat!("striker-actor ", env!("CARGO_PKG_VERSION")).into(),
+        }
+    }
+
+    /// One best-effort control message (hello, heartbeat); a lost
+    /// connection is dropped for the next use to reopen.
+    fn send_control(&mut self, msg: &dyn Encode) -> bool {
+        let Some(conn) = self.conn() else {
+            return false;
+        };
+        let r = conn
+            .control
+            .publish(msg.encoded_len(), &mut |b| msg.encode_into(b));
+        match r {
+            Ok(()) => true,
+            Err(e) => {
+                if lost_connection(&e) {
+                    self.disconnect();
+                }
+                false
+            }
+        }
+    }
+
+    /// Takes the newest snapshot waiting (within `wait` for the first one).
+    fn poll_policy(&mut self, wait: Duration) {
+        let mut newest: Option<Result<PolicySnapshot, ()>> = None;
+        let mut timeout = wait;
+        loop {
+            let Some(conn) = self.conn() else { return };
+            let got = conn.policy.recv(timeout, &mut |r| {
+                newest = Some(match decode(r.bytes) {
+                    Ok(Message::Policy(p)) => Ok(p),
+                    _ => Err(()),
+                });
+            });
+            match got {
+                Ok(true) => timeout = Duration::ZERO,
+                Ok(false) => break,
+                Err(e) => {
+                    if lost_connection(&e) {
+                        self.disconnect();
+                    }
+                    break;
+                }
+            }
+        }
+        match newest {
+            None => {}
+            Some(Err(())) => self.report.bad_snapshots += 1,
+            Some(Ok(snap)) => {
+                if self.worker.policy_version() == Some(snap.version) {
+                    return;
+                }
+                match self.worker.set_policy(&snap) {
+                    Ok(()) => self.report.snapshots += 1,
+                    Err(_) => self.report.bad_snapshots += 1,
+                }
+            }
+        }
+    }
+
+    fn heartbeat(&mut self, last: bool) -> bool {
+        let secs = self.last_beat.elapsed().as_secs_f64().max(1e-9);
+        let steps = self.worker.env_steps();
+        let hb = Heartbeat {
+            actor_id: self.id(),
+            run_id: self.report.run_id,
+            chunks_sent: self.report.chunks_sent,
+            env_steps: steps,
+            policy_version: self.worker.policy_version().unwrap_or(0),
+            steps_per_s: ((steps - self.last_beat_steps) as f64 / secs) as f32,
+            rss_bytes: rss_bytes(),
+            last,
+        };
+        self.last_beat = Instant::now();
+        self.last_beat_steps = steps;
+        let ok = self.send_control(&hb);
+        self.report.heartbeats += ok as u64;
+        ok
+    }
+
+    fn beat_if_due(&mut self) {
+        if self.last_beat.elapsed() >= Duration::from_millis(self.config.heartbeat_ms) {
+            self.heartbeat(false);
+        }
+    }
+
+    /// Publishes the worker's last chunk: retries on backpressure, reopens
+    /// the transport on a lost connection; false on shutdown.
+    fn publish_chunk(&mut self) -> Result<bool, ActorError> {
+        loop {
+            if self.shutdown.is_triggered() {
+                return Ok(false);
+            }
+            if self.conn().is_none() {
+                return Ok(false);
+            }
+            let conn = self.conn.as_mut().expect("connected");
+            let chunk = self.worker.last_chunk();
+            let r = conn
+                .traj
+                .publish(chunk.encoded_len(), &mut |b| chunk.encode_into(b));
+            match r {
+                Ok(()) => {
+                    self.report.chunks_sent += 1;
+                    return Ok(true);
+                }
+                Err(TransportError::Backpressure { .. }) => {
+                    self.report.backpressure_retries += 1;
+                    self.beat_if_due();
+                }
+                Err(e) if lost_connection(&e) => self.disconnect(),
+                Err(source) => {
+                    return Err(ActorError::Transport {
+                        actor_id: self.id(),
+                        source,
+                    });
+                }
+            }
+        }
+    }
+
+    fn run(&mut self) -> Result<ActorStop, ActorError> {
+        let period = Duration::from_millis(self.config.heartbeat_ms);
+        let hello = self.hello();
+        self.send_control(&hello);
+        // The first snapshot; the Hello is repeated in case the learner
+        // was not listening yet.
+        let mut last_hello = Instant::now();
+        while self.worker.policy_version().is_none() {
+            if self.shutdown.is_triggered() {
+                return Ok(ActorStop::Shutdown);
+            }
+            self.poll_policy(period.min(Duration::from_millis(100)));
+            if last_hello.elapsed() >= period {
+                self.send_control(&hello);
+                last_hello = Instant::now();
+            }
+        }
+        self.heartbeat(false);
+        loop {
+            if self.shutdown.is_triggered() {
+                return Ok(ActorStop::Shutdown);
+            }
+            self.poll_policy(Duration::ZERO);
+            let id = self.id();
+            self.worker
+                .collect_chunk()
+                .map_err(|source| ActorError::Worker {
+                    actor_id: id,
+                    source,
+                })?;
+            if !self.publish_chunk()? {
+                return Ok(ActorStop::Shutdown);
+            }
+            self.beat_if_due();
+            if self.config.max_chunks > 0 && self.report.chunks_sent >= self.config.max_chunks {
+                return Ok(ActorStop::MaxChunks);
+            }
+        }
+    }
+
+    /// The final heartbeat, retried on backpressure up to `final_heartbeat_ms`.
+    fn goodbye(&mut self) {
+        let deadline = Instant::now() + Duration::from_millis(self.config.final_heartbeat_ms);
+        loop {
+            if self.heartbeat(true) {
+                self.report.said_goodbye = true;
+                return;
+            }
+            if Instant::now() >= deadline {
+                return;
+            }
+            if self.conn.is_none() {
+                // Reopen without the shutdown check `conn()` makes.
+                match Conn::open(self.transport.as_ref(), self.id()) {
+                    Ok(c) => self.conn = Some(c),
+                    Err(_) => {
+                        // A retry pause, bounded by the deadline.
+                        let pause = Duration::from_millis(self.config.reconnect_backoff_ms);
+                        let left = deadline.saturating_duration_since(Instant::now());
+                        std::thread::sleep(pause.min(left));
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Runs one actor run until `shutdown` (or `max_chunks`), then sends the
+/// final heartbeat. Errors (a non-finite env output, a transport refusing a
+/// chunk outright) end the run; restarting is always safe.
+pub fn run(
+    config: ActorConfig,
+    transport: Arc<dyn Transport>,
+    shutdown: &Shutdown,
+) -> Result<ActorReport, ActorError> {
+    let start = Instant::now();
+    let task = config.validate()?;
+    let run_id: u64 = rand::random();
+    let worker = RolloutWorker::new(
+        task,
+        &config.task,
+        config.actor_id,
+        run_id,
+        config.envs,
+        config.threads,
+        config.seed,
+    );
+    let mut actor = Actor {
+        report: ActorReport {
+            actor_id: config.actor_id,
+            run_id,
+            stop: ActorStop::Shutdown,
+            chunks_sent: 0,
+            env_steps: 0,
+            policy_version: None,
+            snapshots: 0,
+            bad_snapshots: 0,
+            backpressure_retries: 0,
+            reconnects: 0,
+            heartbeats: 0,
+            said_goodbye: false,
+            wall_s: 0.0,
+        },
+        config,
+        transport,
+        shutdown,
+        conn: None,
+        worker,
+        last_beat: Instant::now(),
+        last_beat_steps: 0,
+    };
+    let stop = actor.run()?;
+    actor.goodbye();
+    let mut report = actor.report;
+    report.stop = stop;
+    report.env_steps = actor.worker.env_steps();
+    report.policy_version = actor.worker.policy_version();
+    report.wall_s = start.elapsed().as_secs_f64();
+    Ok(report)
+}
+
+/// Resident memory from `/proc/self/status` (`VmRSS`), 0 where unavailable.
+pub fn rss_bytes() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("VmRSS:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+        })
+        .map_or(0, |kb| kb * 1024)
+}
+
+/// The host's name (`/proc/sys/kernel/hostname`, else `$HOSTNAME`).
+fn hostname() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|s| s.trim().to_string())
+        .or_else(|_| std::env::var("HOSTNAME"))
+        .unwrap_or_default()
+}

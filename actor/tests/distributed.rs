@@ -1,0 +1,176 @@
+//! The learner service and actor services in one process over the
+//! in-process transport: CartPole trained end to end, every chunk
+//! accounted, and an actor restart dropping its previous run's data.
+
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+use striker_actor::{ActorConfig, ActorReport};
+use striker_learner::service::{
+    LearnerReport, LearnerServiceConfig, Phase, ServiceTask, Shutdown, StatusBoard, StopReason,
+};
+use striker_proto::transport::{InProcConfig, InProcTransport, Transport};
+
+/// Generous bounds on waits; they only end a broken run, they never pace one.
+const START: Duration = Duration::from_secs(60);
+const TRAIN: Duration = Duration::from_secs(600);
+
+fn transport() -> Arc<dyn Transport> {
+    Arc::new(InProcTransport::new(InProcConfig::default()).unwrap())
+}
+
+fn start_learner(
+    config: LearnerServiceConfig,
+    t: &Arc<dyn Transport>,
+) -> (JoinHandle<LearnerReport>, Shutdown, StatusBoard) {
+    let (shutdown, board) = (Shutdown::new(), StatusBoard::new());
+    let (s, b, t) = (shutdown.clone(), board.clone(), t.clone());
+    let h =
+        std::thread::spawn(move || striker_learner::service::run(config, vec![t], &s, &b).unwrap());
+    // Actors start once the learner's subscribers are open.
+    board
+        .wait_until(START, |s| s.phase != Phase::Starting)
+        .expect("learner started");
+    (h, shutdown, board)
+}
+
+fn start_actor(
+    config: ActorConfig,
+    t: &Arc<dyn Transport>,
+    shutdown: &Shutdown,
+) -> JoinHandle<ActorReport> {
+    let (t, s) = (t.clone(), shutdown.clone());
+    std::thread::spawn(move || striker_actor::run(config, t, &s).unwrap())
+}
+
+fn actor(actor_id: u32, envs: usize) -> ActorConfig {
+    ActorConfig {
+        actor_id,
+        envs,
+        task: "cartpole".into(),
+        seed: 1,
+        heartbeat_ms: 200,
+        ..ActorConfig::default()
+    }
+}
+
+#[test]
+fn distributed_cartpole_inproc() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = LearnerServiceConfig {
+        ppo: ServiceTask::from_name("cartpole").unwrap().preset(),
+        task: "cartpole".into(),
+        target_return: Some(475.0),
+        max_updates: 600,
+        checkpoint_every: 20,
+        seed: 1,
+        run_dir: dir.path().to_path_buf(),
+        drain_s: 30.0,
+        ..LearnerServiceConfig::default()
+    };
+    let per_actor = config.ppo.num_envs / 2;
+    let t = transport();
+    let start = Instant::now();
+    let (learner, learner_stop, board) = start_learner(config, &t);
+    let actors_stop = Shutdown::new();
+    let actors: Vec<_> = (0..2)
+        .map(|a| start_actor(actor(a, per_actor), &t, &actors_stop))
+        .collect();
+    let done = board.wait_until(TRAIN, |s| matches!(s.phase, Phase::Draining | Phase::Done));
+    actors_stop.trigger();
+    if done.is_none() {
+        learner_stop.trigger();
+    }
+    let reports: Vec<ActorReport> = actors.into_iter().map(|h| h.join().unwrap()).collect();
+    let r = learner.join().unwrap();
+    let wall = start.elapsed().as_secs_f64();
+    let acc = &r.accounting;
+    println!(
+        "CartPole over 2 in-process actors × {per_actor} envs: stop {:?} after {} updates, {} env steps (applied), {:.1} s; mean return {:.1}",
+        r.stop, r.updates, r.env_steps, wall, r.mean_return
+    );
+    println!(
+        "lag min/mean/max {}/{:.2}/{}; sent {} = applied {} + pending {} + rejected {} + in transit {}; reasons {:?}",
+        r.lag.min,
+        r.lag.mean,
+        r.lag.max,
+        acc.sent,
+        acc.applied,
+        acc.pending,
+        acc.rejected,
+        acc.in_transit,
+        acc.reasons
+    );
+    for a in &reports {
+        println!(
+            "actor {}: {} chunks, {} env steps, {} backpressure retries, {} reconnects",
+            a.actor_id, a.chunks_sent, a.env_steps, a.backpressure_retries, a.reconnects
+        );
+    }
+    assert!(done.is_some(), "the learner did not stop in time");
+    assert_eq!(r.stop, StopReason::TargetReturn, "{:?}", r.curve.last());
+    assert!(r.mean_return >= 475.0);
+    acc.check().unwrap();
+    assert!(r.drained, "every actor said goodbye and all chunks arrived");
+    assert_eq!(acc.in_transit, 0);
+    for a in &reports {
+        assert!(a.said_goodbye);
+        let line = acc.runs.iter().find(|l| l.run_id == a.run_id).unwrap();
+        assert_eq!(line.sent, a.chunks_sent, "actor {}", a.actor_id);
+    }
+    assert_eq!(acc.sent, acc.applied + acc.pending + acc.rejected);
+    assert!(r.checkpoints >= 1);
+    assert!(dir.path().join("checkpoints/latest.safetensors").exists());
+    let lines = std::fs::read_to_string(dir.path().join("updates.jsonl")).unwrap();
+    assert_eq!(lines.lines().count() as u64, r.updates);
+}
+
+#[test]
+fn a_restarted_actor_supersedes_its_previous_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = LearnerServiceConfig {
+        max_updates: 1,
+        run_dir: dir.path().to_path_buf(),
+        drain_s: 10.0,
+        ..LearnerServiceConfig::default()
+    };
+    let t = transport();
+    let (learner, learner_stop, board) = start_learner(config, &t);
+    let never = Shutdown::new();
+    // Run 1 of actor 0: one chunk of 4 envs, half a batch: it waits.
+    let first = start_actor(
+        ActorConfig {
+            max_chunks: 1,
+            ..actor(0, 4)
+        },
+        &t,
+        &never,
+    )
+    .join()
+    .unwrap();
+    board
+        .wait_until(START, |s| s.counters.received == 1)
+        .expect("the first run's chunk arrived");
+    // Run 2 (a restart: new run id): its data supersedes run 1's.
+    let second = start_actor(
+        ActorConfig {
+            max_chunks: 2,
+            ..actor(0, 4)
+        },
+        &t,
+        &never,
+    )
+    .join()
+    .unwrap();
+    assert_ne!(first.run_id, second.run_id);
+    let r = learner.join().unwrap();
+    learner_stop.trigger();
+    let acc = &r.accounting;
+    acc.check().unwrap();
+    assert_eq!(r.stop, StopReason::MaxUpdates);
+    assert_eq!(acc.reasons.stale_run, 1, "{acc:?}");
+    let old = acc.runs.iter().find(|l| l.run_id == first.run_id).unwrap();
+    assert!(old.superseded && old.applied == 0 && old.rejected == 1);
+    let new = acc.runs.iter().find(|l| l.run_id == second.run_id).unwrap();
+    assert_eq!((new.sent, new.applied), (2, 2));
+}

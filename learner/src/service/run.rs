@@ -1,0 +1,537 @@
+//! [`run`]: the learner service around a [`LearnerCore`].
+//!
+//! ```text
+//! transport k ─┬─ trajectory subscriber ─▶ ingest thread ─┐ decode (bad bytes → malformed)
+//!              └─ control subscriber ────▶ ingest thread ─┤
+//!                                                         ▼
+//!                        sync_channel(queue_capacity)  (full: ingest blocks → transport
+//!                                                         │  buffers fill → actors back off)
+//!                                                         ▼
+//!   main loop: offer / hello / heartbeat → update when a batch is ready → publish the
+//!   snapshot on every transport's policy channel → updates.jsonl → checkpoint every
+//!   `checkpoint_every` → stop on shutdown, `max_updates` or `target_return` → drain
+//! ```
+//!
+//! The version-0 snapshot is published before the ingest threads start.
+//! After stopping, the loop keeps accounting arriving messages (without
+//! training) for up to `drain_s`, until every actor run that is not
+//! superseded has sent its last heartbeat and all of its chunks.
+
+use super::accounting::Accounting;
+use super::checkpoint::ResumeError;
+use super::config::{LearnerConfigError, LearnerServiceConfig};
+use super::core::{CoreError, LagStats, LearnerCore, UpdateReport};
+use super::shutdown::Shutdown;
+use super::status::{ActorStatus, Phase, StatusBoard, StatusReport};
+use crate::ppo::TrainError;
+use serde::Serialize;
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, sync_channel};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+use striker_nn::{Checkpoint, CheckpointError};
+use striker_proto::codec::{Encode, Message, decode};
+use striker_proto::transport::{Channel, Publisher, Subscriber, Transport, TransportError};
+use striker_proto::{Heartbeat, Hello, PolicySnapshot, TrajectoryChunk};
+
+/// How long one subscriber receive waits before the ingest thread checks
+/// whether to stop.
+const RECV_POLL: Duration = Duration::from_millis(50);
+/// Pause before reopening a subscriber that failed.
+const REOPEN_BACKOFF: Duration = Duration::from_millis(200);
+/// How often the status board is refreshed between updates.
+const STATUS_EVERY: Duration = Duration::from_millis(250);
+
+/// Why the service stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum ServiceError {
+    #[error(transparent)]
+    Config(#[from] LearnerConfigError),
+    #[error(transparent)]
+    Core(#[from] CoreError),
+    #[error(transparent)]
+    Resume(#[from] ResumeError),
+    #[error(transparent)]
+    Train(#[from] TrainError),
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointError),
+    #[error("learner: transport {index}: {source}")]
+    Transport {
+        index: usize,
+        source: TransportError,
+    },
+    #[error("learner: {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("learner: no transport given")]
+    NoTransport,
+}
+
+/// What made the training loop stop.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    Shutdown,
+    MaxUpdates,
+    TargetReturn,
+}
+
+/// A finished learner run.
+#[derive(Clone, Debug, Serialize)]
+pub struct LearnerReport {
+    pub stop: StopReason,
+    /// Hex.
+    pub learner_run_id: String,
+    pub version: u64,
+    pub updates: u64,
+    /// Samples used in updates.
+    pub env_steps: u64,
+    pub wall_s: f64,
+    /// Mean return of the last 100 episodes at the stop.
+    pub mean_return: f64,
+    /// Lag over every update of this process: min, mean of the batch
+    /// means, max.
+    pub lag: LagStats,
+    /// Every update of this process (timing fields filled in).
+    pub curve: Vec<UpdateReport>,
+    pub checkpoints: u64,
+    /// Policy snapshots that could not be published (each retried once on
+    /// a reopened publisher first).
+    pub publish_errors: u64,
+    /// Hellos/heartbeats whose actor id disagreed with the transport's.
+    pub forged_control: u64,
+    /// The drain ended with every run finished and nothing in transit.
+    pub drained: bool,
+    pub accounting: Accounting,
+    pub status: StatusReport,
+}
+
+/// What an ingest thread hands the main loop.
+// Chunks dominate the queue; boxing them would add an allocation each.
+#[allow(clippy::large_enum_variant)]
+enum Item {
+    Chunk(TrajectoryChunk, Option<u32>),
+    Hello(Hello, Option<u32>),
+    Heartbeat(Heartbeat, Option<u32>),
+    /// Bytes that did not decode, or a message on the wrong channel.
+    Malformed,
+}
+
+struct Ingest {
+    stop: Shutdown,
+    threads: Vec<JoinHandle<()>>,
+    depth: Arc<AtomicUsize>,
+}
+
+impl Ingest {
+    /// Stops and joins the ingest threads; dropping `rx` first unblocks
+    /// any of them waiting on a full queue.
+    fn stop(self, rx: Receiver<Item>) {
+        self.stop.trigger();
+        drop(rx);
+        for t in self.threads {
+            let _ = t.join();
+        }
+    }
+}
+
+fn spawn_ingest(
+    transports: &[Arc<dyn Transport>],
+    tx: SyncSender<Item>,
+) -> Result<Ingest, ServiceError> {
+    let stop = Shutdown::new();
+    let depth = Arc::new(AtomicUsize::new(0));
+    let mut threads = Vec::new();
+    for (index, t) in transports.iter().enumerate() {
+        for channel in [Channel::Trajectory, Channel::Control] {
+            let sub = t
+                .subscriber(channel)
+                .map_err(|source| ServiceError::Transport { index, source })?;
+            let (t, tx, stop, depth) = (t.clone(), tx.clone(), stop.clone(), depth.clone());
+            threads.push(
+                std::thread::Builder::new()
+                    .name(format!("ingest-{index}-{channel:?}"))
+                    .spawn(move || ingest(t, channel, sub, tx, stop, depth))
+                    .expect("spawn an ingest thread"),
+            );
+        }
+    }
+    Ok(Ingest {
+        stop,
+        threads,
+        depth,
+    })
+}
+
+/// Receives, decodes and queues until `stop` (or the queue's receiver is
+/// gone); a failing subscriber is reopened after a pause.
+fn ingest(
+    transport: Arc<dyn Transport>,
+    channel: Channel,
+    mut sub: Box<dyn Subscriber>,
+    tx: SyncSender<Item>,
+    stop: Shutdown,
+    depth: Arc<AtomicUsize>,
+) {
+    while !stop.is_triggered() {
+        let mut item = None;
+        let got = sub.recv(RECV_POLL, &mut |r| {
+            item = Some(match decode(r.bytes) {
+                Ok(Message::Chunk(c)) if channel == Channel::Trajectory => {
+                    Item::Chunk(c, r.from_actor)
+                }
+                Ok(Message::Hello(h)) if channel == Channel::Control => {
+                    Item::Hello(h, r.from_actor)
+                }
+                Ok(Message::Heartbeat(h)) if channel == Channel::Control => {
+                    Item::Heartbeat(h, r.from_actor)
+                }
+                _ => Item::Malformed,
+            });
+        });
+        match got {
+            Ok(_) => {
+                if let Some(item) = item {
+                    depth.fetch_add(1, Ordering::Relaxed);
+                    // Blocks while the queue is full: backpressure.
+                    if tx.send(item).is_err() {
+                        return;
+                    }
+                }
+            }
+            Err(_) => {
+                if stop.wait_timeout(REOPEN_BACKOFF) {
+                    return;
+                }
+                if let Ok(s) = transport.subscriber(channel) {
+                    sub = s;
+                }
+            }
+        }
+    }
+}
+
+/// One policy publisher per transport, reopened once on failure.
+struct PolicyOut {
+    transports: Vec<Arc<dyn Transport>>,
+    pubs: Vec<Box<dyn Publisher>>,
+    errors: u64,
+}
+
+impl PolicyOut {
+    fn open(transports: &[Arc<dyn Transport>]) -> Result<Self, ServiceError> {
+        let pubs = transports
+            .iter()
+            .enumerate()
+            .map(|(index, t)| {
+                t.publisher(Channel::Policy, None)
+                    .map_err(|source| ServiceError::Transport { index, source })
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(PolicyOut {
+            transports: transports.to_vec(),
+            pubs,
+            errors: 0,
+        })
+    }
+
+    fn publish(&mut self, snap: &PolicySnapshot) {
+        let bytes = snap.encode_to_vec();
+        for (p, t) in self.pubs.iter_mut().zip(&self.transports) {
+            let mut fill = |buf: &mut [u8]| buf.copy_from_slice(&bytes);
+            if p.publish(bytes.len(), &mut fill).is_ok() {
+                continue;
+            }
+            match t.publisher(Channel::Policy, None) {
+                Ok(fresh) => {
+                    *p = fresh;
+                    if p.publish(bytes.len(), &mut fill).is_err() {
+                        self.errors += 1;
+                    }
+                }
+                Err(_) => self.errors += 1,
+            }
+        }
+    }
+}
+
+struct Service {
+    config: LearnerServiceConfig,
+    core: LearnerCore,
+    policy: PolicyOut,
+    last_seen: HashMap<(u32, u64), Instant>,
+    forged_control: u64,
+    status: StatusBoard,
+    depth: Arc<AtomicUsize>,
+    phase: Phase,
+    last_lag: LagStats,
+    samples_per_s: f64,
+    curve: Vec<UpdateReport>,
+    checkpoints: u64,
+    log_path: PathBuf,
+    log_file: std::fs::File,
+    last_status: Instant,
+    last_update: Instant,
+}
+
+fn io_err(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> ServiceError {
+    let path = path.to_path_buf();
+    move |source| ServiceError::Io { path, source }
+}
+
+impl Service {
+    fn handle(&mut self, item: Item) {
+        let now = Instant::now();
+        match item {
+            Item::Chunk(c, from) => {
+                self.last_seen.insert((c.actor_id, c.run_id), now);
+                // Rejections are counted by the core.
+                let _ = self.core.offer(c, from);
+            }
+            Item::Hello(h, from) => {
+                if from.is_some_and(|f| f != h.actor_id) {
+                    self.forged_control += 1;
+                } else {
+                    self.last_seen.insert((h.actor_id, h.run_id), now);
+                    self.core.hello(&h);
+                }
+            }
+            Item::Heartbeat(h, from) => {
+                if from.is_some_and(|f| f != h.actor_id) {
+                    self.forged_control += 1;
+                } else {
+                    self.last_seen.insert((h.actor_id, h.run_id), now);
+                    self.core.heartbeat(&h);
+                }
+            }
+            Item::Malformed => self.core.count_malformed(),
+        }
+    }
+
+    /// Takes one queued message if one comes within `timeout`; false when
+    /// every ingest thread is gone.
+    fn receive(&mut self, rx: &Receiver<Item>, timeout: Duration) -> bool {
+        match rx.recv_timeout(timeout) {
+            Ok(item) => {
+                self.depth.fetch_sub(1, Ordering::Relaxed);
+                self.handle(item);
+                true
+            }
+            Err(RecvTimeoutError::Timeout) => true,
+            Err(RecvTimeoutError::Disconnected) => false,
+        }
+    }
+
+    /// Collect → update → publish → log → checkpoint, until a stop condition.
+    fn train(
+        &mut self,
+        rx: &Receiver<Item>,
+        shutdown: &Shutdown,
+    ) -> Result<StopReason, ServiceError> {
+        loop {
+            if shutdown.is_triggered() || !self.receive(rx, RECV_POLL) {
+                return Ok(StopReason::Shutdown);
+            }
+            while self.core.ready() {
+                if let Some(stop) = self.update()? {
+                    return Ok(stop);
+                }
+            }
+            self.maybe_status();
+        }
+    }
+
+    fn update(&mut self) -> Result<Option<StopReason>, ServiceError> {
+        let t = Instant::now();
+        let mut report = self.core.update()?.expect("called when ready");
+        report.log.time_update_s = t.elapsed().as_secs_f64();
+        let interval = self.last_update.elapsed().as_secs_f64();
+        self.last_update = Instant::now();
+        report.log.steps_per_s = report.samples as f64 / interval.max(1e-9);
+        self.samples_per_s = report.log.steps_per_s;
+        self.last_lag = report.lag;
+        self.policy.publish(&self.core.snapshot());
+        let line = serde_json::to_string(&report).expect("plain data serialises");
+        writeln!(self.log_file, "{line}").map_err(io_err(&self.log_path))?;
+        let updates = self.core.counters().updates;
+        let every = self.config.checkpoint_every;
+        if every > 0 && updates.is_multiple_of(every) {
+            self.checkpoint()?;
+        }
+        self.curve.push(report);
+        self.publish_status();
+        let c = &self.config;
+        if c.max_updates > 0 && updates >= c.max_updates {
+            return Ok(Some(StopReason::MaxUpdates));
+        }
+        let (mean, _) = self.core.recent_means();
+        let full = self.core.recent_episodes() >= crate::ppo::RECENT_EPISODES;
+        if full && c.target_return.is_some_and(|t| mean >= t) {
+            return Ok(Some(StopReason::TargetReturn));
+        }
+        Ok(None)
+    }
+
+    /// Writes `checkpoints/latest.safetensors` (temp file + rename).
+    fn checkpoint(&mut self) -> Result<(), ServiceError> {
+        self.core.save().save(self.config.checkpoint_path())?;
+        self.checkpoints += 1;
+        Ok(())
+    }
+
+    /// Accounts arriving messages without training for up to `drain_s`.
+    fn drain(&mut self, rx: &Receiver<Item>) -> bool {
+        let deadline = Instant::now() + Duration::from_secs_f64(self.config.drain_s);
+        while !self.drained() {
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() || !self.receive(rx, RECV_POLL.min(left)) {
+                break;
+            }
+            self.maybe_status();
+        }
+        self.drained()
+    }
+
+    fn maybe_status(&mut self) {
+        if self.last_status.elapsed() >= STATUS_EVERY {
+            self.publish_status();
+        }
+    }
+
+    fn publish_status(&mut self) {
+        self.last_status = Instant::now();
+        let (mean, _) = self.core.recent_means();
+        self.status.set(StatusReport {
+            phase: self.phase,
+            learner_run_id: format!("{:016x}", self.core.learner_run_id()),
+            policy_version: self.core.version(),
+            mean_return: mean.is_finite().then_some(mean),
+            episodes_in_window: self.core.recent_episodes(),
+            lag: self.last_lag,
+            counters: self.core.counters().clone(),
+            queue_depth: self.depth.load(Ordering::Relaxed),
+            samples_per_s: self.samples_per_s,
+            actors: self
+                .core
+                .runs()
+                .iter()
+                .map(|r| ActorStatus::new(r, self.last_seen.get(&(r.actor_id, r.run_id)).copied()))
+                .collect(),
+        });
+    }
+
+    /// Every run that is not superseded said `last` and all of its chunks arrived.
+    fn drained(&self) -> bool {
+        self.core
+            .runs()
+            .iter()
+            .filter(|r| !r.superseded)
+            .all(|r| r.finished && r.in_transit() == 0)
+    }
+
+    fn report(self, stop: StopReason, drained: bool, wall_s: f64) -> LearnerReport {
+        let curve = self.curve;
+        let lag = LagStats {
+            min: curve.iter().map(|r| r.lag.min).min().unwrap_or(0),
+            max: curve.iter().map(|r| r.lag.max).max().unwrap_or(0),
+            mean: curve.iter().map(|r| r.lag.mean).sum::<f64>() / curve.len().max(1) as f64,
+        };
+        LearnerReport {
+            stop,
+            learner_run_id: format!("{:016x}", self.core.learner_run_id()),
+            version: self.core.version(),
+            updates: self.core.counters().updates,
+            env_steps: self.core.counters().samples_applied,
+            wall_s,
+            mean_return: self.core.recent_means().0,
+            lag,
+            curve,
+            checkpoints: self.checkpoints,
+            publish_errors: self.policy.errors,
+            forged_control: self.forged_control,
+            drained,
+            accounting: self.core.accounting(),
+            status: self.status.get(),
+        }
+    }
+}
+
+/// Runs the learner until `shutdown`, `max_updates` or `target_return`,
+/// then drains; `status` is refreshed as it goes. Transports are shared
+/// with whoever else uses them (in-process actors, tests).
+pub fn run(
+    config: LearnerServiceConfig,
+    transports: Vec<Arc<dyn Transport>>,
+    shutdown: &Shutdown,
+    status: &StatusBoard,
+) -> Result<LearnerReport, ServiceError> {
+    let start = Instant::now();
+    config.validate()?;
+    if transports.is_empty() {
+        return Err(ServiceError::NoTransport);
+    }
+    let ck_path = config.checkpoint_path();
+    let ck_dir = ck_path.parent().expect("checkpoints/ in run_dir");
+    std::fs::create_dir_all(ck_dir).map_err(io_err(ck_dir))?;
+    let log_path = config.run_dir.join("updates.jsonl");
+    let log_file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&log_path)
+        .map_err(io_err(&log_path))?;
+    let core = if config.resume {
+        LearnerCore::load(config.clone(), &Checkpoint::load(&ck_path)?)?
+    } else {
+        LearnerCore::new(config.clone(), rand::random())?
+    };
+    let mut policy = PolicyOut::open(&transports)?;
+    policy.publish(&core.snapshot());
+    let (tx, rx) = sync_channel(config.queue_capacity);
+    let ingest = spawn_ingest(&transports, tx)?;
+    let mut svc = Service {
+        config,
+        core,
+        policy,
+        last_seen: HashMap::new(),
+        forged_control: 0,
+        status: status.clone(),
+        depth: ingest.depth.clone(),
+        phase: Phase::Training,
+        last_lag: LagStats::default(),
+        samples_per_s: 0.0,
+        curve: Vec::new(),
+        checkpoints: 0,
+        log_path,
+        log_file,
+        last_status: Instant::now(),
+        last_update: Instant::now(),
+    };
+    svc.publish_status();
+    let stop = match svc.train(&rx, shutdown) {
+        Ok(stop) => stop,
+        Err(e) => {
+            ingest.stop(rx);
+            return Err(e);
+        }
+    };
+    if svc.config.checkpoint_every > 0
+        && !svc.curve.is_empty()
+        && let Err(e) = svc.checkpoint()
+    {
+        ingest.stop(rx);
+        return Err(e);
+    }
+    svc.phase = Phase::Draining;
+    svc.publish_status();
+    let drained = svc.drain(&rx);
+    ingest.stop(rx);
+    svc.phase = Phase::Done;
+    svc.publish_status();
+    Ok(svc.report(stop, drained, start.elapsed().as_secs_f64()))
+}
