@@ -25,6 +25,16 @@ pub struct ActorConfig {
     pub reconnect_backoff_ms: u64,
     /// How long the final heartbeat may wait for room, ms. Default 2000.
     pub final_heartbeat_ms: u64,
+    /// Pacing: an actor publishes one chunk per policy snapshot it
+    /// receives, plus this many ahead (collected with the policy it has
+    /// while the learner updates). 1 keeps the learner busy with lag-1
+    /// data and no chunk wasted when actors are faster than the learner;
+    /// 0 is lock-step (lag 0). Default 1.
+    pub chunks_ahead: u64,
+    /// The longest wait for a newer snapshot when the actor has used its
+    /// chunks, ms; then it goes on with the policy it has (a learner that
+    /// lost chunks must not stall it). Default 2000.
+    pub policy_wait_ms: u64,
     /// Stop after this many chunks (0: until shutdown). Default 0.
     pub max_chunks: u64,
 }
@@ -40,6 +50,8 @@ impl Default for ActorConfig {
             heartbeat_ms: 1000,
             reconnect_backoff_ms: 200,
             final_heartbeat_ms: 2000,
+            chunks_ahead: 1,
+            policy_wait_ms: 2000,
             max_chunks: 0,
         }
     }

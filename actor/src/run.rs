@@ -3,7 +3,8 @@
 //! ```text
 //! run id ← OS entropy; Hello ─▶ control
 //! wait for the first snapshot (repeating the Hello each heartbeat period)
-//! loop: newest snapshot? ─▶ collect T steps ─▶ encode the chunk into the
+//! loop: newest snapshot? (one chunk per snapshot received plus
+//!       `chunks_ahead`; else wait up to `policy_wait_ms` for one) ─▶ collect T steps ─▶ encode the chunk into the
 //!       publisher's buffer ─▶ (backpressure: retry; closed / I/O: reopen
 //!       the transport and retry the same chunk) ─▶ heartbeat each period
 //! final heartbeat (`last`) on a graceful stop
@@ -65,6 +66,10 @@ pub struct ActorReport {
     pub backpressure_retries: u64,
     /// Times the transport's publishers/subscribers were reopened.
     pub reconnects: u64,
+    /// Waits for a newer snapshot (pacing, see `chunks_ahead`), and how
+    /// many of them ran out (`policy_wait_ms`).
+    pub policy_waits: u64,
+    pub policy_wait_timeouts: u64,
     pub heartbeats: u64,
     /// The final heartbeat (`last`) was published.
     pub said_goodbye: bool,
@@ -105,6 +110,9 @@ struct Actor<'a> {
     report: ActorReport,
     last_beat: Instant,
     last_beat_steps: u64,
+    /// Chunks the actor may still publish before it waits for a newer
+    /// snapshot: +1 per snapshot received, at most `1 + chunks_ahead`.
+    credits: u64,
 }
 
 impl Actor<'_> {
@@ -202,7 +210,10 @@ impl Actor<'_> {
                     return;
                 }
                 match self.worker.set_policy(&snap) {
-                    Ok(()) => self.report.snapshots += 1,
+                    Ok(()) => {
+                        self.report.snapshots += 1;
+                        self.credits = (self.credits + 1).min(1 + self.config.chunks_ahead);
+                    }
                     Err(_) => self.report.bad_snapshots += 1,
                 }
             }
@@ -287,12 +298,20 @@ impl Actor<'_> {
                 last_hello = Instant::now();
             }
         }
+        self.credits = 1 + self.config.chunks_ahead;
         self.heartbeat(false);
         loop {
             if self.shutdown.is_triggered() {
                 return Ok(ActorStop::Shutdown);
             }
             self.poll_policy(Duration::ZERO);
+            if self.credits == 0 {
+                self.wait_for_newer_policy();
+                if self.credits == 0 {
+                    return Ok(ActorStop::Shutdown);
+                }
+            }
+            self.credits -= 1;
             let id = self.id();
             self.worker
                 .collect_chunk()
@@ -307,6 +326,27 @@ impl Actor<'_> {
             if self.config.max_chunks > 0 && self.report.chunks_sent >= self.config.max_chunks {
                 return Ok(ActorStop::MaxChunks);
             }
+        }
+    }
+
+    /// Waits up to `policy_wait_ms` for a newer snapshot (which grants a
+    /// chunk), heartbeating meanwhile; a timeout grants one too.
+    fn wait_for_newer_policy(&mut self) {
+        self.report.policy_waits += 1;
+        let deadline = Instant::now() + Duration::from_millis(self.config.policy_wait_ms);
+        let slice = Duration::from_millis(self.config.heartbeat_ms.min(100));
+        while self.credits == 0 {
+            if self.shutdown.is_triggered() {
+                return;
+            }
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                self.report.policy_wait_timeouts += 1;
+                self.credits = 1;
+                return;
+            }
+            self.poll_policy(slice.min(left));
+            self.beat_if_due();
         }
     }
 
@@ -369,6 +409,8 @@ pub fn run(
             bad_snapshots: 0,
             backpressure_retries: 0,
             reconnects: 0,
+            policy_waits: 0,
+            policy_wait_timeouts: 0,
             heartbeats: 0,
             said_goodbye: false,
             wall_s: 0.0,
@@ -380,6 +422,7 @@ pub fn run(
         worker,
         last_beat: Instant::now(),
         last_beat_steps: 0,
+        credits: 0,
     };
     let stop = actor.run()?;
     actor.goodbye();

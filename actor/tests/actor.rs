@@ -151,6 +151,8 @@ fn actor_reconnects_after_losing_its_connection_and_resends_the_chunk() {
         actor_id: 5,
         envs: 2,
         max_chunks: 6,
+        // The test learner publishes one snapshot: no pacing waits.
+        chunks_ahead: 6,
         heartbeat_ms: 50,
         reconnect_backoff_ms: 1,
         ..ActorConfig::default()
@@ -163,6 +165,7 @@ fn actor_reconnects_after_losing_its_connection_and_resends_the_chunk() {
     assert_eq!(r.stop, ActorStop::MaxChunks);
     assert_eq!(r.chunks_sent, 6);
     assert!(r.reconnects >= 1, "{r:?}");
+    assert_eq!(r.policy_waits, 0);
     // 3 opens at start, 2 refused, 3 on the reconnect.
     assert!(flaky.opens.load(Ordering::SeqCst) >= 8);
     let seqs: Vec<u64> = chunks.iter().map(|c| c.seq).collect();
@@ -227,4 +230,53 @@ fn an_actor_without_a_learner_stops_on_shutdown() {
         (r.stop, r.chunks_sent, r.policy_version),
         (ActorStop::Shutdown, 0, None)
     );
+}
+
+#[test]
+fn actor_paces_itself_one_chunk_per_snapshot_plus_chunks_ahead() {
+    let inner = InProcTransport::new(InProcConfig::default()).unwrap();
+    let mut traj = inner.subscriber(Channel::Trajectory).unwrap();
+    let mut control = inner.subscriber(Channel::Control).unwrap();
+    let mut core = LearnerCore::new(LearnerServiceConfig::default(), 42).unwrap();
+    let mut policy = inner.publisher(Channel::Policy, None).unwrap();
+    let snap = core.snapshot();
+    policy
+        .publish(snap.encoded_len(), &mut |b| snap.encode_into(b))
+        .unwrap();
+    let config = ActorConfig {
+        envs: 8,
+        max_chunks: 3,
+        chunks_ahead: 1,
+        policy_wait_ms: 600_000,
+        ..ActorConfig::default()
+    };
+    let t: Arc<dyn Transport> = Arc::new(inner);
+    let h = std::thread::spawn(move || striker_actor::run(config, t, &Shutdown::new()).unwrap());
+    // Two chunks on v0 (one for the snapshot, one ahead), then it waits.
+    let mut first = Vec::new();
+    let deadline = Instant::now() + WAIT;
+    while first.len() < 2 {
+        assert!(Instant::now() < deadline);
+        traj.recv(Duration::from_millis(50), &mut |r| {
+            if let Ok(Message::Chunk(c)) = decode(r.bytes) {
+                first.push(c);
+            }
+        })
+        .unwrap();
+    }
+    core.offer(first[0].clone(), None).unwrap();
+    core.update().unwrap().unwrap();
+    let v1 = core.snapshot();
+    policy
+        .publish(v1.encoded_len(), &mut |b| v1.encode_into(b))
+        .unwrap();
+    let (rest, _) = collect(&mut traj, &mut control, 1);
+    let r = h.join().unwrap();
+    let versions: Vec<u64> = first
+        .iter()
+        .chain(&rest)
+        .map(|c| c.policy_version)
+        .collect();
+    assert_eq!(versions, vec![0, 0, 1]);
+    assert_eq!((r.policy_waits, r.policy_wait_timeouts), (1, 0));
 }

@@ -216,7 +216,7 @@ fn round(
     fed: &mut Vec<TrajectoryChunk>,
 ) -> (PolicySnapshot, String) {
     let snap = core.snapshot();
-    if k % 2 == 0 {
+    if k.is_multiple_of(2) {
         for w in ws.iter_mut() {
             w.set_policy(&snap).unwrap();
         }

@@ -93,7 +93,8 @@ pub struct LearnerReport {
     /// Samples used in updates.
     pub env_steps: u64,
     pub wall_s: f64,
-    /// Mean return of the last 100 episodes at the stop.
+    /// Mean return of the last 100 episodes when training stopped (chunks
+    /// accepted while draining do not change it).
     pub mean_return: f64,
     /// Lag over every update of this process: min, mean of the batch
     /// means, max.
@@ -435,7 +436,13 @@ impl Service {
             .all(|r| r.finished && r.in_transit() == 0)
     }
 
-    fn report(self, stop: StopReason, drained: bool, wall_s: f64) -> LearnerReport {
+    fn report(
+        self,
+        stop: StopReason,
+        mean_return: f64,
+        drained: bool,
+        wall_s: f64,
+    ) -> LearnerReport {
         let curve = self.curve;
         let lag = LagStats {
             min: curve.iter().map(|r| r.lag.min).min().unwrap_or(0),
@@ -449,7 +456,7 @@ impl Service {
             updates: self.core.counters().updates,
             env_steps: self.core.counters().samples_applied,
             wall_s,
-            mean_return: self.core.recent_means().0,
+            mean_return,
             lag,
             curve,
             checkpoints: self.checkpoints,
@@ -527,11 +534,12 @@ pub fn run(
         ingest.stop(rx);
         return Err(e);
     }
+    let mean_return = svc.core.recent_means().0;
     svc.phase = Phase::Draining;
     svc.publish_status();
     let drained = svc.drain(&rx);
     ingest.stop(rx);
     svc.phase = Phase::Done;
     svc.publish_status();
-    Ok(svc.report(stop, drained, start.elapsed().as_secs_f64()))
+    Ok(svc.report(stop, mean_return, drained, start.elapsed().as_secs_f64()))
 }
