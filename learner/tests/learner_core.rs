@@ -281,3 +281,32 @@ fn resume_is_bit_identical() {
         resumed.accounting().check().unwrap();
     }
 }
+
+/// Actor 0's live run started in front of this learner; a chunk from a
+/// run never seen, arriving mid-stream (seq 3), is a straggler of an
+/// older run: dropped, and the live run's queued chunk stays.
+#[test]
+fn a_straggler_of_an_unseen_older_run_does_not_supersede_the_live_run() {
+    let mut core = LearnerCore::new(config("cartpole", 2), 1).unwrap();
+    let mut ws = workers(&core, "cartpole");
+    core.offer(chunk(&mut ws[0]), Some(0)).unwrap();
+    let mut old = chunk(&mut ws[0]);
+    (old.run_id, old.seq) = (77, 3);
+    let r = core.offer(old, Some(0)).unwrap_err();
+    assert_eq!(r.reason, RejectReason::StaleRun);
+    assert_eq!(core.pending_chunks(), 1);
+    let acc = core.accounting();
+    acc.check().unwrap();
+    let straggler = acc.runs.iter().find(|l| l.run_id == 77).unwrap();
+    assert!(straggler.superseded);
+    // Seqs 0..=2 of the straggler never arrived: lost; seq 3 rejected.
+    assert_eq!(
+        (straggler.sent, straggler.lost, straggler.rejected),
+        (4, 3, 4)
+    );
+    // A genuine restart (seq 0) does supersede.
+    let mut fresh = chunk(&mut ws[0]);
+    (fresh.run_id, fresh.seq) = (78, 0);
+    core.offer(fresh, Some(0)).unwrap();
+    assert_eq!(core.counters().rejected.stale_run, 2);
+}

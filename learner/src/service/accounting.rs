@@ -179,6 +179,8 @@ pub struct RunState {
     pub run_id: u64,
     /// A newer run of the same actor id appeared; this one's data is dropped.
     pub superseded: bool,
+    /// This learner saw the run start (its Hello or its seq-0 chunk).
+    pub fresh: bool,
     /// One past the highest seq seen.
     pub next_seq: u64,
     /// From the Hello (if it arrived): envs, threads, task, host, software.

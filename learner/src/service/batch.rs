@@ -82,7 +82,7 @@ pub fn fill_chunk(ro: &Rollout, seg: &Segment, envs: Range<usize>, c: &mut Traje
 }
 
 /// Joins `chunks` (all of the same `steps`, obs/action/dist widths, each
-/// internally consistent: see [`super::core`]'s shape check) into `ro`
+/// internally consistent: [`LearnerCore::offer`](super::LearnerCore::offer) checks that) into `ro`
 /// `[T, ΣN]`, bootstrapping truncated steps with `gamma`; `last_values`
 /// becomes `V(s_T)` `[ΣN]`. The Gaussian behaviour log-std is kept as one
 /// `[A]` when every chunk has the same, else per sample `[T·ΣN, A]`.

@@ -17,6 +17,8 @@
 //! Floats go through their bit patterns, so a resumed learner continues
 //! bit-identically. Pending chunks are not stored: the resumed learner
 //! counts them as rejected `unsaved` (the accounting stays balanced).
+//! Restored runs lose their `fresh` mark (an actor may have restarted
+//! while no learner listened), so any new run id of an actor supersedes.
 
 use super::accounting::{Counters, RejectReason, RunState};
 use super::config::LearnerServiceConfig;
@@ -130,6 +132,9 @@ impl LearnerCore {
             .map(|(r, l)| (f64::from_bits(r), l))
             .collect::<VecDeque<_>>();
         for r in &mut core.runs {
+            // Runs may have restarted while no learner listened (their
+            // Hellos lost): the next run id seen of an actor supersedes.
+            r.fresh = false;
             if r.pending > 0 {
                 r.rejected.add(RejectReason::Unsaved, r.pending);
                 core.counters.rejected.add(RejectReason::Unsaved, r.pending);

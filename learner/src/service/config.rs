@@ -149,3 +149,29 @@ impl LearnerServiceConfig {
         self.run_dir.join("checkpoints").join("latest.safetensors")
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_round_trip_through_toml_and_validate() {
+        let c = LearnerServiceConfig::default();
+        let text = toml::to_string(&c).unwrap();
+        let back: LearnerServiceConfig = toml::from_str(&text).unwrap();
+        assert_eq!(back, c);
+        assert_eq!(
+            c.validate().unwrap(),
+            ServiceTask::Classic(Classic::CartPole)
+        );
+        let partial: LearnerServiceConfig =
+            toml::from_str("task = \"pendulum\"\ntarget_return = -200.0").unwrap();
+        assert_eq!(partial.target_return, Some(-200.0));
+        assert_eq!(partial.max_policy_lag, 2);
+        let bad = LearnerServiceConfig {
+            task: "chess".into(),
+            ..c
+        };
+        assert!(bad.validate().unwrap_err().to_string().contains("chess"));
+    }
+}

@@ -11,8 +11,9 @@
 //!
 //! Checks, in order: the transport-vouched actor id (`actor_mismatch`);
 //! the run (a run id not seen before for this actor id supersedes the
-//! current run, whose pending chunks become `stale_run`; chunks of a
-//! superseded run are `stale_run`); the seq (`duplicate` below the next
+//! current run, whose pending chunks become `stale_run`, unless it shows
+//! up mid-stream after the current run was seen starting: then it is a
+//! straggler of an older run; chunks of a superseded run are `stale_run`); the seq (`duplicate` below the next
 //! expected, a gap counts the skipped seqs `lost`); the shape
 //! (`wrong_shape`: `T` must be `ppo.steps_per_env`, widths those of the
 //! policy, every array its documented length); the numbers (`non_finite`);
@@ -189,29 +190,38 @@ impl LearnerCore {
 
     /// Index of run (`actor_id`, `run_id`); a run not seen before is added
     /// and supersedes the actor's current run, whose pending chunks are
-    /// rejected as `stale_run`.
-    fn run_index(&mut self, actor_id: u32, run_id: u64) -> usize {
+    /// rejected as `stale_run`. `fresh`: the message shows the run's start
+    /// (a Hello, a chunk of seq 0). An unseen run that shows up mid-stream
+    /// while the current run was seen starting is a straggler of an older
+    /// run (the current one's Hello came after it): it is added already
+    /// superseded instead.
+    fn run_index(&mut self, actor_id: u32, run_id: u64, fresh: bool) -> usize {
         if let Some(i) = self
             .runs
             .iter()
             .position(|r| r.actor_id == actor_id && r.run_id == run_id)
         {
+            self.runs[i].fresh |= fresh;
             return i;
         }
-        let mut old = Vec::new();
-        for r in &mut self.runs {
-            if r.actor_id == actor_id && !r.superseded {
-                r.superseded = true;
-                old.push(r.run_id);
-            }
+        let current = self
+            .runs
+            .iter()
+            .position(|r| r.actor_id == actor_id && !r.superseded);
+        let straggler = !fresh && current.is_some_and(|c| self.runs[c].fresh);
+        if let (Some(c), false) = (current, straggler) {
+            self.runs[c].superseded = true;
+            let old = self.runs[c].run_id;
+            self.drop_pending(
+                |ch| ch.actor_id == actor_id && ch.run_id == old,
+                RejectReason::StaleRun,
+            );
         }
-        self.drop_pending(
-            |c| c.actor_id == actor_id && old.contains(&c.run_id),
-            RejectReason::StaleRun,
-        );
         self.runs.push(RunState {
             actor_id,
             run_id,
+            superseded: straggler,
+            fresh,
             ..RunState::default()
         });
         self.runs.len() - 1
@@ -246,7 +256,7 @@ impl LearnerCore {
 
     /// A run announced itself (it may supersede the actor's previous run).
     pub fn hello(&mut self, h: &Hello) {
-        let i = self.run_index(h.actor_id, h.run_id);
+        let i = self.run_index(h.actor_id, h.run_id, true);
         let r = &mut self.runs[i];
         r.envs = h.envs;
         r.threads = h.threads;
@@ -257,7 +267,7 @@ impl LearnerCore {
 
     /// Liveness and load of a run.
     pub fn heartbeat(&mut self, hb: &Heartbeat) {
-        let i = self.run_index(hb.actor_id, hb.run_id);
+        let i = self.run_index(hb.actor_id, hb.run_id, false);
         let r = &mut self.runs[i];
         r.chunks_sent = r.chunks_sent.max(hb.chunks_sent);
         r.env_steps = hb.env_steps;
@@ -294,7 +304,7 @@ impl LearnerCore {
                 format!("the transport says it came from actor {from}"),
             ));
         }
-        let i = self.run_index(actor_id, run_id);
+        let i = self.run_index(actor_id, run_id, seq == 0);
         let verdict = self.check(&chunk, i);
         let run = &mut self.runs[i];
         if let Err((reason, detail)) = verdict {
