@@ -5,13 +5,46 @@
 //! query.
 #![cfg(feature = "zenoh")]
 
+#[macro_use]
+mod conformance;
 mod zenoh_support;
 
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use serde_json::json;
 use striker_proto::transport::zenoh::{ZenohConfig, ZenohMode, ZenohTransport, query_status};
 use striker_proto::transport::{Channel, Publisher, Transport, TransportError};
 use zenoh_support::*;
+
+/// For the conformance suite: a short publish timeout, and small link
+/// buffers (1 KiB batches, one batch queued, 4 KiB socket buffers) so its
+/// 8-byte messages reach backpressure within its 10 000 tries, as
+/// multi-megabyte trajectory chunks do with the defaults.
+fn conformance_config() -> ZenohConfig {
+    ZenohConfig {
+        publish_timeout_ms: 200,
+        extra: [
+            ("transport/link/tx/batch_size", json!(1024)),
+            ("transport/link/tx/queue/size/data", json!(1)),
+            ("transport/link/tcp/so_sndbuf", json!(4096)),
+            ("transport/link/tcp/so_rcvbuf", json!(4096)),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect(),
+        ..Default::default()
+    }
+}
+
+// Every message crosses the loopback TCP link between two sessions.
+transport_conformance!(
+    zenoh_pair,
+    || -> Arc<dyn Transport> {
+        Arc::new(ZenohPair::open(conformance_config(), conformance_config()))
+    },
+    networked
+);
 
 /// Message `seq` of `len` bytes: the seq, then a pattern depending on it.
 fn fill_msg(seq: u64, buf: &mut [u8]) {
@@ -298,7 +331,7 @@ fn opening_fails_when_nothing_listens() {
         },
     ));
     assert!(
-        matches!(r, Err(TransportError::Session { .. })),
+        matches!(r, Err(TransportError::Setup { .. })),
         "{:?}",
         r.err()
     );

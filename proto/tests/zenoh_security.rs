@@ -105,7 +105,7 @@ fn assert_silent(sub: &mut dyn Subscriber, what: &str) {
 
 fn assert_refused(r: Result<ZenohTransport, TransportError>, what: &str) {
     match r {
-        Err(TransportError::Session { reason, .. }) => eprintln!("{what}: refused ({reason})"),
+        Err(TransportError::Setup { reason }) => eprintln!("{what}: refused ({reason})"),
         Err(e) => panic!("{what}: unexpected error {e}"),
         Ok(_) => panic!("{what}: the session opened"),
     }
@@ -319,7 +319,7 @@ fn status_query_with_credentials_and_acl() {
     let wrong = s.actor_config(&endpoint, "operator", "nope", false);
     assert!(matches!(
         query_status(&wrong, WAIT),
-        Err(TransportError::Session { .. })
+        Err(TransportError::Setup { .. })
     ));
 }
 

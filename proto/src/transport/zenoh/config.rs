@@ -170,9 +170,8 @@ impl fmt::Debug for ZenohConfig {
 }
 
 pub(crate) fn config_error(reason: impl Into<String>) -> TransportError {
-    TransportError::Session {
-        transport: "zenoh",
-        reason: format!("config: {}", reason.into()),
+    TransportError::Setup {
+        reason: format!("transport.zenoh: {}", reason.into()),
     }
 }
 
@@ -440,7 +439,7 @@ mod tests {
         ];
         for c in bad {
             let e = c.zenoh_config().unwrap_err().to_string();
-            assert!(e.contains("config:"), "{e}");
+            assert!(e.contains("transport.zenoh: "), "{e}");
         }
     }
 

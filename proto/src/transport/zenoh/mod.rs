@@ -49,6 +49,17 @@
 //!   subscriber can still get messages that were in flight before it.)
 //! - Dropping a publisher gives its last message `publish_timeout_ms` to
 //!   reach zenoh.
+//! - Policy: `publish` never waits; each snapshot carries an ordering tag;
+//!   a subscriber keeps only the newest, queries the publisher's queryable
+//!   whenever one appears (late joiners, subscribers made before the
+//!   publisher), and before handing a snapshot over asks whether a newer
+//!   one exists (one round trip, skipped by `recv` with a zero timeout).
+//!
+//! The transport conformance suite runs against a learner session and an
+//! actor session connected over loopback TCP (`tests/transport_zenoh.rs`).
+//! Open it with [`ZenohTransport::open`], or through
+//! [`crate::transport::open`] with `kind = "zenoh"` and a
+//! `[transport.zenoh]` section ([`ZenohConfig`]).
 //!
 //! # Modes and defaults
 //!
