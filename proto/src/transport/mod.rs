@@ -16,6 +16,11 @@
 //! policy channel also hands a new subscriber the latest snapshot published
 //! before); a message published while a channel has no subscriber reaches
 //! no one. Every subscriber gets every message (fan-out, not a work queue).
+//! Across hosts (Zenoh) a publisher learns of a new subscription a moment
+//! after it is made; to bridge that, a Zenoh trajectory/control publisher
+//! holds its message until its first subscriber is known and, once its
+//! subscribers have gone, keeps its newest message for the next one, so a
+//! new Zenoh subscriber may first get such older messages ([`zenoh`]).
 //!
 //! Implementations: [`InProcTransport`] (threads of one process),
 //! `Iceoryx2Transport` (feature `iceoryx2`, processes of one host), Zenoh
@@ -35,8 +40,11 @@ pub use inproc::{InProcConfig, InProcTransport};
 pub mod iceoryx2;
 #[cfg(feature = "iceoryx2")]
 pub use self::iceoryx2::Iceoryx2Transport;
+
 #[cfg(feature = "zenoh")]
 pub mod zenoh;
+#[cfg(feature = "zenoh")]
+pub use self::zenoh::ZenohTransport;
 
 /// The three logical channels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -64,17 +72,11 @@ pub enum TransportError {
     #[error("{channel:?}: the other side is gone")]
     Closed { channel: Channel },
     /// The transport itself could not be set up (invalid configuration,
-    /// a feature left out of the build, the shared-memory node refused).
+    /// a feature left out of the build, the shared-memory node refused, a
+    /// Zenoh session refused or unreachable), or a request to it beyond
+    /// the three channels failed (the Zenoh status query).
     #[error("transport setup: {reason}")]
     Setup { reason: String },
-    /// A failure of the transport's session rather than of one channel:
-    /// an invalid configuration, a session that cannot be opened (refused
-    /// credentials, unreachable endpoint), the status query.
-    #[error("{transport} session: {reason}")]
-    Session {
-        transport: &'static str,
-        reason: String,
-    },
 }
 
 /// One received message, lent to the callback of [`Subscriber::recv`].

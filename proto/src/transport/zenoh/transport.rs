@@ -36,9 +36,8 @@ impl Keys {
 }
 
 fn session_error(what: &str, e: impl std::fmt::Display) -> TransportError {
-    TransportError::Session {
-        transport: "zenoh",
-        reason: format!("{what}: {e}"),
+    TransportError::Setup {
+        reason: format!("zenoh {what}: {e}"),
     }
 }
 
