@@ -1,7 +1,7 @@
 //! Measures the Zenoh transport on loopback: a learner listening on a free
 //! TCP port, an actor peer connecting to it, then for several message sizes
 //! the put→receive latency (one message at a time) and the throughput of a
-//! burst on the trajectory channel.
+//! burst on the trajectory channel, then the policy channel's latency.
 //!
 //! ```text
 //! cargo run --example zenoh_loopback [--release]
@@ -67,6 +67,32 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             lat[lat.len() / 2],
             lat[0],
             (size * burst) as f64 / secs / 1e6,
+        );
+    }
+    // Policy: latest value, each receive confirmed with the publisher.
+    let mut policy = learner.publisher(Channel::Policy, None)?;
+    let mut sub = actor.subscriber(Channel::Policy)?;
+    println!("policy    latency median (min)");
+    for (size, rounds) in [(4 << 10, 200), (1 << 20, 50), (8 << 20, 20)] {
+        let mut lat = Vec::new();
+        for round in 0..rounds {
+            let t = Instant::now();
+            policy.publish(size, &mut |b| b[0] = round as u8)?;
+            let mut got = None;
+            // The first snapshot may arrive through the subscriber's query.
+            while got != Some(round as u8) {
+                if !sub.recv(timeout, &mut |r| got = Some(r.bytes[0]))? {
+                    return Err(format!("{size}-byte policy lost").into());
+                }
+            }
+            lat.push(t.elapsed());
+        }
+        lat.sort();
+        println!(
+            "{:>5} KiB  {:>9.1?} ({:>9.1?})",
+            size >> 10,
+            lat[lat.len() / 2],
+            lat[0]
         );
     }
     Ok(())

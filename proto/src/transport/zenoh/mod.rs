@@ -135,6 +135,10 @@
 //! | 1 MiB | 0.77–1.2 ms (0.53 ms), 1.1 GB/s | 1.2 ms (0.87 ms), 0.72 GB/s |
 //! | 8 MiB | 5.6–5.8 ms (5.0 ms), 1.2–1.4 GB/s | 9.0 ms (7.7 ms), 0.77 GB/s |
 //!
+//! Policy put→receive, including the freshness round trip of `recv`
+//! (plain TCP, load average 6 on the 2 vCPUs): 4 KiB 78–167 µs, 1 MiB
+//! 0.8–1.0 ms, 8 MiB 6.8 ms (34 ms in one loaded run).
+//!
 //! Small messages are bound by the hand-off to the sender thread (one
 //! wake-up per message), large ones by copies (the fill, zenoh's
 //! reassembly, the contiguous copy handed to `recv`). With
