@@ -229,6 +229,10 @@ fn spoof_scenario(acl: Option<AclConfig>) -> Spoofed {
 
     let a2 = s.actor_config(&endpoint, "actor-2", &password("actor-2"), false);
     let (_a2, [a2_policy, a2_traj]) = eavesdrop(&a2, ["striker/policy", "striker/traj/*"]);
+    // And actor 2 as the transport sees it (its snapshot queries pass the
+    // ACL too).
+    let a2_transport = ZenohTransport::open(a2.clone()).unwrap();
+    let mut a2_sub = a2_transport.subscriber(Channel::Policy).unwrap();
     let actor1 =
         ZenohTransport::open(s.actor_config(&endpoint, "actor-1", &password("actor-1"), false))
             .unwrap();
@@ -264,6 +268,7 @@ fn spoof_scenario(acl: Option<AclConfig>) -> Spoofed {
         a2_got.push(bytes);
     }
     let overheard = a2_traj.drain().count();
+    while expect_msg(&mut *a2_sub).0 != b"real" {}
     Spoofed {
         learner_got,
         a2_got,

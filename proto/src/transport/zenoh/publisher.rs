@@ -100,8 +100,8 @@ struct State {
     ever_matched: bool,
     /// The publisher was dropped: the sender thread exits.
     closed: bool,
-    /// The sender thread could not start or a `put` failed; reported by the
-    /// next `publish`.
+    /// A `put` failed (the session is closed); reported by the next
+    /// `publish`.
     failed: Option<String>,
 }
 
