@@ -9,8 +9,8 @@
 //! |---|---|---|
 //! | [`TrajectoryChunk`] | actor → learner | `striker/traj/<actor_id>` |
 //! | [`PolicySnapshot`] | learner → actors | `striker/policy` (latest value) |
-//! | [`Hello`] | actor → learner, once per run | `striker/hello/<actor_id>` |
-//! | [`Heartbeat`] | actor → learner, every second | `striker/heartbeat/<actor_id>` |
+//! | [`Hello`] | actor → learner, once per run | `striker/control/<actor_id>` |
+//! | [`Heartbeat`] | actor → learner, every second | `striker/control/<actor_id>` |
 //! | match results, reservoir samples | league (kinds reserved, layouts to come) | `striker/league/...` |
 
 /// Version of the byte layout. A decoder refuses any other version.
