@@ -2,7 +2,7 @@
 //! this process (the learner end) and a child process (the actor end)
 //! that the caller's [`ChildLauncher`] starts and that calls [`run_child`].
 //!
-//! The child gets its [`ActorSpec`] as one JSON argument and prints its
+//! The child gets its `ActorSpec` as one JSON argument and prints its
 //! figures as one JSON line on stdout; its stderr is the parent's.
 
 use std::io::Read;
@@ -65,7 +65,7 @@ pub(crate) struct ActorSpec {
     pub(crate) plan: Plan,
 }
 
-/// The actor end of a child process: parses `spec_json` (an [`ActorSpec`]
+/// The actor end of a child process: parses `spec_json` (the actor spec
 /// made by the parent), runs it, and returns the figures as the one JSON
 /// line the child must print on stdout.
 pub fn run_child(spec_json: &str) -> Result<String, BenchError> {

@@ -9,7 +9,8 @@
 //!   latency phase and a streaming phase, then stop.
 //!
 //! Every message either way is a real [`crate::TrajectoryChunk`]; its
-//! `policy_version` field carries the [`Op`], its `actor_id` the size's
+//! `policy_version` field carries the op (hello, ping, stream, stream end,
+//! stop), its `actor_id` the size's
 //! index, its `seq` the round trip's number. A ping is answered by a chunk
 //! of the same size on the policy channel, so a round trip is two equal
 //! chunk hand-offs and one-way latency is half of it. A stream is as many
