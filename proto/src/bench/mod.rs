@@ -10,12 +10,12 @@
 //! |---|---|---|
 //! | `memcpy` (in-process) | one copy of the encoded chunk into a preallocated buffer | copies/s of the same loop |
 //! | `encode+view` (in-process) | encode into a preallocated buffer, then [`crate::codec::view_chunk`] | iterations/s |
-//! | `iceoryx2`, `zenoh` (threads or processes) | one-way = ping-pong round trip / 2, both ways a chunk of the size | chunks/s streamed actor → learner, each validated by the learner |
+//! | `iceoryx2`, `zenoh` (threads or processes) | one-way = ping-pong round trip / 2, both ways a chunk of the size on a reliable channel | chunks/s streamed actor → learner, each validated by the learner |
 //!
 //! The transports' two ends are a learner end (trajectory subscriber,
-//! policy publisher; for Zenoh a session listening on `127.0.0.1` at a free
-//! port) and an actor end (trajectory publisher, policy subscriber; for
-//! Zenoh a second session connecting to it), either in two threads of this
+//! control publisher for its answers; for Zenoh a session listening on
+//! `127.0.0.1` at a free port) and an actor end (trajectory publisher,
+//! control subscriber; for Zenoh a second session connecting to it), either in two threads of this
 //! process or in this process and a child process started through a
 //! [`ChildLauncher`] (what actors and the learner do). The protocol is in
 //! [`pingpong`]'s docs; the payloads in [`payload`]. Each row also gives

@@ -3,7 +3,7 @@
 //! - the learner end subscribes to the trajectory channel, validates every
 //!   chunk in place ([`view_chunk`]; a chunk whose bytes do not start on a
 //!   4-byte boundary is first copied to an aligned buffer and counted as
-//!   realigned) and answers on the policy channel;
+//!   realigned) and answers on the control channel;
 //! - the actor end publishes chunks (encoding each into the transport's
 //!   buffer) and runs the schedule: hello, then per size a ping-pong
 //!   latency phase and a streaming phase, then stop.
@@ -12,8 +12,13 @@
 //! `policy_version` field carries the op (hello, ping, stream, stream end,
 //! stop), its `actor_id` the size's
 //! index, its `seq` the round trip's number. A ping is answered by a chunk
-//! of the same size on the policy channel, so a round trip is two equal
-//! chunk hand-offs and one-way latency is half of it. A stream is as many
+//! of the same size on the control channel, reliable like the trajectory
+//! channel, so a round trip is two equal chunk hand-offs and one-way
+//! latency is half of it. (The policy channel is not used: its
+//! latest-value delivery differs, and a Zenoh policy `recv` adds a
+//! freshness query per snapshot.) The learner end publishes on the control
+//! channel and the actor end subscribes to it, the reverse of a service's
+//! use; the transports do not care which end is which. A stream is as many
 //! chunks as the actor can publish in the phase's time, then a
 //! `StreamEnd`, answered with the count the learner validated; throughput
 //! is the chunks over the time from the first publish to that answer.
@@ -32,8 +37,7 @@ use crate::transport::{Channel, Publisher, Subscriber, Transport, TransportError
 /// and of the peer being alive.
 const POLL: Duration = Duration::from_millis(100);
 /// How long the actor waits for the answer to one hello before sending
-/// another (a hello sent before the learner's answer could reach the
-/// actor's new subscriber is lost on a latest-value channel).
+/// another.
 const HELLO_RETRY: Duration = Duration::from_millis(200);
 
 /// What the actor end does: the sizes and how long to measure each.
@@ -212,8 +216,8 @@ impl Learner {
             .subscriber(Channel::Trajectory)
             .map_err(|e| transport_error(name, "trajectory subscriber", e))?;
         let publisher = transport
-            .publisher(Channel::Policy, None)
-            .map_err(|e| transport_error(name, "policy publisher", e))?;
+            .publisher(Channel::Control, Some(0))
+            .map_err(|e| transport_error(name, "control publisher (the answers)", e))?;
         let largest = shapes.iter().map(|s| s.encoded_len()).max().unwrap_or(0);
         Ok(Learner {
             rx: Receiver {
@@ -296,8 +300,8 @@ pub(crate) fn run_actor(
     let timeout = plan.timeout();
     // The answers' subscriber first, so no answer can miss it.
     let sub = transport
-        .subscriber(Channel::Policy)
-        .map_err(|e| transport_error(name, "policy subscriber", e))?;
+        .subscriber(Channel::Control)
+        .map_err(|e| transport_error(name, "control subscriber (the answers)", e))?;
     let mut publisher = transport
         .publisher(Channel::Trajectory, Some(0))
         .map_err(|e| transport_error(name, "trajectory publisher", e))?;
@@ -316,8 +320,9 @@ pub(crate) fn run_actor(
     let mut seq = 0u64;
     let mut small = Tagged::new(ChunkShape::for_bytes(0));
 
-    // Hello until answered: the learner's answer may reach the policy
-    // subscriber only once both ends have seen each other.
+    // Hello until answered: a hello sent before the learner end's
+    // subscriber was connected may be lost (iceoryx2 reaches only the
+    // subscribers it knows of).
     let deadline = Instant::now() + timeout;
     loop {
         seq += 1;
