@@ -1,11 +1,19 @@
 //! The whole-program configuration: the embedded, commented default
 //! (`config/default.toml`), an optional user file on top, then `--set`
 //! overrides by key path. Parse, then validate, then run.
+//!
+//! `[learner.ppo]` follows `learner.task`: the default file holds the
+//! CartPole preset; when the file or an override picks another task, that
+//! task's preset replaces it before the file's and the overrides' own
+//! `learner.ppo` keys apply.
 
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
+use striker_actor::ActorConfig;
 use striker_learner::ppo::PpoConfig;
+use striker_learner::service::{LearnerServiceConfig, ServiceTask};
 use striker_learner::tasks::tracker::TrackerConfig;
+use striker_proto::transport::{TransportConfig, TransportKind};
 use striker_sim::arena::ArenaConfig;
 use striker_sim::record::RecorderConfig;
 
@@ -19,6 +27,12 @@ pub struct Config {
     pub record: RecorderConfig,
     pub tracker: TrackerConfig,
     pub ppo: PpoConfig,
+    /// `striker learner` and the learner of `striker train ... --actors N`.
+    pub learner: LearnerServiceConfig,
+    /// `striker actor` (and the actors `striker train --actors` spawns).
+    pub actor: ActorConfig,
+    /// Sizes, names and security of the transports between them.
+    pub transport: TransportConfig,
 }
 
 impl Default for Config {
@@ -33,8 +47,24 @@ impl Default for Config {
                 init_noise_std: 0.5,
                 ..PpoConfig::default()
             },
+            learner: LearnerServiceConfig::default(),
+            actor: ActorConfig::default(),
+            transport: TransportConfig {
+                kind: TransportKind::Iceoryx2,
+                ..TransportConfig::default()
+            },
         }
     }
+}
+
+/// Keys the default file leaves out because their default is "none";
+/// `--set` may add them (and the tables under them).
+const OPTIONAL_KEYS: &[&str] = &["learner.target_return"];
+
+fn optional(path: &str) -> bool {
+    OPTIONAL_KEYS
+        .iter()
+        .any(|o| path == *o || path.strip_prefix(o).is_some_and(|r| r.starts_with('.')))
 }
 
 /// Merges `over` into `base` table by table.
@@ -65,17 +95,22 @@ fn set(root: &mut toml::Value, assignment: &str) -> Result<()> {
         Err(_) => toml::Value::String(raw.to_string()),
     };
     let mut node = root;
-    let keys: Vec<&str> = path.trim().split('.').collect();
+    let path = path.trim();
+    let may_add = optional(path);
+    let keys: Vec<&str> = path.split('.').collect();
     for (i, key) in keys.iter().enumerate() {
         let table = node
             .as_table_mut()
             .with_context(|| format!("--set `{path}`: `{}` is not a table", keys[..i].join(".")))?;
         if i + 1 == keys.len() {
-            if !table.contains_key(*key) {
+            if !table.contains_key(*key) && !may_add {
                 bail!("--set `{path}`: unknown key `{key}` (see config/default.toml)");
             }
             table.insert(key.to_string(), value);
             return Ok(());
+        }
+        if may_add && !table.contains_key(*key) {
+            table.insert(key.to_string(), toml::Value::Table(toml::Table::new()));
         }
         node = table
             .get_mut(*key)
@@ -84,25 +119,78 @@ fn set(root: &mut toml::Value, assignment: &str) -> Result<()> {
     unreachable!("split yields at least one key")
 }
 
-/// Loads the default, a user file (if any) and overrides, then validates.
-pub fn load(file: Option<&std::path::Path>, overrides: &[String]) -> Result<Config> {
+/// The default, with `[learner.ppo]` replaced by `task`'s preset when
+/// `task` is given and known.
+fn defaults(task: Option<&str>) -> Result<toml::Value> {
     let mut root: toml::Value =
         toml::from_str(DEFAULT_CONFIG).context("embedded default config")?;
-    if let Some(path) = file {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("reading config {}", path.display()))?;
-        let user: toml::Value =
-            toml::from_str(&text).with_context(|| format!("parsing config {}", path.display()))?;
-        merge(&mut root, user);
+    if let Some(task) = task.and_then(|t| ServiceTask::from_name(t).ok()) {
+        let preset = toml::Value::try_from(task.preset()).context("a task preset as TOML")?;
+        root.get_mut("learner")
+            .and_then(|l| l.as_table_mut())
+            .context("embedded default config: [learner]")?
+            .insert("ppo".into(), preset);
+    }
+    Ok(root)
+}
+
+/// The default (for `task`), then the user file, then the overrides.
+fn layered(
+    task: Option<&str>,
+    user: Option<&toml::Value>,
+    overrides: &[String],
+) -> Result<toml::Value> {
+    let mut root = defaults(task)?;
+    if let Some(user) = user {
+        merge(&mut root, user.clone());
     }
     for o in overrides {
         set(&mut root, o)?;
     }
+    Ok(root)
+}
+
+/// Loads the default, a user file (if any) and overrides, then validates.
+pub fn load(file: Option<&std::path::Path>, overrides: &[String]) -> Result<Config> {
+    let user = match file {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading config {}", path.display()))?;
+            Some(
+                toml::from_str::<toml::Value>(&text)
+                    .with_context(|| format!("parsing config {}", path.display()))?,
+            )
+        }
+        None => None,
+    };
+    let mut root = layered(None, user.as_ref(), overrides)?;
+    let task = root
+        .get("learner")
+        .and_then(|l| l.get("task"))
+        .and_then(|t| t.as_str())
+        .map(str::to_owned);
+    let default_task = LearnerServiceConfig::default().task;
+    if let Some(task) = task.filter(|t| *t != default_task) {
+        root = layered(Some(&task), user.as_ref(), overrides)?;
+    }
     let config: Config = root.try_into().context("configuration")?;
-    config.arena.validate()?;
-    config.tracker.validate()?;
-    config.ppo.validate()?;
+    config.validate()?;
     Ok(config)
+}
+
+impl Config {
+    /// Checks every section's ranges and names (the Zenoh section's files
+    /// are checked when a transport opens).
+    pub fn validate(&self) -> Result<()> {
+        self.arena.validate()?;
+        self.tracker.validate()?;
+        self.ppo.validate()?;
+        self.learner.validate()?;
+        self.actor.validate()?;
+        self.transport.iceoryx2.validate()?;
+        self.transport.inproc.validate()?;
+        Ok(())
+    }
 }
 
 #[cfg(test)]
@@ -117,6 +205,48 @@ mod tests {
         assert_eq!(from_file.record, code.record);
         assert_eq!(from_file.tracker, code.tracker);
         assert_eq!(from_file.ppo, code.ppo);
+        assert_eq!(from_file.learner, code.learner);
+        assert_eq!(from_file.actor, code.actor);
+        assert_eq!(from_file.transport, code.transport);
+    }
+
+    #[test]
+    fn the_learner_ppo_follows_the_task_and_overrides_apply_on_top() {
+        let c = load(None, &["learner.task=pendulum".into()]).unwrap();
+        assert_eq!(
+            c.learner.ppo,
+            ServiceTask::from_name("pendulum").unwrap().preset()
+        );
+        let c = load(
+            None,
+            &[
+                "learner.task=pendulum".into(),
+                "learner.ppo.num_envs=4".into(),
+            ],
+        )
+        .unwrap();
+        assert_eq!(c.learner.ppo.num_envs, 4);
+        assert_eq!(c.learner.ppo.steps_per_env, 256, "the pendulum preset's");
+        let e = load(None, &["learner.task=chess".into()]).unwrap_err();
+        assert!(format!("{e:#}").contains("chess"), "{e:#}");
+    }
+
+    #[test]
+    fn optional_keys_can_be_set() {
+        let c = load(None, &["learner.target_return=475".into()]).unwrap();
+        assert_eq!(c.learner.target_return, Some(475.0));
+        let c = load(
+            None,
+            &[
+                "transport.iceoryx2.prefix=run-7".into(),
+                "actor.envs=2".into(),
+            ],
+        )
+        .unwrap();
+        assert_eq!(c.transport.iceoryx2.prefix, "run-7");
+        assert_eq!(c.actor.envs, 2);
+        let e = load(None, &["learner.target_retrun=1".into()]).unwrap_err();
+        assert!(e.to_string().contains("target_retrun"), "{e}");
     }
 
     #[test]

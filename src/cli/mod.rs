@@ -1,10 +1,16 @@
 //! Argument definitions and dispatch.
 
+mod actor;
 mod bench;
+mod learner;
+mod local;
 mod motion;
 mod robot;
 mod sim;
+mod status;
+mod supervise;
 mod train;
+mod transports;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -23,9 +29,10 @@ pub struct Cli {
     /// Override a configuration value by key path, e.g. `--set arena.start_distance=0.8`.
     #[arg(long = "set", global = true, value_name = "KEY=VALUE")]
     pub overrides: Vec<String>,
-    /// Random seed.
-    #[arg(long, global = true, default_value_t = 0)]
-    pub seed: u64,
+    /// Random seed (default 0; for `learner`/`actor`, `learner.seed` /
+    /// `actor.seed`).
+    #[arg(long, global = true)]
+    pub seed: Option<u64>,
     /// Physics engine, shorthand for `--set arena.engine=...` (mujoco needs
     /// a build with `--features mujoco`).
     #[arg(long, global = true, value_parser = ["rapier", "mujoco"])]
@@ -72,6 +79,41 @@ pub enum Command {
     Eval(train::EvalCmd),
     /// Print the effective configuration (defaults, file and overrides) as TOML.
     Config,
+    /// The learner service: trains on chunks from actor processes (Zenoh
+    /// with --listen, iceoryx2 on this host).
+    Learner(learner::LearnerArgs),
+    /// One actor process: environments and the latest policy, streaming
+    /// chunks to the learner.
+    Actor(actor::ActorArgs),
+    /// A running learner's status: actors, rates, policy version, lag, rejects.
+    Status(status::StatusArgs),
+}
+
+/// The global flags, as given (the all-in-one trainer passes them on to
+/// its actor processes).
+#[derive(Clone, Debug)]
+pub struct Globals {
+    pub config: Option<PathBuf>,
+    pub overrides: Vec<String>,
+    pub seed: Option<u64>,
+}
+
+impl Command {
+    /// Overrides a command's flags imply before the configuration loads:
+    /// the task picks `[learner.ppo]`'s preset.
+    fn implied_overrides(&self) -> Vec<String> {
+        let task = |t: &str| format!("learner.task=\"{t}\"");
+        let actor_task = |t: &str| format!("actor.task=\"{t}\"");
+        match self {
+            Command::Learner(a) => a.task.iter().map(|t| task(t)).collect(),
+            Command::Actor(a) => a.task.iter().map(|t| actor_task(t)).collect(),
+            Command::Train(c) => match c.distributed_task() {
+                Some(t) => vec![task(t), actor_task(t)],
+                None => Vec::new(),
+            },
+            _ => Vec::new(),
+        }
+    }
 }
 
 pub fn run(cli: Cli) -> Result<()> {
@@ -79,19 +121,29 @@ pub fn run(cli: Cli) -> Result<()> {
     if let Some(engine) = &cli.engine {
         overrides.push(format!("arena.engine={engine}"));
     }
+    overrides.extend(cli.command.implied_overrides());
     let config = crate::config::load(cli.config.as_deref(), &overrides)?;
+    let globals = Globals {
+        config: cli.config.clone(),
+        overrides: overrides.clone(),
+        seed: cli.seed,
+    };
+    let seed = cli.seed.unwrap_or(0);
     match cli.command {
         Command::Robot(c) => robot::run(c),
-        Command::Sim(c) => sim::run(c, config, cli.seed),
-        Command::Train(c) => train::run(c, config, cli.seed),
+        Command::Sim(c) => sim::run(c, config, seed),
+        Command::Train(c) => train::run(c, config, &globals),
         Command::Eval(c) => train::eval(c, config, &overrides),
-        Command::Bench(c) => bench::run(c, cli.seed),
+        Command::Bench(c) => bench::run(c, seed),
+        Command::Learner(a) => learner::run(a, config, cli.seed),
+        Command::Actor(a) => actor::run(a, config, cli.seed),
+        Command::Status(a) => status::run(a, config),
         Command::Motion(c) => motion::run(c, config),
         Command::Demo {
             seconds,
             record,
             json,
-        } => demo(config, cli.seed, seconds, record, json),
+        } => demo(config, seed, seconds, record, json),
         Command::Replay { file, json } => {
             let summary = striker_sim::record::summarize(&file)?;
             if json {

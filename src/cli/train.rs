@@ -13,16 +13,21 @@ use striker_sim::robot::{RobotModel, g1};
 #[derive(Subcommand, Debug)]
 pub enum TrainCmd {
     /// PPO on CartPole-v1 (Gymnasium's dynamics); prints the curve and a 100-episode evaluation.
+    /// With --actors: the learner here, N actor processes over iceoryx2.
     Cartpole {
         #[arg(long, default_value_t = 200_000)]
         steps: u64,
+        #[command(flatten)]
+        distributed: Distributed,
         #[arg(long)]
         json: bool,
     },
-    /// PPO on Pendulum-v1.
+    /// PPO on Pendulum-v1. With --actors: the learner here, N actor processes over iceoryx2.
     Pendulum {
         #[arg(long, default_value_t = 1_000_000)]
         steps: u64,
+        #[command(flatten)]
+        distributed: Distributed,
         #[arg(long)]
         json: bool,
     },
@@ -51,6 +56,37 @@ pub enum TrainCmd {
         #[arg(long)]
         json: bool,
     },
+}
+
+/// `striker train cartpole|pendulum --actors N`: all-in-one on this host.
+#[derive(clap::Args, Debug)]
+pub struct Distributed {
+    /// Run the learner here and N `striker actor` processes over iceoryx2
+    /// (supervised: restarted when they die); stops at the target return
+    /// or after --steps samples.
+    #[arg(long, value_name = "N")]
+    pub actors: Option<usize>,
+    /// iceoryx2 service prefix (default `train-<pid>`, unique per run).
+    #[arg(long, requires = "actors")]
+    pub prefix: Option<String>,
+    /// Run folder (default `learner.run_dir`).
+    #[arg(long, requires = "actors")]
+    pub run_dir: Option<PathBuf>,
+}
+
+impl TrainCmd {
+    /// The task of an all-in-one distributed run, if this is one.
+    pub fn distributed_task(&self) -> Option<&'static str> {
+        match self {
+            TrainCmd::Cartpole { distributed, .. } if distributed.actors.is_some() => {
+                Some("cartpole")
+            }
+            TrainCmd::Pendulum { distributed, .. } if distributed.actors.is_some() => {
+                Some("pendulum")
+            }
+            _ => None,
+        }
+    }
 }
 
 #[derive(Subcommand, Debug)]
@@ -97,10 +133,32 @@ fn tracker_config(config: &Config) -> tracker::TrackerConfig {
     t
 }
 
-pub fn run(cmd: TrainCmd, config: Config, seed: u64) -> Result<()> {
+pub fn run(cmd: TrainCmd, config: Config, g: &super::Globals) -> Result<()> {
+    let seed = g.seed.unwrap_or(0);
+    let task = cmd.distributed_task();
     match cmd {
-        TrainCmd::Cartpole { steps, json } => classic(Classic::CartPole, steps, seed, json),
-        TrainCmd::Pendulum { steps, json } => classic(Classic::Pendulum, steps, seed, json),
+        TrainCmd::Cartpole {
+            steps,
+            distributed,
+            json,
+        }
+        | TrainCmd::Pendulum {
+            steps,
+            distributed,
+            json,
+        } if task.is_some() => {
+            let opts = super::local::LocalRun {
+                task: task.expect("checked"),
+                actors: distributed.actors.expect("a distributed run"),
+                steps,
+                prefix: distributed.prefix,
+                run_dir: distributed.run_dir,
+                json,
+            };
+            super::local::run(opts, config, g)
+        }
+        TrainCmd::Cartpole { steps, json, .. } => classic(Classic::CartPole, steps, seed, json),
+        TrainCmd::Pendulum { steps, json, .. } => classic(Classic::Pendulum, steps, seed, json),
         TrainCmd::Tracker {
             motions,
             clip_seconds,

@@ -80,6 +80,10 @@ pub struct LearnerServiceConfig {
     /// seconds, until every actor run's final heartbeat and chunks are in.
     /// Default 2.
     pub drain_s: f64,
+    /// After the drain, evaluate the final policy's deterministic actions
+    /// over this many fresh episodes ([`crate::ppo::evaluate`]; 0: skip).
+    /// Default 100.
+    pub eval_episodes: usize,
 }
 
 impl Default for LearnerServiceConfig {
@@ -96,6 +100,7 @@ impl Default for LearnerServiceConfig {
             run_dir: PathBuf::from("runs/learner"),
             resume: false,
             drain_s: 2.0,
+            eval_episodes: 100,
         }
     }
 }

@@ -12,18 +12,38 @@
 //!   `checkpoint_every` → stop on shutdown, `max_updates` or `target_return` → drain
 //! ```
 //!
-//! The version-0 snapshot is published before the ingest threads start.
-//! After stopping, the loop keeps accounting arriving messages (without
-//! training) for up to `drain_s`, until every actor run that is not
-//! superseded has sent its last heartbeat and all of its chunks.
+//! The version-0 snapshot (or the resumed checkpoint's) is published
+//! before the ingest threads start. After stopping, the loop keeps
+//! accounting arriving messages (without training) for up to `drain_s`,
+//! until every actor run that is not superseded has sent its last heartbeat
+//! and all of its chunks; then the final policy is evaluated
+//! deterministically over `eval_episodes` fresh episodes.
+//!
+//! The [`LearnerReport`] serialises to the JSON the `striker learner`
+//! command writes as `report.json` (its top-level keys):
+//!
+//! ```text
+//! stop_reason      "shutdown" | "max_updates" | "target_return"
+//! task, learner_run_id, resumed, start_version, version, updates, env_steps, wall_s
+//! mean_return      last 100 training episodes when training stopped
+//! lag              {min, mean, max} over this process's updates
+//! rejects          {malformed, wrong_shape, actor_mismatch, stale_run, stale, future_version,
+//!                   duplicate, lost, non_finite, unsaved}
+//! accounting       {runs: [{actor_id, run_id, superseded, finished, sent, applied, pending,
+//!                   rejected, lost, in_transit, duplicates}], sent, received, applied,
+//!                   pending, rejected, in_transit, reasons}
+//! identity_holds   Accounting::check passed; identity_error says why not
+//! final_eval       {episodes, mean_return, std_return, min_return, mean_length} or null
+//! drained, checkpoints, publish_errors, forged_control, curve [...], status {...}
+//! ```
 
-use super::accounting::Accounting;
+use super::accounting::{Accounting, RejectCounts};
 use super::checkpoint::ResumeError;
 use super::config::{LearnerConfigError, LearnerServiceConfig};
 use super::core::{CoreError, LagStats, LearnerCore, UpdateReport};
 use super::shutdown::Shutdown;
 use super::status::{ActorStatus, Phase, StatusBoard, StatusReport};
-use crate::ppo::TrainError;
+use crate::ppo::{EvalReport, TrainError, evaluate};
 use serde::Serialize;
 use std::collections::HashMap;
 use std::io::Write;
@@ -82,12 +102,19 @@ pub enum StopReason {
     TargetReturn,
 }
 
-/// A finished learner run.
+/// A finished learner run (the JSON keys are listed in the module doc).
 #[derive(Clone, Debug, Serialize)]
 pub struct LearnerReport {
+    #[serde(rename = "stop_reason")]
     pub stop: StopReason,
+    pub task: String,
     /// Hex.
     pub learner_run_id: String,
+    /// Continued from a checkpoint (`resume`).
+    pub resumed: bool,
+    /// The policy version this process started from (the checkpoint's
+    /// when resumed, else 0).
+    pub start_version: u64,
     pub version: u64,
     pub updates: u64,
     /// Samples used in updates.
@@ -109,7 +136,16 @@ pub struct LearnerReport {
     pub forged_control: u64,
     /// The drain ended with every run finished and nothing in transit.
     pub drained: bool,
+    /// Rejections by reason (the same as `accounting.reasons`).
+    pub rejects: RejectCounts,
     pub accounting: Accounting,
+    /// [`Accounting::check`] passed.
+    pub identity_holds: bool,
+    /// Which identity failed, and by how much.
+    pub identity_error: Option<String>,
+    /// The final policy's deterministic actions over `eval_episodes`
+    /// fresh episodes (`None` with `eval_episodes = 0`).
+    pub final_eval: Option<EvalReport>,
     pub status: StatusReport,
 }
 
@@ -436,22 +472,41 @@ impl Service {
             .all(|r| r.finished && r.in_transit() == 0)
     }
 
-    fn report(
-        self,
-        stop: StopReason,
-        mean_return: f64,
-        drained: bool,
-        wall_s: f64,
-    ) -> LearnerReport {
+    /// The final policy's deterministic returns on fresh episodes (seeded
+    /// apart from every training env, as `train_classic` does).
+    fn final_eval(&self) -> Option<EvalReport> {
+        let n = self.config.eval_episodes;
+        if n == 0 {
+            return None;
+        }
+        let task = self.config.validate().ok()?;
+        let mut env = task.env(self.config.seed ^ 0x5eed_e7a1, usize::MAX);
+        Some(evaluate(self.core.policy(), env.as_mut(), n))
+    }
+
+    fn report(self, end: End) -> LearnerReport {
+        let End {
+            stop,
+            mean_return,
+            drained,
+            start_version,
+            final_eval,
+            wall_s,
+        } = end;
         let curve = self.curve;
         let lag = LagStats {
             min: curve.iter().map(|r| r.lag.min).min().unwrap_or(0),
             max: curve.iter().map(|r| r.lag.max).max().unwrap_or(0),
             mean: curve.iter().map(|r| r.lag.mean).sum::<f64>() / curve.len().max(1) as f64,
         };
+        let accounting = self.core.accounting();
+        let identity = accounting.check();
         LearnerReport {
             stop,
+            task: self.config.task.clone(),
             learner_run_id: format!("{:016x}", self.core.learner_run_id()),
+            resumed: self.config.resume,
+            start_version,
             version: self.core.version(),
             updates: self.core.counters().updates,
             env_steps: self.core.counters().samples_applied,
@@ -463,10 +518,24 @@ impl Service {
             publish_errors: self.policy.errors,
             forged_control: self.forged_control,
             drained,
-            accounting: self.core.accounting(),
+            rejects: accounting.reasons.clone(),
+            identity_holds: identity.is_ok(),
+            identity_error: identity.err(),
+            accounting,
+            final_eval,
             status: self.status.get(),
         }
     }
+}
+
+/// How a run ended, for [`Service::report`].
+struct End {
+    stop: StopReason,
+    mean_return: f64,
+    drained: bool,
+    start_version: u64,
+    final_eval: Option<EvalReport>,
+    wall_s: f64,
 }
 
 /// Runs the learner until `shutdown`, `max_updates` or `target_return`,
@@ -497,6 +566,7 @@ pub fn run(
     } else {
         LearnerCore::new(config.clone(), rand::random())?
     };
+    let start_version = core.version();
     let mut policy = PolicyOut::open(&transports)?;
     policy.publish(&core.snapshot());
     let (tx, rx) = sync_channel(config.queue_capacity);
@@ -539,7 +609,17 @@ pub fn run(
     svc.publish_status();
     let drained = svc.drain(&rx);
     ingest.stop(rx);
+    svc.phase = Phase::Evaluating;
+    svc.publish_status();
+    let final_eval = svc.final_eval();
     svc.phase = Phase::Done;
     svc.publish_status();
-    Ok(svc.report(stop, mean_return, drained, start.elapsed().as_secs_f64()))
+    Ok(svc.report(End {
+        stop,
+        mean_return,
+        drained,
+        start_version,
+        final_eval,
+        wall_s: start.elapsed().as_secs_f64(),
+    }))
 }

@@ -4,6 +4,7 @@
 use super::accounting::{Counters, RunState};
 use super::core::LagStats;
 use serde::Serialize;
+use std::path::Path;
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
@@ -18,6 +19,8 @@ pub enum Phase {
     /// Stopped training (target, update limit or shutdown); accounting
     /// the chunks still arriving.
     Draining,
+    /// Evaluating the final policy (`eval_episodes`).
+    Evaluating,
     Done,
 }
 
@@ -80,6 +83,18 @@ pub struct StatusReport {
     /// Samples applied per second over the last update interval.
     pub samples_per_s: f64,
     pub actors: Vec<ActorStatus>,
+}
+
+impl StatusReport {
+    /// Writes the report as pretty JSON to `path` through a temporary file
+    /// and a rename, so a reader never sees half a file.
+    pub fn write_json(&self, path: &Path) -> std::io::Result<()> {
+        let mut tmp = path.as_os_str().to_owned();
+        tmp.push(".tmp");
+        let text = serde_json::to_string_pretty(self).expect("plain data serialises");
+        std::fs::write(&tmp, text)?;
+        std::fs::rename(&tmp, path)
+    }
 }
 
 /// A shared, waitable [`StatusReport`].

@@ -1,0 +1,105 @@
+//! `striker actor`: one actor process over Zenoh (`--connect`) or iceoryx2
+//! (same host). SIGTERM/SIGINT stop it gracefully: it finishes the chunk
+//! in hand, sends its final heartbeat and exits 0.
+
+use super::transports::{self, ClientSecurityArgs};
+use crate::config::Config;
+use anyhow::Result;
+use clap::{Args, ValueEnum};
+use serde::Serialize;
+use striker_actor::ActorConfig;
+use striker_learner::service::Shutdown;
+
+/// The transport of an actor process.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ActorTransport {
+    Zenoh,
+    Iceoryx2,
+}
+
+#[derive(Args, Debug)]
+pub struct ActorArgs {
+    /// The learner's Zenoh endpoint, e.g. `tcp/learner-host:7447`;
+    /// repeatable.
+    #[arg(long = "connect", value_name = "ENDPOINT")]
+    pub connect: Vec<String>,
+    /// Default: zenoh with --connect, else `transport.kind`.
+    #[arg(long, value_enum)]
+    pub transport: Option<ActorTransport>,
+    /// iceoryx2 service prefix and Zenoh key prefix (default "striker").
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// Environments hosted (`actor.envs`).
+    #[arg(long)]
+    pub envs: Option<usize>,
+    /// This actor's stable id (`actor.actor_id`).
+    #[arg(long)]
+    pub id: Option<u32>,
+    /// The task (`actor.task`); must be the learner's.
+    #[arg(long, value_parser = ["cartpole", "pendulum"])]
+    pub task: Option<String>,
+    #[command(flatten)]
+    pub security: ClientSecurityArgs,
+    /// Print the actor's report as JSON on stdout when it stops.
+    #[arg(long)]
+    pub json: bool,
+    /// Print the effective configuration and exit.
+    #[arg(long)]
+    pub dry_run: bool,
+}
+
+/// What `--dry-run` prints.
+#[derive(Serialize)]
+struct Effective<'a> {
+    transport_used: ActorTransport,
+    actor: &'a ActorConfig,
+    transport: &'a striker_proto::transport::TransportConfig,
+}
+
+pub fn run(args: ActorArgs, mut config: Config, seed: Option<u64>) -> Result<()> {
+    let ac = &mut config.actor;
+    if let Some(n) = args.envs {
+        ac.envs = n;
+    }
+    if let Some(id) = args.id {
+        ac.actor_id = id;
+    }
+    if let Some(s) = seed {
+        ac.seed = s;
+    }
+    let kind = transports::actor_plan(&mut config, &args)?;
+    config.validate()?;
+    if args.dry_run {
+        let e = Effective {
+            transport_used: kind,
+            actor: &config.actor,
+            transport: &config.transport,
+        };
+        print!("{}", toml::to_string(&e)?);
+        return Ok(());
+    }
+    let shutdown = Shutdown::new();
+    crate::signals::stop_on_signals(&shutdown, "striker actor")?;
+    let transport = transports::actor_transport(&config, kind)?;
+    let report = striker_actor::run(config.actor.clone(), transport, &shutdown)?;
+    if args.json {
+        return super::print_json(&report);
+    }
+    eprintln!(
+        "actor {} run {:016x}: {:?} after {} chunks, {} env steps in {:.1} s (policy v{}, {} backpressure retries, {} reconnects, goodbye {})",
+        report.actor_id,
+        report.run_id,
+        report.stop,
+        report.chunks_sent,
+        report.env_steps,
+        report.wall_s,
+        report
+            .policy_version
+            .map_or("-".to_string(), |v| v.to_string()),
+        report.backpressure_retries,
+        report.reconnects,
+        report.said_goodbye
+    );
+    Ok(())
+}

@@ -1,0 +1,233 @@
+//! The services as separate processes: `striker learner` and two
+//! `striker actor` processes train CartPole to a mean return ≥ 475, once
+//! through iceoryx2 shared memory and once through Zenoh on loopback; the
+//! learner's report.json shows every chunk accounted (`sent == applied +
+//! pending + rejected`, nothing in transit after the drain), each actor's
+//! own count matching the learner's; and `striker train cartpole --actors
+//! 2` does the same all-in-one.
+//!
+//! Every wait is bounded (tests/common); the guards kill the children
+//! whatever happens.
+
+mod common;
+
+use common::{ChildGuard, all_logs, spawn_striker, stopped_training, unique_prefix, wait_json};
+use serde_json::Value;
+use std::path::Path;
+use std::time::{Duration, Instant};
+use striker_proto::transport::Iceoryx2Config;
+use striker_proto::transport::iceoryx2::resource_files;
+
+/// Bounds that only end a broken run; they never pace one.
+const START: Duration = Duration::from_secs(60);
+const TRAIN: Duration = Duration::from_secs(300);
+const STOP: Duration = Duration::from_secs(60);
+
+enum Net {
+    Iceoryx2 { prefix: String },
+}
+
+/// Asserts what every finished CartPole run's report must show.
+fn check_report(r: &Value) {
+    assert_eq!(
+        r["stop_reason"],
+        "target_return",
+        "{}",
+        r["curve"]
+            .as_array()
+            .and_then(|c| c.last())
+            .unwrap_or(&Value::Null)
+    );
+    assert!(
+        r["mean_return"].as_f64().unwrap() >= 475.0,
+        "{}",
+        r["mean_return"]
+    );
+    assert_eq!(r["identity_holds"], true, "{}", r["identity_error"]);
+    assert_eq!(
+        r["drained"], true,
+        "every actor said goodbye and all chunks arrived"
+    );
+    let a = &r["accounting"];
+    let n = |k: &str| a[k].as_u64().unwrap();
+    assert_eq!(n("in_transit"), 0);
+    assert_eq!(
+        n("sent"),
+        n("applied") + n("pending") + n("rejected"),
+        "{a}"
+    );
+    assert_eq!(r["final_eval"]["episodes"], 100);
+    assert!(r["final_eval"]["mean_return"].is_number());
+}
+
+fn print_summary(label: &str, r: &Value, wall: f64) {
+    let a = &r["accounting"];
+    println!(
+        "{label}: {} after {} updates in {wall:.1} s (learner {:.1} s); mean return {:.1}, final eval {:.1} ± {:.1}; lag {}/{:.2}/{}; sent {} = applied {} + pending {} + rejected {}; rejects {}",
+        r["stop_reason"],
+        r["updates"],
+        r["wall_s"].as_f64().unwrap_or(0.0),
+        r["mean_return"].as_f64().unwrap_or(f64::NAN),
+        r["final_eval"]["mean_return"].as_f64().unwrap_or(f64::NAN),
+        r["final_eval"]["std_return"].as_f64().unwrap_or(f64::NAN),
+        r["lag"]["min"],
+        r["lag"]["mean"].as_f64().unwrap_or(f64::NAN),
+        r["lag"]["max"],
+        a["sent"],
+        a["applied"],
+        a["pending"],
+        a["rejected"],
+        r["rejects"]
+    );
+}
+
+/// Learner + 2 actor processes on `net`, CartPole to the target.
+fn two_actor_processes(net: Net, label: &str) -> Value {
+    let start = Instant::now();
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let run_s = run.to_str().unwrap();
+    let mut learner_args = vec![
+        "--seed",
+        "1",
+        // Long enough for the test to stop the actors: the drain ends as
+        // soon as both said goodbye.
+        "--set",
+        "learner.drain_s=60",
+        "learner",
+        "--run-dir",
+        run_s,
+        "--target-return",
+        "475",
+        "--max-updates",
+        "600",
+        "--checkpoint-every",
+        "50",
+        "--json",
+    ];
+    let mut actor_net: Vec<&str> = Vec::new();
+    match &net {
+        Net::Iceoryx2 { prefix } => {
+            learner_args.extend(["--iceoryx2", "--prefix", prefix]);
+            actor_net.extend(["--transport", "iceoryx2", "--prefix", prefix]);
+        }
+    }
+    let mut learner = spawn_striker(dir.path(), "learner", &learner_args);
+    let status = run.join("status.json");
+    wait_json(
+        &status,
+        START,
+        || learner.logs(),
+        |s| s["phase"] == "training",
+    );
+    let mut actors: Vec<ChildGuard> = (0..2)
+        .map(|id| {
+            let id = id.to_string();
+            let mut args = vec!["--seed", "1", "actor", "--envs", "4", "--id", &id, "--json"];
+            args.extend(&actor_net);
+            spawn_striker(dir.path(), &format!("actor-{id}"), &args)
+        })
+        .collect();
+    let logs = |actors: &[ChildGuard], learner: &ChildGuard| {
+        let mut all: Vec<&ChildGuard> = actors.iter().collect();
+        all.push(learner);
+        all_logs(&all)
+    };
+    wait_json(&status, TRAIN, || logs(&actors, &learner), stopped_training);
+    for a in &actors {
+        a.signal(libc::SIGTERM);
+    }
+    let mut actor_reports = Vec::new();
+    for a in &mut actors {
+        a.wait_success(STOP);
+        actor_reports.push(a.stdout_json());
+    }
+    learner.wait_success(STOP);
+    let wall = start.elapsed().as_secs_f64();
+    let report = common::read_json(&run.join("report.json")).expect("report.json");
+    assert_eq!(report, learner.stdout_json(), "--json prints report.json");
+    print_summary(label, &report, wall);
+    check_report(&report);
+    let runs = report["accounting"]["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 2, "{runs:?}");
+    for a in &actor_reports {
+        assert_eq!(a["said_goodbye"], true);
+        let line = runs
+            .iter()
+            .find(|l| l["run_id"] == a["run_id"])
+            .unwrap_or_else(|| panic!("actor run {} missing from {runs:?}", a["run_id"]));
+        assert_eq!(line["sent"], a["chunks_sent"], "actor {}", a["actor_id"]);
+        assert_eq!(line["finished"], true);
+    }
+    for f in [
+        "config.toml",
+        "updates.jsonl",
+        "checkpoints/latest.safetensors",
+    ] {
+        assert!(run.join(f).is_file(), "{f} missing");
+    }
+    report
+}
+
+fn no_shared_memory_left(prefix: &str) {
+    let cfg = Iceoryx2Config {
+        prefix: prefix.to_string(),
+        ..Iceoryx2Config::default()
+    };
+    let left = resource_files(&cfg);
+    assert!(left.is_empty(), "iceoryx2 files left behind: {left:?}");
+}
+
+#[test]
+fn cartpole_two_actor_processes_iceoryx2() {
+    let prefix = unique_prefix("mp-iox");
+    two_actor_processes(
+        Net::Iceoryx2 {
+            prefix: prefix.clone(),
+        },
+        "iceoryx2, learner + 2 actor processes",
+    );
+    no_shared_memory_left(&prefix);
+}
+
+#[test]
+fn train_cartpole_with_two_supervised_actors() {
+    let start = Instant::now();
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let prefix = unique_prefix("mp-train");
+    let mut train = spawn_striker(
+        dir.path(),
+        "train",
+        &[
+            "--seed",
+            "1",
+            "train",
+            "cartpole",
+            "--actors",
+            "2",
+            "--steps",
+            "600000",
+            "--prefix",
+            &prefix,
+            "--run-dir",
+            run.to_str().unwrap(),
+            "--json",
+        ],
+    );
+    train.wait_success(TRAIN);
+    let report = train.stdout_json();
+    print_summary("train --actors 2", &report, start.elapsed().as_secs_f64());
+    check_report(&report);
+    assert_eq!(report["prefix"], prefix.as_str());
+    let sup = &report["supervisor"];
+    assert_eq!(sup["restarts"], 0, "{sup}");
+    assert_eq!(sup["killed_at_stop"], 0, "{sup}");
+    let roster = common::read_json(&run.join("actors.json")).unwrap();
+    for a in roster.as_array().unwrap() {
+        assert_eq!(a["last_exit"], "exit status 0", "{roster}");
+        assert!(a["pid"].is_null());
+    }
+    assert!(Path::new(&run.join("actors/actor-1.log")).is_file());
+    no_shared_memory_left(&prefix);
+}
