@@ -7,6 +7,8 @@
 //! [transport.iceoryx2]
 //! prefix = "striker"
 //! publish_timeout_ms = 2000
+//! [transport.zenoh]
+//! connect = ["tcp/learner-host:7447"]
 //! ```
 
 use super::{InProcConfig, InProcTransport, Transport, TransportError};
@@ -24,8 +26,10 @@ pub struct TransportConfig {
     pub inproc: InProcConfig,
     /// Used when `kind = "iceoryx2"`.
     pub iceoryx2: Iceoryx2Config,
-    // `zenoh: ZenohConfig` (used when `kind = "zenoh"`) belongs here; the
-    // Zenoh transport adds it together with its arm in `open`.
+    /// Used when `kind = "zenoh"` (a build with the `zenoh` feature; see
+    /// [`super::zenoh::ZenohConfig`]).
+    #[cfg(feature = "zenoh")]
+    pub zenoh: super::zenoh::ZenohConfig,
 }
 
 /// The transport implementations.
@@ -151,8 +155,11 @@ pub fn open(config: &TransportConfig) -> Result<Arc<dyn Transport>, TransportErr
             reason: "transport.kind = \"iceoryx2\": this build left out the `iceoryx2` feature"
                 .into(),
         }),
+        #[cfg(feature = "zenoh")]
+        TransportKind::Zenoh => Ok(Arc::new(super::ZenohTransport::open(config.zenoh.clone())?)),
+        #[cfg(not(feature = "zenoh"))]
         TransportKind::Zenoh => Err(TransportError::Setup {
-            reason: "transport.kind = \"zenoh\": not built into this transport::open yet".into(),
+            reason: "transport.kind = \"zenoh\": this build left out the `zenoh` feature".into(),
         }),
     }
 }
@@ -197,5 +204,30 @@ mod tests {
             ..Default::default()
         };
         assert!(bad.validate().is_err());
+    }
+
+    #[cfg(feature = "zenoh")]
+    #[test]
+    fn zenoh_section_parses_and_open_builds_it() {
+        let c: TransportConfig = toml::from_str(
+            "kind = \"zenoh\"\n[zenoh]\nprefix = \"run7\"\npublish_timeout_ms = 50\n",
+        )
+        .unwrap();
+        assert_eq!(c.kind, TransportKind::Zenoh);
+        assert_eq!(c.zenoh.prefix, "run7");
+        assert_eq!(c.zenoh.publish_timeout_ms, 50);
+        assert!(c.zenoh.listen.is_empty());
+        // Listens and connects nowhere: a session of its own.
+        open(&c).unwrap();
+        let bad = TransportConfig {
+            kind: TransportKind::Zenoh,
+            zenoh: super::super::zenoh::ZenohConfig {
+                prefix: "a/*".into(),
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let e = open(&bad).err().unwrap().to_string();
+        assert!(e.contains("transport.zenoh: prefix"), "{e}");
     }
 }
