@@ -59,7 +59,15 @@ impl Default for Config {
 
 /// Keys the default file leaves out because their default is "none";
 /// `--set` may add them (and the tables under them).
-const OPTIONAL_KEYS: &[&str] = &["learner.target_return"];
+const OPTIONAL_KEYS: &[&str] = &[
+    "learner.target_return",
+    "transport.zenoh.tls",
+    "transport.zenoh.user",
+    "transport.zenoh.password",
+    "transport.zenoh.password_file",
+    "transport.zenoh.users_file",
+    "transport.zenoh.acl",
+];
 
 fn optional(path: &str) -> bool {
     OPTIONAL_KEYS
@@ -245,6 +253,17 @@ mod tests {
         .unwrap();
         assert_eq!(c.transport.iceoryx2.prefix, "run-7");
         assert_eq!(c.actor.envs, 2);
+        let c = load(
+            None,
+            &[
+                "transport.zenoh.tls.root_ca=ca.pem".into(),
+                "transport.zenoh.tls.mtls=true".into(),
+            ],
+        )
+        .unwrap();
+        let tls = c.transport.zenoh.tls.unwrap();
+        assert_eq!(tls.root_ca, std::path::PathBuf::from("ca.pem"));
+        assert!(tls.mtls);
         let e = load(None, &["learner.target_retrun=1".into()]).unwrap_err();
         assert!(e.to_string().contains("target_retrun"), "{e}");
     }

@@ -25,6 +25,7 @@ const STOP: Duration = Duration::from_secs(60);
 
 enum Net {
     Iceoryx2 { prefix: String },
+    Zenoh { endpoint: String },
 }
 
 /// Asserts what every finished CartPole run's report must show.
@@ -111,6 +112,10 @@ fn two_actor_processes(net: Net, label: &str) -> Value {
             learner_args.extend(["--iceoryx2", "--prefix", prefix]);
             actor_net.extend(["--transport", "iceoryx2", "--prefix", prefix]);
         }
+        Net::Zenoh { endpoint } => {
+            learner_args.extend(["--listen", endpoint]);
+            actor_net.extend(["--connect", endpoint]);
+        }
     }
     let mut learner = spawn_striker(dir.path(), "learner", &learner_args);
     let status = run.join("status.json");
@@ -133,6 +138,32 @@ fn two_actor_processes(net: Net, label: &str) -> Value {
         all.push(learner);
         all_logs(&all)
     };
+    if let Net::Zenoh { endpoint } = &net {
+        // `striker status` over Zenoh while training: the same learner,
+        // both actors.
+        let s = wait_json(
+            &status,
+            TRAIN,
+            || logs(&actors, &learner),
+            |s| s["actors"].as_array().is_some_and(|a| a.len() == 2),
+        );
+        let q = striker_json(&[
+            "status",
+            "--connect",
+            endpoint,
+            "--timeout-ms",
+            "10000",
+            "--json",
+        ]);
+        assert_eq!(q["learner_run_id"], s["learner_run_id"], "{q}");
+        assert_eq!(q["actors"].as_array().map(Vec::len), Some(2), "{q}");
+        let table = striker_ok(&["status", "--connect", endpoint, "--timeout-ms", "10000"]);
+        assert!(
+            table.contains("policy v") && table.lines().count() >= 6,
+            "{table}"
+        );
+        println!("striker status:\n{table}");
+    }
     wait_json(&status, TRAIN, || logs(&actors, &learner), stopped_training);
     for a in &actors {
         a.signal(libc::SIGTERM);
@@ -169,6 +200,29 @@ fn two_actor_processes(net: Net, label: &str) -> Value {
     report
 }
 
+/// `striker args...` run to completion; its stdout.
+fn striker_ok(args: &[&str]) -> String {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_striker"))
+        .args(args)
+        .output()
+        .expect("run striker");
+    let (o, e) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(
+        out.status.success(),
+        "striker {args:?}: {}\n{e}\n{o}",
+        out.status
+    );
+    o.into_owned()
+}
+
+fn striker_json(args: &[&str]) -> Value {
+    let out = striker_ok(args);
+    serde_json::from_str(&out).unwrap_or_else(|e| panic!("striker {args:?}: not JSON ({e}): {out}"))
+}
+
 fn no_shared_memory_left(prefix: &str) {
     let cfg = Iceoryx2Config {
         prefix: prefix.to_string(),
@@ -188,6 +242,15 @@ fn cartpole_two_actor_processes_iceoryx2() {
         "iceoryx2, learner + 2 actor processes",
     );
     no_shared_memory_left(&prefix);
+}
+
+#[test]
+fn cartpole_two_actor_processes_zenoh_loopback() {
+    let endpoint = format!("tcp/127.0.0.1:{}", common::free_port());
+    two_actor_processes(
+        Net::Zenoh { endpoint },
+        "zenoh loopback, learner + 2 actor processes",
+    );
 }
 
 #[test]

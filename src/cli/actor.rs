@@ -71,6 +71,9 @@ pub fn run(args: ActorArgs, mut config: Config, seed: Option<u64>) -> Result<()>
     let kind = transports::actor_plan(&mut config, &args)?;
     config.validate()?;
     if args.dry_run {
+        if config.transport.zenoh.password.is_some() {
+            config.transport.zenoh.password = Some("<redacted>".into());
+        }
         let e = Effective {
             transport_used: kind,
             actor: &config.actor,
@@ -81,7 +84,9 @@ pub fn run(args: ActorArgs, mut config: Config, seed: Option<u64>) -> Result<()>
     }
     let shutdown = Shutdown::new();
     crate::signals::stop_on_signals(&shutdown, "striker actor")?;
-    let transport = transports::actor_transport(&config, kind)?;
+    let Some(transport) = transports::actor_transport(&config, kind, &shutdown)? else {
+        anyhow::bail!("stopped before reaching the learner");
+    };
     let report = striker_actor::run(config.actor.clone(), transport, &shutdown)?;
     if args.json {
         return super::print_json(&report);

@@ -57,6 +57,15 @@ fn num(v: &Value) -> f64 {
     v.as_f64().unwrap_or(f64::NAN)
 }
 
+/// A JSON value as table text (strings unquoted), so widths apply.
+fn txt(v: &Value) -> String {
+    match v {
+        Value::String(s) => s.clone(),
+        Value::Null => "-".into(),
+        v => v.to_string(),
+    }
+}
+
 /// The report for humans: the learner, then one line per actor run.
 pub fn table(s: &Value) -> String {
     let mut out = String::new();
@@ -128,15 +137,15 @@ pub fn table(s: &Value) -> String {
         };
         out += &format!(
             "{:>5}  {:16}  {:12}  {:>4}  {:>8.0}  {:>6}  {:>6}  {:>6}  {:>7}  {:>7.1}  {:>9}  {state}\n",
-            a["actor_id"],
-            a["run_id"].as_str().unwrap_or("?"),
-            a["hostname"].as_str().unwrap_or(""),
-            a["envs"],
+            txt(&a["actor_id"]),
+            txt(&a["run_id"]),
+            txt(&a["hostname"]),
+            txt(&a["envs"]),
             num(&a["steps_per_s"]),
-            a["policy_version"],
-            a["chunks_sent"],
-            a["chunks_received"],
-            a["applied"],
+            txt(&a["policy_version"]),
+            txt(&a["chunks_sent"]),
+            txt(&a["chunks_received"]),
+            txt(&a["applied"]),
             num(&a["rss_bytes"]) / (1024.0 * 1024.0),
             seen,
         );
