@@ -237,7 +237,7 @@ pub fn actor_transport(
                     Ok(t) => return Ok(Some(Arc::new(t))),
                     Err(e) => {
                         // The first failure, then one line in ten.
-                        if failures % 10 == 0 {
+                        if failures.is_multiple_of(10) {
                             eprintln!(
                                 "striker actor: cannot reach the learner at {:?} (attempt {}): {e}; retrying",
                                 z.connect,
