@@ -3,9 +3,11 @@
 this machine, and the scale-out efficiency between them.
 
 For each actor count N (default 1 and 2) it starts the all-in-one trainer
-(`striker train cartpole --actors N --json --out RUN_DIR` by default: a
-learner with N supervised actor processes on iceoryx2), lets it run for
-`--seconds`, stops it like Ctrl-C does (SIGINT to its process group: the
+(`striker train cartpole --actors N --run-dir RUN_DIR --json` by default: a
+learner with N supervised actor processes on iceoryx2, the same total
+number of environments split between them; `--steps` and
+`learner.target_return` set out of reach so that only time stops it), lets
+it run for `--seconds`, stops it like Ctrl-C does (SIGINT to its process group: the
 learner drains and writes its report), and reads the learner's report (the
 JSON on stdout, else `RUN_DIR/report.json`: a `LearnerReport` with
 `curve`, `env_steps`, `wall_s`).
@@ -25,7 +27,7 @@ prints (`--json` for all figures).
     cargo build --release --features mujoco
     python3 bench/e2e_scaleout.py                       # 1 and 2 actors, 60 s each
     python3 bench/e2e_scaleout.py --seconds 120 --actors 1 2 4
-    python3 bench/e2e_scaleout.py --cmd '{striker} train cartpole --actors {actors} --json --out {run_dir}'
+    python3 bench/e2e_scaleout.py --cmd '{striker} train pendulum --actors {actors} --run-dir {run_dir} --json'
 
 `--cmd` is the command template ({striker}, {actors}, {run_dir} are
 replaced; split like a shell line); `--set KEY=VALUE` is passed on as
@@ -43,7 +45,10 @@ import tempfile
 import time
 from pathlib import Path
 
-DEFAULT_CMD = "{striker} train cartpole --actors {actors} --json --out {run_dir}"
+DEFAULT_CMD = (
+    "{striker} train cartpole --actors {actors} --run-dir {run_dir} --json"
+    " --steps 1000000000000 --set learner.target_return=1e9"
+)
 
 
 def steady_rate(report, skip):
@@ -86,6 +91,7 @@ def run_once(args, actors, run_dir):
     for kv in args.set or []:
         cmd += ["--set", kv]
     print(f"[N={actors}] {' '.join(cmd)}", file=sys.stderr)
+    load = load_average()
     start = time.monotonic()
     # Own process group: SIGINT reaches the trainer like a terminal's Ctrl-C.
     proc = subprocess.Popen(
@@ -115,6 +121,7 @@ def run_once(args, actors, run_dir):
     steady, used = steady_rate(report, args.skip_updates)
     return {
         "actors": actors,
+        "load_average_at_start": load,
         "command": cmd,
         "exit_status": proc.returncode,
         "stopped_by_sigint": stopped_by_us,
@@ -123,7 +130,9 @@ def run_once(args, actors, run_dir):
         "updates_used": used,
         "samples_per_s": steady,
         "whole_run_samples_per_s": whole_run_rate(report),
-        "learner_stop": report.get("stop"),
+        "learner_stop": report.get("stop_reason", report.get("stop")),
+        "actor_restarts": (report.get("supervisor") or {}).get("restarts"),
+        "samples_per_update": (report.get("curve") or [{}])[-1].get("samples"),
         "mean_return": report.get("mean_return"),
     }
 
@@ -172,13 +181,14 @@ def main():
         print(json.dumps(result, indent=2))
         return
     print(f"end-to-end samples/s, {os.cpu_count()} cpus, load at start {load}")
-    print(f"{'actors':>6} {'samples/s':>12} {'whole run':>12} {'updates':>8} {'mean return':>12}")
+    print(f"{'actors':>6} {'samples/s':>12} {'whole run':>12} {'updates':>9} {'mean return':>12} {'load':>5}")
     for r in runs:
         fmt = lambda v: f"{v:12.0f}" if v else f"{'-':>12}"
         ret = r["mean_return"]
         print(
             f"{r['actors']:>6} {fmt(r['samples_per_s'])} {fmt(r['whole_run_samples_per_s'])} "
-            f"{r['updates_used']:>3}/{r['updates']:<4} {ret if ret is not None else '-':>12}"
+            f"{r['updates_used']:>4}/{r['updates']:<4} {ret if ret is not None else '-':>12}"
+            f" {(r['load_average_at_start'] or ['-'])[0]:>5}"
         )
     if eff is not None:
         print(f"scale-out efficiency (2 actors vs 2 × 1 actor): {eff:.2f}")
