@@ -12,7 +12,8 @@
 //!   taken from the env entries (ConfigMap values from the same file, the
 //!   pod index as 3), are accepted by the real binary.
 //!
-//! Credential paths are redirected to a temporary folder holding stand-in
+//! `STRIKER_SKIP_PYTHON=1` skips the manifest check (as the other Python
+//! checks). Credential paths are redirected to a temporary folder holding stand-in
 //! files, so the binary's checks that they exist run too.
 
 use serde_json::Value;
@@ -190,6 +191,11 @@ fn yaml_documents(path: &Path) -> Vec<Value> {
 
 #[test]
 fn kubernetes_statefulset_runs_a_valid_actor_command() {
+    // scripts/test installs PyYAML; locally, `STRIKER_SKIP_PYTHON=1` skips this.
+    if std::env::var("STRIKER_SKIP_PYTHON").as_deref() == Ok("1") {
+        eprintln!("STRIKER_SKIP_PYTHON=1: skipping the Kubernetes manifest check");
+        return;
+    }
     let docs = yaml_documents(&repo("deploy/k8s/actors.yaml"));
     let kind = |k: &str| {
         docs.iter()
