@@ -2,7 +2,8 @@
 //! `striker actor` processes train CartPole to a mean return ≥ 475, once
 //! through iceoryx2 shared memory and once through Zenoh on loopback; the
 //! learner's report.json shows every chunk accounted (`sent == applied +
-//! pending + rejected`, nothing in transit after the drain), each actor's
+//! rejected`: nothing in transit after the drain, and chunks still waiting
+//! for a batch at the stop are rejected as `unused`), each actor's
 //! own count matching the learner's; and `striker train cartpole --actors
 //! 2` does the same all-in-one.
 //!
@@ -52,11 +53,8 @@ fn check_report(r: &Value) {
     let a = &r["accounting"];
     let n = |k: &str| a[k].as_u64().unwrap();
     assert_eq!(n("in_transit"), 0);
-    assert_eq!(
-        n("sent"),
-        n("applied") + n("pending") + n("rejected"),
-        "{a}"
-    );
+    assert_eq!(n("pending"), 0, "the stop rejects what waits as unused");
+    assert_eq!(n("sent"), n("applied") + n("rejected"), "{a}");
     assert_eq!(r["final_eval"]["episodes"], 100);
     assert!(r["final_eval"]["mean_return"].is_number());
 }
@@ -64,7 +62,7 @@ fn check_report(r: &Value) {
 fn print_summary(label: &str, r: &Value, wall: f64) {
     let a = &r["accounting"];
     println!(
-        "{label}: {} after {} updates in {wall:.1} s (learner {:.1} s); mean return {:.1}, final eval {:.1} ± {:.1}; lag {}/{:.2}/{}; sent {} = applied {} + pending {} + rejected {}; rejects {}",
+        "{label}: {} after {} updates in {wall:.1} s (learner {:.1} s); mean return {:.1}, final eval {:.1} ± {:.1}; lag {}/{:.2}/{}; sent {} = applied {} + rejected {}; rejects {}",
         r["stop_reason"],
         r["updates"],
         r["wall_s"].as_f64().unwrap_or(0.0),
@@ -76,7 +74,6 @@ fn print_summary(label: &str, r: &Value, wall: f64) {
         r["lag"]["max"],
         a["sent"],
         a["applied"],
-        a["pending"],
         a["rejected"],
         r["rejects"]
     );

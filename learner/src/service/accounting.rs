@@ -53,10 +53,12 @@ pub enum RejectReason {
     /// Accepted and waiting in the batch when the learner checkpointed: a
     /// learner resumed from that checkpoint does not have it.
     Unsaved,
+    /// Accepted and still waiting for a batch when the learner stopped.
+    Unused,
 }
 
 impl RejectReason {
-    pub const ALL: [RejectReason; 10] = [
+    pub const ALL: [RejectReason; 11] = [
         RejectReason::Malformed,
         RejectReason::WrongShape,
         RejectReason::ActorMismatch,
@@ -67,6 +69,7 @@ impl RejectReason {
         RejectReason::Lost,
         RejectReason::NonFinite,
         RejectReason::Unsaved,
+        RejectReason::Unused,
     ];
 
     /// The snake_case name used in logs and status.
@@ -82,6 +85,7 @@ impl RejectReason {
             RejectReason::Lost => "lost",
             RejectReason::NonFinite => "non_finite",
             RejectReason::Unsaved => "unsaved",
+            RejectReason::Unused => "unused",
         }
     }
 
@@ -108,6 +112,7 @@ pub struct RejectCounts {
     pub lost: u64,
     pub non_finite: u64,
     pub unsaved: u64,
+    pub unused: u64,
 }
 
 impl RejectCounts {
@@ -123,6 +128,7 @@ impl RejectCounts {
             RejectReason::Lost => &mut self.lost,
             RejectReason::NonFinite => &mut self.non_finite,
             RejectReason::Unsaved => &mut self.unsaved,
+            RejectReason::Unused => &mut self.unused,
         }
     }
     /// The count for `r`.
@@ -138,6 +144,7 @@ impl RejectCounts {
             RejectReason::Lost => self.lost,
             RejectReason::NonFinite => self.non_finite,
             RejectReason::Unsaved => self.unsaved,
+            RejectReason::Unused => self.unused,
         }
     }
     pub fn add(&mut self, r: RejectReason, n: u64) {

@@ -227,6 +227,13 @@ impl LearnerCore {
         self.runs.len() - 1
     }
 
+    /// The learner stops: chunks still waiting for a batch are rejected as
+    /// [`RejectReason::Unused`], so that every chunk ends applied or
+    /// rejected. Returns how many.
+    pub fn reject_unused(&mut self) -> u64 {
+        self.drop_pending(|_| true, RejectReason::Unused)
+    }
+
     /// Moves pending chunks matching `which` to `rejected[reason]`; returns how many.
     fn drop_pending(
         &mut self,

@@ -16,7 +16,9 @@
 //! before the ingest threads start. After stopping, the loop keeps
 //! accounting arriving messages (without training) for up to `drain_s`,
 //! until every actor run that is not superseded has sent its last heartbeat
-//! and all of its chunks; then the final policy is evaluated
+//! and all of its chunks; chunks still waiting for a batch are then
+//! rejected as `unused` (so `sent == applied + rejected` once nothing is in
+//! transit), and the final policy is evaluated
 //! deterministically over `eval_episodes` fresh episodes.
 //!
 //! The [`LearnerReport`] serialises to the JSON the `striker learner`
@@ -28,7 +30,7 @@
 //! mean_return      last 100 training episodes when training stopped
 //! lag              {min, mean, max} over this process's updates
 //! rejects          {malformed, wrong_shape, actor_mismatch, stale_run, stale, future_version,
-//!                   duplicate, lost, non_finite, unsaved}
+//!                   duplicate, lost, non_finite, unsaved, unused}
 //! accounting       {runs: [{actor_id, run_id, superseded, finished, sent, applied, pending,
 //!                   rejected, lost, in_transit, duplicates}], sent, received, applied,
 //!                   pending, rejected, in_transit, reasons}
@@ -484,7 +486,7 @@ impl Service {
         Some(evaluate(self.core.policy(), env.as_mut(), n))
     }
 
-    fn report(self, end: End) -> LearnerReport {
+    fn report(mut self, end: End) -> LearnerReport {
         let End {
             stop,
             mean_return,
@@ -499,6 +501,7 @@ impl Service {
             max: curve.iter().map(|r| r.lag.max).max().unwrap_or(0),
             mean: curve.iter().map(|r| r.lag.mean).sum::<f64>() / curve.len().max(1) as f64,
         };
+        self.core.reject_unused();
         let accounting = self.core.accounting();
         let identity = accounting.check();
         LearnerReport {
