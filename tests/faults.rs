@@ -1,0 +1,391 @@
+//! Fault tests of distributed training on one host (iceoryx2): a learner
+//! process (`striker learner --iceoryx2`) and two actor processes
+//! (`striker actor --transport iceoryx2`, 4 CartPole envs each: one
+//! update = one chunk of each), driven from outside as an operator would:
+//!
+//! - `kill_actor_every_few_seconds`: `kill -9` an actor every ~2.5 s and
+//!   restart it; training still reaches mean return ≥ 475, every restart
+//!   rejoins as a new run id, the accounting identity holds, no iceoryx2
+//!   shared memory is left.
+//! - `kill_learner_and_resume`: `kill -9` the learner after a few updates
+//!   (checkpoint every update) and restart it with `--resume`: it continues
+//!   from the checkpoint's version (the next update is that version + 1),
+//!   keeps its learner run id, and still reaches the target; the actors
+//!   ride it out without restarting.
+//! - `frozen_learner_bounded_actor_memory`: `SIGSTOP` the learner for 10 s
+//!   while the actors push chunks as fast as they may; their resident
+//!   memory grows by less than [`RSS_GROWTH_BOUND`], they block on the
+//!   full transport (backpressure), and after `SIGCONT` training finishes.
+//!
+//! Every wait has a deadline; every process is killed when its test ends,
+//! passing or not; each test has its own iceoryx2 prefix and folder.
+
+mod harness;
+
+use harness::{
+    Fleet, Proc, RunDir, Signal, assert_no_stale_shm, finish, iceoryx2_prefix, phase, rss_bytes,
+    runs_with_chunks, striker, wait_status,
+};
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
+
+/// The learner comes up and the actors' first chunks arrive.
+const START: Duration = Duration::from_secs(60);
+/// Training reaches its target or update limit (a bound, not a pace).
+const TRAIN: Duration = Duration::from_secs(240);
+/// A restarted actor's new run shows up at the learner.
+const REJOIN: Duration = Duration::from_secs(30);
+/// Time between kills, counted from the previous restart's rejoin.
+const KILL_EVERY: Duration = Duration::from_millis(2500);
+/// CartPole-v1's "solved" mean return over the last 100 episodes.
+const TARGET: f64 = 475.0;
+/// How long the learner stays frozen.
+const FREEZE: Duration = Duration::from_secs(10);
+/// Interval of the RSS samples while frozen.
+const RSS_EVERY: Duration = Duration::from_millis(100);
+/// The most an actor's resident memory may grow while the learner is
+/// frozen. An actor holds one chunk (4 envs × 128 steps, ~30 KiB) and one
+/// snapshot (~40 KiB) at a time; its shared-memory loans are a few
+/// 64 KiB slots. Anything queueing without bound would pass this in
+/// seconds at the rates the actors produce.
+const RSS_GROWTH_BOUND: u64 = 32 << 20;
+
+/// A test's folder, run folder and iceoryx2 prefix.
+struct Setup {
+    dir: tempfile::TempDir,
+    run: RunDir,
+    prefix: String,
+}
+
+fn setup(test: &str) -> Setup {
+    let dir = tempfile::tempdir().expect("a temp folder");
+    let run = RunDir::new(dir.path().join("run"));
+    Setup {
+        run,
+        prefix: iceoryx2_prefix(test),
+        dir,
+    }
+}
+
+impl Setup {
+    /// `striker learner` over iceoryx2 on the CartPole task; it waits up to
+    /// 20 s for the actors' goodbyes after training (the test stops them).
+    fn learner(&self, name: &str, extra: &[&str]) -> Proc {
+        let run = self.run.path.to_str().unwrap();
+        let mut args = vec![
+            "learner",
+            "--iceoryx2",
+            "--prefix",
+            &self.prefix,
+            "--run-dir",
+            run,
+            "--task",
+            "cartpole",
+            "--json",
+            "--set",
+            "learner.drain_s=20",
+        ];
+        args.extend_from_slice(extra);
+        Proc::spawn(name, striker(&args), self.dir.path())
+    }
+
+    /// Two actors of 4 envs; `extra` is appended to every start.
+    fn fleet(&self, extra: &[&str]) -> Fleet {
+        let prefix = self.prefix.clone();
+        let extra: Vec<String> = extra.iter().map(|s| s.to_string()).collect();
+        Fleet::start(
+            2,
+            self.dir.path(),
+            Box::new(move |id, generation| {
+                let mut c = striker(&[
+                    "actor",
+                    "--transport",
+                    "iceoryx2",
+                    "--prefix",
+                    &prefix,
+                    "--envs",
+                    "4",
+                    "--task",
+                    "cartpole",
+                ]);
+                c.args(["--id", &id.to_string()]);
+                c.args(["--seed", &(1000 * id + generation).to_string()]);
+                c.args(&extra);
+                c
+            }),
+        )
+    }
+}
+
+/// `status.json` once both actors' chunks have arrived.
+fn wait_both_actors(s: &Setup, learner: &mut Proc) -> Value {
+    wait_status(&s.run, learner, "both actors' chunks", START, |st| {
+        (0..2).all(|id| !runs_with_chunks(st, id).is_empty())
+    })
+}
+
+fn f64_of(v: &Value, key: &str) -> f64 {
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("`{key}` is not a number in {v}"))
+}
+
+fn u64_of(v: &Value, key: &str) -> u64 {
+    v[key]
+        .as_u64()
+        .unwrap_or_else(|| panic!("`{key}` is not an integer in {v}"))
+}
+
+/// The report's accounting: identity flag and the sums, recomputed.
+fn assert_identity(report: &Value) {
+    assert_eq!(
+        report["identity_holds"], true,
+        "identity: {}",
+        report["identity_error"]
+    );
+    let acc = &report["accounting"];
+    let sum = |key: &str| {
+        acc["runs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| u64_of(r, key))
+            .sum::<u64>()
+    };
+    assert_eq!(sum("sent"), u64_of(acc, "sent"));
+    assert_eq!(
+        u64_of(acc, "sent"),
+        u64_of(acc, "applied")
+            + u64_of(acc, "pending")
+            + u64_of(acc, "rejected")
+            + u64_of(acc, "in_transit"),
+        "Σ sent = applied + pending + rejected + in transit: {acc}"
+    );
+}
+
+/// Training reached the target: stop reason, training mean and the
+/// deterministic evaluation of the final policy.
+fn assert_reached_target(report: &Value) {
+    assert_eq!(report["stop_reason"], "target_return", "{report}");
+    let mean = f64_of(report, "mean_return");
+    assert!(mean >= TARGET, "mean return {mean} < {TARGET}");
+    let eval = &report["final_eval"];
+    assert_eq!(eval["episodes"], 100, "{eval}");
+    let eval_mean = f64_of(eval, "mean_return");
+    assert!(
+        eval_mean >= TARGET,
+        "final evaluation {eval_mean} < {TARGET}"
+    );
+}
+
+/// The report's runs of `actor_id`, by hex run id.
+fn runs_of(report: &Value, actor_id: u32) -> BTreeMap<String, Value> {
+    report["accounting"]["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|r| r["actor_id"] == actor_id)
+        .map(|r| (format!("{:016x}", u64_of(r, "run_id")), r.clone()))
+        .collect()
+}
+
+#[test]
+fn kill_actor_every_few_seconds() {
+    let s = setup("kill-actor");
+    let target = TARGET.to_string();
+    let mut learner = s.learner("learner", &["--target-return", &target]);
+    let mut fleet = s.fleet(&[]);
+    let started = Instant::now();
+    let first = wait_both_actors(&s, &mut learner);
+    // Every run id each actor id had, in order, as the learner saw them.
+    let mut seen: Vec<Vec<String>> = (0..2).map(|id| runs_with_chunks(&first, id)).collect();
+    assert!(seen.iter().all(|r| r.len() == 1), "{first}");
+
+    let mut kills = 0u32;
+    loop {
+        // Wait out the interval unless training ends first.
+        let ended = harness::poll_until(KILL_EVERY, || {
+            s.run
+                .status()
+                .filter(|st| phase(st) != "training")
+                .map(|_| ())
+        });
+        if ended.is_some() || learner.exited().is_some() {
+            break;
+        }
+        fleet.assert_running();
+        let id = kills % 2;
+        fleet.kill_and_restart(id);
+        kills += 1;
+        let known = seen[id as usize].clone();
+        let st = wait_status(
+            &s.run,
+            &mut learner,
+            &format!("actor {id}'s run after kill {kills}"),
+            REJOIN,
+            |st| runs_with_chunks(st, id).iter().any(|r| !known.contains(r)),
+        );
+        let fresh: Vec<String> = runs_with_chunks(&st, id)
+            .into_iter()
+            .filter(|r| !known.contains(r))
+            .collect();
+        assert_eq!(fresh.len(), 1, "one new run per restart: {st}");
+        seen[id as usize].extend(fresh);
+        assert!(
+            started.elapsed() < TRAIN,
+            "training has not ended in {TRAIN:?}"
+        );
+    }
+    let report = finish(&s.run, &mut learner, &mut fleet, TRAIN);
+    eprintln!(
+        "kill_actor_every_few_seconds: {kills} kills, {} updates, {:.1} s",
+        report["updates"],
+        started.elapsed().as_secs_f64()
+    );
+    assert!(kills >= 3, "only {kills} kills before training ended");
+    assert_reached_target(&report);
+    assert_identity(&report);
+    assert_eq!(report["drained"], true, "every live run said goodbye");
+    for id in 0..2u32 {
+        let runs = runs_of(&report, id);
+        let ids = &seen[id as usize];
+        assert_eq!(
+            ids.len() as u32,
+            fleet.restarts[id as usize] + 1,
+            "actor {id}"
+        );
+        assert_eq!(
+            runs.keys()
+                .cloned()
+                .collect::<std::collections::BTreeSet<_>>(),
+            ids.iter().cloned().collect(),
+            "actor {id}: the learner's runs are exactly the started ones"
+        );
+        let (last, killed) = ids.split_last().unwrap();
+        for r in killed {
+            let run = &runs[r];
+            assert_eq!(run["superseded"], true, "killed run {r}: {run}");
+            assert!(u64_of(run, "sent") > 0, "killed run {r} had sent: {run}");
+        }
+        let live = &runs[last];
+        assert_eq!(
+            (&live["superseded"], &live["finished"], &live["in_transit"]),
+            (&Value::Bool(false), &Value::Bool(true), &Value::from(0)),
+            "the last run of actor {id}: {live}"
+        );
+        assert!(u64_of(live, "applied") > 0, "{live}");
+    }
+    let superseded = seen.iter().map(|r| r.len() as u64 - 1).sum::<u64>();
+    assert_eq!(superseded, kills as u64);
+    assert_no_stale_shm(&s.prefix);
+}
+
+#[test]
+fn kill_learner_and_resume() {
+    let s = setup("kill-learner");
+    let target = TARGET.to_string();
+    let args = ["--target-return", &target, "--checkpoint-every", "1"];
+    let mut learner = s.learner("learner-0", &args);
+    let mut fleet = s.fleet(&[]);
+    wait_both_actors(&s, &mut learner);
+    let before = wait_status(&s.run, &mut learner, "5 updates", START, |st| {
+        st["policy_version"].as_u64() >= Some(5)
+    });
+    learner.kill9();
+    let ck_version = s.run.checkpoint_version().expect("a checkpoint");
+    let run_id = s.run.checkpoint_metadata("learner.run_id").unwrap();
+    let logged = s.run.updates();
+    assert!(ck_version >= 4, "checkpoint v{ck_version} after 5 updates");
+    assert_eq!(before["learner_run_id"].as_str(), Some(run_id.as_str()));
+    assert!(
+        logged.len() as u64 >= ck_version,
+        "{} update lines, checkpoint v{ck_version}",
+        logged.len()
+    );
+    let actor_pids = fleet.pids();
+    std::fs::remove_file(s.run.status_path()).unwrap();
+
+    let mut args = args.to_vec();
+    args.push("--resume");
+    let mut resumed = s.learner("learner-1", &args);
+    let report = finish(&s.run, &mut resumed, &mut fleet, TRAIN);
+    eprintln!(
+        "kill_learner_and_resume: killed at v{}, checkpoint v{ck_version}, resumed to v{} ({} updates)",
+        before["policy_version"], report["version"], report["updates"]
+    );
+    assert_eq!(fleet.pids(), actor_pids, "the actors were never restarted");
+    assert_eq!(fleet.restarts, vec![0, 0]);
+    assert_eq!(report["resumed"], true);
+    assert_eq!(u64_of(&report, "start_version"), ck_version);
+    assert_eq!(report["learner_run_id"].as_str(), Some(run_id.as_str()));
+    assert!(u64_of(&report, "version") > ck_version);
+    // The resumed learner's first update is the checkpoint's version + 1.
+    let after = s.run.updates();
+    let first_resumed = after
+        .get(logged.len())
+        .unwrap_or_else(|| panic!("no update after the resume"));
+    assert_eq!(u64_of(first_resumed, "version"), ck_version + 1);
+    assert_eq!(
+        u64_of(&report, "updates"),
+        u64_of(&report, "version"),
+        "updates count across the resume"
+    );
+    assert_reached_target(&report);
+    assert_identity(&report);
+    // The actors' runs continued: one run per actor id across both learners.
+    for id in 0..2 {
+        assert_eq!(runs_of(&report, id).len(), 1, "actor {id}");
+    }
+    assert_no_stale_shm(&s.prefix);
+}
+
+#[test]
+fn frozen_learner_bounded_actor_memory() {
+    let s = setup("frozen-learner");
+    let mut learner = s.learner("learner", &["--max-updates", "30"]);
+    // Actors that wait at most 100 ms for a new snapshot: with the learner
+    // frozen they publish a chunk every ~100 ms until the transport is full.
+    let mut fleet = s.fleet(&["--set", "actor.policy_wait_ms=100"]);
+    wait_both_actors(&s, &mut learner);
+    wait_status(&s.run, &mut learner, "3 updates", START, |st| {
+        st["policy_version"].as_u64() >= Some(3)
+    });
+    let pids = fleet.pids();
+    let base: Vec<u64> = pids.iter().map(|&p| rss_bytes(p).unwrap()).collect();
+    learner.signal(Signal::Stop);
+    let frozen_at = Instant::now();
+    let mut peak = base.clone();
+    while frozen_at.elapsed() < FREEZE {
+        for (i, &pid) in pids.iter().enumerate() {
+            let rss = rss_bytes(pid).unwrap_or_else(|| {
+                panic!(
+                    "actor {i} died while the learner was frozen\n{}",
+                    fleet.logs()
+                )
+            });
+            peak[i] = peak[i].max(rss);
+        }
+        std::thread::sleep(RSS_EVERY);
+    }
+    learner.signal(Signal::Cont);
+    for i in 0..pids.len() {
+        let growth = peak[i] - base[i];
+        eprintln!(
+            "frozen_learner_bounded_actor_memory: actor {i} RSS {:.1} MiB → peak {:.1} MiB (+{:.2} MiB) over {FREEZE:?}",
+            base[i] as f64 / 1048576.0,
+            peak[i] as f64 / 1048576.0,
+            growth as f64 / 1048576.0
+        );
+        assert!(
+            growth < RSS_GROWTH_BOUND,
+            "actor {i} grew by {growth} bytes while the learner was frozen"
+        );
+    }
+    let report = finish(&s.run, &mut learner, &mut fleet, TRAIN);
+    assert_eq!(report["stop_reason"], "max_updates", "{report}");
+    assert_eq!(u64_of(&report, "updates"), 30);
+    assert_identity(&report);
+    assert_eq!(fleet.restarts, vec![0, 0]);
+    assert_no_stale_shm(&s.prefix);
+}
