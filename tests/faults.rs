@@ -3,8 +3,9 @@
 //! (`striker actor --transport iceoryx2`, 4 CartPole envs each: one
 //! update = one chunk of each), driven from outside as an operator would:
 //!
-//! - `kill_actor_every_few_seconds`: `kill -9` an actor every ~2.5 s and
-//!   restart it; training still reaches mean return ≥ 475, every restart
+//! - `kill_actor_every_few_seconds`: `kill -9` an actor (alternately)
+//!   every ≥ 0.5 s and ≥ 10 updates (each actor every ~2 s) and restart
+//!   it at once; training still reaches mean return ≥ 475, every restart
 //!   rejoins as a new run id, the accounting identity holds, no iceoryx2
 //!   shared memory is left.
 //! - `kill_learner_and_resume`: `kill -9` the learner after a few updates
@@ -13,9 +14,11 @@
 //!   keeps its learner run id, and still reaches the target; the actors
 //!   ride it out without restarting.
 //! - `frozen_learner_bounded_actor_memory`: `SIGSTOP` the learner for 10 s
-//!   while the actors push chunks as fast as they may; their resident
-//!   memory grows by less than [`RSS_GROWTH_BOUND`], they block on the
-//!   full transport (backpressure), and after `SIGCONT` training finishes.
+//!   while free-running actors produce chunks as fast as they can; their
+//!   resident memory (`/proc/PID/status`, sampled every 100 ms) grows by
+//!   less than [`RSS_GROWTH_BOUND`], they report backpressure retries (the
+//!   full transport held them), no update happens while frozen, and after
+//!   `SIGCONT` training finishes with the accounting balanced.
 //!
 //! Every wait has a deadline; every process is killed when its test ends,
 //! passing or not; each test has its own iceoryx2 prefix and folder.
@@ -36,8 +39,15 @@ const START: Duration = Duration::from_secs(60);
 const TRAIN: Duration = Duration::from_secs(240);
 /// A restarted actor's new run shows up at the learner.
 const REJOIN: Duration = Duration::from_secs(30);
-/// Time between kills, counted from the previous restart's rejoin.
-const KILL_EVERY: Duration = Duration::from_millis(2500);
+/// Kills come at least this long and this many updates after the
+/// previous kill, alternating between the actors, each once its previous
+/// restart has shown up at the learner (`status.json`, up to a second
+/// late). Training to the target takes 100–200 updates, 5–10 s in the
+/// debug build here: about one kill per second, each actor killed every
+/// ~2 s. Interval, update count and rejoin wait together keep the kills
+/// inside training on slower and faster machines alike.
+const KILL_EVERY: Duration = Duration::from_millis(500);
+const KILL_EVERY_UPDATES: u64 = 10;
 /// CartPole-v1's "solved" mean return over the last 100 episodes.
 const TARGET: f64 = 475.0;
 /// How long the learner stays frozen.
@@ -45,11 +55,13 @@ const FREEZE: Duration = Duration::from_secs(10);
 /// Interval of the RSS samples while frozen.
 const RSS_EVERY: Duration = Duration::from_millis(100);
 /// The most an actor's resident memory may grow while the learner is
-/// frozen. An actor holds one chunk (4 envs × 128 steps, ~30 KiB) and one
-/// snapshot (~40 KiB) at a time; its shared-memory loans are a few
-/// 64 KiB slots. Anything queueing without bound would pass this in
-/// seconds at the rates the actors produce.
-const RSS_GROWTH_BOUND: u64 = 32 << 20;
+/// frozen. The test's actors run free (16 envs, no wait for snapshots):
+/// here each produces ~40 chunks/s of ~94 KiB (16 envs × 128 steps × 11
+/// f32 + 2 flags), so an actor that queued what it could not send would
+/// grow by ~35 MiB in the 10 s; one that holds a single chunk in hand
+/// (as the actor does, retrying it) stays flat. Measured here: +0.7 MiB
+/// (allocator noise, thread stacks of the retry path).
+const RSS_GROWTH_BOUND: u64 = 8 << 20;
 
 /// A test's folder, run folder and iceoryx2 prefix.
 struct Setup {
@@ -90,8 +102,8 @@ impl Setup {
         Proc::spawn(name, striker(&args), self.dir.path())
     }
 
-    /// Two actors of 4 envs; `extra` is appended to every start.
-    fn fleet(&self, extra: &[&str]) -> Fleet {
+    /// Two actors of `envs` envs; `extra` is appended to every start.
+    fn fleet(&self, envs: usize, extra: &[&str]) -> Fleet {
         let prefix = self.prefix.clone();
         let extra: Vec<String> = extra.iter().map(|s| s.to_string()).collect();
         Fleet::start(
@@ -104,11 +116,11 @@ impl Setup {
                     "iceoryx2",
                     "--prefix",
                     &prefix,
-                    "--envs",
-                    "4",
                     "--task",
                     "cartpole",
+                    "--json",
                 ]);
+                c.args(["--envs", &envs.to_string()]);
                 c.args(["--id", &id.to_string()]);
                 c.args(["--seed", &(1000 * id + generation).to_string()]);
                 c.args(&extra);
@@ -179,6 +191,12 @@ fn assert_reached_target(report: &Value) {
     );
 }
 
+/// An actor's own report (`--json` prints it on stdout when it stops).
+fn actor_report(p: &Proc) -> Value {
+    serde_json::from_str(p.stdout().trim())
+        .unwrap_or_else(|e| panic!("{}: no JSON report on stdout ({e})\n{}", p.name(), p.logs()))
+}
+
 /// The report's runs of `actor_id`, by hex run id.
 fn runs_of(report: &Value, actor_id: u32) -> BTreeMap<String, Value> {
     report["accounting"]["runs"]
@@ -195,55 +213,84 @@ fn kill_actor_every_few_seconds() {
     let s = setup("kill-actor");
     let target = TARGET.to_string();
     let mut learner = s.learner("learner", &["--target-return", &target]);
-    let mut fleet = s.fleet(&[]);
+    let mut fleet = s.fleet(4, &[]);
     let started = Instant::now();
     let first = wait_both_actors(&s, &mut learner);
     // Every run id each actor id had, in order, as the learner saw them.
     let mut seen: Vec<Vec<String>> = (0..2).map(|id| runs_with_chunks(&first, id)).collect();
     assert!(seen.iter().all(|r| r.len() == 1), "{first}");
+    // Per actor: the restart whose new run the learner has not shown yet.
+    let mut rejoining: Vec<bool> = vec![false; 2];
+    // Records a restarted actor's new run once `status.json` lists it.
+    let note_rejoins = |st: &Value, seen: &mut Vec<Vec<String>>, rejoining: &mut Vec<bool>| {
+        for id in 0..2u32 {
+            let i = id as usize;
+            if !rejoining[i] {
+                continue;
+            }
+            let fresh: Vec<String> = runs_with_chunks(st, id)
+                .into_iter()
+                .filter(|r| !seen[i].contains(r))
+                .collect();
+            assert!(fresh.len() <= 1, "one new run per restart: {st}");
+            if let Some(r) = fresh.into_iter().next() {
+                seen[i].push(r);
+                rejoining[i] = false;
+            }
+        }
+    };
+    let version = || s.run.updates().last().map_or(0, |u| u64_of(u, "version"));
 
     let mut kills = 0u32;
+    let mut last_kill = (Instant::now(), version());
     loop {
-        // Wait out the interval unless training ends first.
-        let ended = harness::poll_until(KILL_EVERY, || {
-            s.run
-                .status()
-                .filter(|st| phase(st) != "training")
-                .map(|_| ())
+        let id = kills % 2;
+        // The next kill: KILL_EVERY and KILL_EVERY_UPDATES after the
+        // previous one, once this actor's previous restart has rejoined;
+        // none once training has ended.
+        let next = harness::poll_until(TRAIN, || {
+            let st = s.run.status()?;
+            note_rejoins(&st, &mut seen, &mut rejoining);
+            if phase(&st) != "training" {
+                return Some(false);
+            }
+            let due = last_kill.0.elapsed() >= KILL_EVERY
+                && version() >= last_kill.1 + KILL_EVERY_UPDATES;
+            (due && !rejoining[id as usize]).then_some(true)
         });
-        if ended.is_some() || learner.exited().is_some() {
-            break;
+        match next {
+            Some(true) if learner.exited().is_none() => {}
+            Some(_) => break,
+            None => panic!(
+                "kill {kills}: no progress in {TRAIN:?}: {:?}\n{}",
+                s.run.status(),
+                learner.logs()
+            ),
         }
         fleet.assert_running();
-        let id = kills % 2;
         fleet.kill_and_restart(id);
+        rejoining[id as usize] = true;
         kills += 1;
-        let known = seen[id as usize].clone();
-        let st = wait_status(
-            &s.run,
-            &mut learner,
-            &format!("actor {id}'s run after kill {kills}"),
-            REJOIN,
-            |st| runs_with_chunks(st, id).iter().any(|r| !known.contains(r)),
-        );
-        let fresh: Vec<String> = runs_with_chunks(&st, id)
-            .into_iter()
-            .filter(|r| !known.contains(r))
-            .collect();
-        assert_eq!(fresh.len(), 1, "one new run per restart: {st}");
-        seen[id as usize].extend(fresh);
-        assert!(
-            started.elapsed() < TRAIN,
-            "training has not ended in {TRAIN:?}"
-        );
+        last_kill = (Instant::now(), version());
     }
+    // Restarts of the last moments rejoin while the learner drains.
+    wait_status(
+        &s.run,
+        &mut learner,
+        "the last restarts' runs",
+        REJOIN,
+        |st| {
+            note_rejoins(st, &mut seen, &mut rejoining);
+            !rejoining.contains(&true)
+        },
+    );
     let report = finish(&s.run, &mut learner, &mut fleet, TRAIN);
     eprintln!(
         "kill_actor_every_few_seconds: {kills} kills, {} updates, {:.1} s",
         report["updates"],
         started.elapsed().as_secs_f64()
     );
-    assert!(kills >= 3, "only {kills} kills before training ended");
+    assert!(kills >= 4, "only {kills} kills before training ended");
     assert_reached_target(&report);
     assert_identity(&report);
     assert_eq!(report["drained"], true, "every live run said goodbye");
@@ -274,7 +321,9 @@ fn kill_actor_every_few_seconds() {
             (&Value::Bool(false), &Value::Bool(true), &Value::from(0)),
             "the last run of actor {id}: {live}"
         );
-        assert!(u64_of(live, "applied") > 0, "{live}");
+        assert!(u64_of(live, "sent") > 0, "{live}");
+        let applied: u64 = runs.values().map(|r| u64_of(r, "applied")).sum();
+        assert!(applied > 0, "actor {id}'s chunks trained the policy");
     }
     let superseded = seen.iter().map(|r| r.len() as u64 - 1).sum::<u64>();
     assert_eq!(superseded, kills as u64);
@@ -287,16 +336,27 @@ fn kill_learner_and_resume() {
     let target = TARGET.to_string();
     let args = ["--target-return", &target, "--checkpoint-every", "1"];
     let mut learner = s.learner("learner-0", &args);
-    let mut fleet = s.fleet(&[]);
-    wait_both_actors(&s, &mut learner);
-    let before = wait_status(&s.run, &mut learner, "5 updates", START, |st| {
-        st["policy_version"].as_u64() >= Some(5)
+    let before = wait_status(&s.run, &mut learner, "the learner run id", START, |st| {
+        st["learner_run_id"]
+            .as_str()
+            .is_some_and(|id| !id.is_empty())
     });
+    let mut fleet = s.fleet(4, &[]);
+    // (`updates.jsonl` has each update at once, `status.json` a second later.)
+    harness::wait_for(
+        "5 updates",
+        START,
+        || (s.run.updates().len() >= 5).then_some(()),
+        || learner.logs(),
+    );
     learner.kill9();
     let ck_version = s.run.checkpoint_version().expect("a checkpoint");
     let run_id = s.run.checkpoint_metadata("learner.run_id").unwrap();
     let logged = s.run.updates();
-    assert!(ck_version >= 4, "checkpoint v{ck_version} after 5 updates");
+    assert!(
+        ck_version >= 4,
+        "checkpoint v{ck_version} after ≥ 5 updates"
+    );
     assert_eq!(before["learner_run_id"].as_str(), Some(run_id.as_str()));
     assert!(
         logged.len() as u64 >= ck_version,
@@ -311,8 +371,10 @@ fn kill_learner_and_resume() {
     let mut resumed = s.learner("learner-1", &args);
     let report = finish(&s.run, &mut resumed, &mut fleet, TRAIN);
     eprintln!(
-        "kill_learner_and_resume: killed at v{}, checkpoint v{ck_version}, resumed to v{} ({} updates)",
-        before["policy_version"], report["version"], report["updates"]
+        "kill_learner_and_resume: killed after {} updates, checkpoint v{ck_version}, resumed to v{} ({} updates)",
+        logged.len(),
+        report["version"],
+        report["updates"]
     );
     assert_eq!(fleet.pids(), actor_pids, "the actors were never restarted");
     assert_eq!(fleet.restarts, vec![0, 0]);
@@ -343,18 +405,24 @@ fn kill_learner_and_resume() {
 #[test]
 fn frozen_learner_bounded_actor_memory() {
     let s = setup("frozen-learner");
-    let mut learner = s.learner("learner", &["--max-updates", "30"]);
-    // Actors that wait at most 100 ms for a new snapshot: with the learner
-    // frozen they publish a chunk every ~100 ms until the transport is full.
-    let mut fleet = s.fleet(&["--set", "actor.policy_wait_ms=100"]);
+    // Free-running actors (`policy_wait_ms = 0`: never wait for a newer
+    // snapshot) of 16 envs: each produces chunks of 16 × 128 steps as fast
+    // as it can step them, far more than the learner uses (the surplus is
+    // rejected as stale) and, while it is frozen, than anything takes.
+    let mut learner = s.learner(
+        "learner",
+        &["--max-updates", "30", "--set", "learner.ppo.num_envs=32"],
+    );
+    let mut fleet = s.fleet(16, &["--set", "actor.policy_wait_ms=0"]);
     wait_both_actors(&s, &mut learner);
     wait_status(&s.run, &mut learner, "3 updates", START, |st| {
         st["policy_version"].as_u64() >= Some(3)
     });
     let pids = fleet.pids();
     let base: Vec<u64> = pids.iter().map(|&p| rss_bytes(p).unwrap()).collect();
-    learner.signal(Signal::Stop);
+    learner.freeze();
     let frozen_at = Instant::now();
+    let updates_frozen = s.run.updates().len();
     let mut peak = base.clone();
     while frozen_at.elapsed() < FREEZE {
         for (i, &pid) in pids.iter().enumerate() {
@@ -368,6 +436,11 @@ fn frozen_learner_bounded_actor_memory() {
         }
         std::thread::sleep(RSS_EVERY);
     }
+    assert_eq!(
+        s.run.updates().len(),
+        updates_frozen,
+        "no update while frozen"
+    );
     learner.signal(Signal::Cont);
     for i in 0..pids.len() {
         let growth = peak[i] - base[i];
@@ -383,6 +456,21 @@ fn frozen_learner_bounded_actor_memory() {
         );
     }
     let report = finish(&s.run, &mut learner, &mut fleet, TRAIN);
+    for p in &fleet.procs {
+        let actor = actor_report(p);
+        eprintln!(
+            "frozen_learner_bounded_actor_memory: {}: {} chunks, {} snapshots, {} backpressure retries, {} policy waits ran out",
+            p.name(),
+            actor["chunks_sent"],
+            actor["snapshots"],
+            actor["backpressure_retries"],
+            actor["policy_wait_timeouts"]
+        );
+        // A full transport held the actor back: it waited and retried
+        // instead of queueing chunks.
+        assert!(u64_of(&actor, "backpressure_retries") > 0, "{actor}");
+        assert_eq!(actor["said_goodbye"], true, "{actor}");
+    }
     assert_eq!(report["stop_reason"], "max_updates", "{report}");
     assert_eq!(u64_of(&report, "updates"), 30);
     assert_identity(&report);

@@ -1,14 +1,36 @@
-//! Two "hosts" on one machine: network namespaces joined by a veth pair
-//! (see `harness::NetnsPair`). Needs root and iproute2, as CI has
-//! (`.ci/run`); set `STRIKER_SKIP_NETNS=1` to skip these tests explicitly
-//! elsewhere (they fail otherwise, naming what is missing).
+//! Two "hosts" on one machine: network namespaces A and B joined by a
+//! veth pair (see `harness::NetnsPair`).
+//!
+//! - `two_hosts_network_namespaces`: `striker learner` in A listens on
+//!   Zenoh at A's veth address only; two `striker actor` processes in B
+//!   connect to that address and train CartPole to mean return ≥ 475. From
+//!   B, a TCP connection to the learner's port on 127.0.0.1 is refused and
+//!   `striker status` through 127.0.0.1 fails, while both work through A's
+//!   address: the actors reached the learner over the veth, as from
+//!   another host.
+//! - The guard itself: B reaches A over the veth only; the namespaces are
+//!   deleted on drop and on panic.
+//!
+//! Needs root and iproute2, as CI has (`.ci/run`); set
+//! `STRIKER_SKIP_NETNS=1` to skip these tests explicitly elsewhere (they
+//! fail otherwise, naming what is missing).
 
 mod harness;
 
-use harness::{NetnsPair, in_netns};
+use harness::{Fleet, NetnsPair, Proc, RunDir, finish, in_netns, runs_with_chunks, wait_status};
+use serde_json::Value;
 use std::io::{ErrorKind, Read, Write};
 use std::net::{Ipv4Addr, SocketAddr, TcpListener, TcpStream};
-use std::time::Duration;
+use std::time::{Duration, Instant};
+
+/// The learner comes up and the actors' first chunks arrive.
+const START: Duration = Duration::from_secs(60);
+/// Training reaches the target (a bound, not a pace).
+const TRAIN: Duration = Duration::from_secs(240);
+/// CartPole-v1's "solved" mean return over the last 100 episodes.
+const TARGET: f64 = 475.0;
+/// `striker status --timeout-ms` of the reachability checks.
+const STATUS_TIMEOUT_MS: &str = "3000";
 
 /// Bound on one TCP connect attempt between the namespaces.
 const CONNECT: Duration = Duration::from_secs(2);
@@ -95,4 +117,149 @@ fn namespaces_are_deleted_when_the_test_panics() {
         !listed.contains(&a) && !listed.contains(&b),
         "namespaces left after a panic: {listed}"
     );
+}
+
+/// `striker status --json --connect ENDPOINT` run in namespace `ns`.
+fn status_from(pair: &NetnsPair, ns: &str, endpoint: &str, prefix: &str) -> std::process::Output {
+    let mut c = pair.command(ns, harness::BIN);
+    c.args([
+        "status",
+        "--connect",
+        endpoint,
+        "--prefix",
+        prefix,
+        "--json",
+        "--timeout-ms",
+        STATUS_TIMEOUT_MS,
+    ]);
+    c.output().expect("running striker status")
+}
+
+#[test]
+fn two_hosts_network_namespaces() {
+    let Some(pair) = netns_pair() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let run = RunDir::new(dir.path().join("run"));
+    let prefix = harness::iceoryx2_prefix("netns");
+    let addr_a = pair.addr_a;
+    // A free port on A's veth address (a fresh namespace has nothing else).
+    let port = in_netns(&pair.a, || {
+        TcpListener::bind((addr_a, 0))
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .port()
+    });
+    let endpoint = format!("tcp/{addr_a}:{port}");
+    let target = TARGET.to_string();
+    let mut learner_cmd = pair.command(&pair.a, harness::BIN);
+    learner_cmd.args([
+        "learner",
+        "--listen",
+        &endpoint,
+        "--prefix",
+        &prefix,
+        "--run-dir",
+        run.path.to_str().unwrap(),
+        "--task",
+        "cartpole",
+        "--target-return",
+        &target,
+        "--json",
+        "--set",
+        "learner.drain_s=20",
+    ]);
+    let mut learner = Proc::spawn("learner", learner_cmd, dir.path());
+    wait_status(&run, &mut learner, "the learner training", START, |st| {
+        st["phase"] == "training"
+    });
+    let launch = {
+        let ns_b = pair.b.clone();
+        let (endpoint, prefix) = (endpoint.clone(), prefix.clone());
+        Box::new(move |id: u32, generation: u32| {
+            let mut c = std::process::Command::new("ip");
+            c.args(["netns", "exec", &ns_b, harness::BIN]);
+            c.args([
+                "actor",
+                "--connect",
+                &endpoint,
+                "--prefix",
+                &prefix,
+                "--envs",
+                "4",
+                "--task",
+                "cartpole",
+                "--json",
+            ]);
+            c.args(["--id", &id.to_string()]);
+            c.args(["--seed", &(1000 * id + generation).to_string()]);
+            c
+        })
+    };
+    let started = Instant::now();
+    let mut fleet = Fleet::start(2, dir.path(), launch);
+    wait_status(&run, &mut learner, "both actors' chunks", START, |st| {
+        (0..2).all(|id| !runs_with_chunks(st, id).is_empty())
+    });
+
+    // From B: A's address reaches the learner, B's loopback does not.
+    let (veth, lo) = in_netns(&pair.b, || {
+        (
+            connect(SocketAddr::from((addr_a, port))).map(|_| ()),
+            connect(SocketAddr::from((Ipv4Addr::LOCALHOST, port))).map(|_| ()),
+        )
+    });
+    assert_eq!(veth, Ok(()), "B → A's veth address");
+    assert_eq!(
+        lo,
+        Err(ErrorKind::ConnectionRefused),
+        "B's 127.0.0.1 has no learner"
+    );
+    let over_lo = status_from(&pair, &pair.b, &format!("tcp/127.0.0.1:{port}"), &prefix);
+    assert!(
+        !over_lo.status.success(),
+        "striker status through B's loopback must fail: {}",
+        String::from_utf8_lossy(&over_lo.stdout)
+    );
+    let over_veth = status_from(&pair, &pair.b, &endpoint, &prefix);
+    assert!(
+        over_veth.status.success(),
+        "striker status from B through A's address: {}",
+        String::from_utf8_lossy(&over_veth.stderr)
+    );
+    let remote: Value = serde_json::from_slice(&over_veth.stdout).expect("status JSON");
+    assert_eq!(remote["phase"], "training", "{remote}");
+
+    let report = finish(&run, &mut learner, &mut fleet, TRAIN);
+    eprintln!(
+        "two_hosts_network_namespaces: {} updates, mean return {}, final eval {}, {:.1} s",
+        report["updates"],
+        report["mean_return"],
+        report["final_eval"]["mean_return"],
+        started.elapsed().as_secs_f64()
+    );
+    assert_eq!(report["stop_reason"], "target_return", "{report}");
+    assert!(report["mean_return"].as_f64().unwrap() >= TARGET);
+    assert_eq!(
+        report["identity_holds"], true,
+        "{}",
+        report["identity_error"]
+    );
+    assert_eq!(report["drained"], true);
+    let runs = report["accounting"]["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 2, "one run per actor: {runs:?}");
+    for p in &fleet.procs {
+        let actor: Value = serde_json::from_str(p.stdout().trim()).expect("actor --json report");
+        assert_eq!(actor["said_goodbye"], true, "{actor}");
+        let line = runs
+            .iter()
+            .find(|r| r["run_id"] == actor["run_id"])
+            .unwrap_or_else(|| panic!("{} missing from {runs:?}", actor["run_id"]));
+        assert_eq!(line["sent"], actor["chunks_sent"]);
+    }
+    // Processes first, then the namespaces (the drop order on a panic too:
+    // `pair` is declared first).
+    drop(fleet);
+    drop(learner);
+    drop(pair);
 }

@@ -94,6 +94,28 @@ impl Proc {
         );
     }
 
+    /// The process's state letter from `/proc/PID/stat` (`R`, `S`, `T`
+    /// stopped, `Z`, …); `None` once reaped.
+    pub fn state(&self) -> Option<char> {
+        if self.status.is_some() {
+            return None;
+        }
+        let stat = std::fs::read_to_string(format!("/proc/{}/stat", self.pid())).ok()?;
+        // `PID (COMM) STATE …`; COMM may hold spaces and parentheses.
+        stat.rsplit_once(')')?.1.trim_start().chars().next()
+    }
+
+    /// Sends `SIGSTOP` and waits until the kernel shows the process stopped.
+    pub fn freeze(&self) {
+        self.signal(Signal::Stop);
+        wait_for(
+            &format!("{} to stop", self.name),
+            REAP,
+            || (self.state() == Some('T')).then_some(()),
+            || self.logs(),
+        );
+    }
+
     /// Reaps the process if it has exited; its status then.
     pub fn exited(&mut self) -> Option<ExitStatus> {
         if self.status.is_none() {
