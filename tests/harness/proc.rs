@@ -1,6 +1,7 @@
 //! [`Proc`]: a `striker` child process tied to its test, and [`wait_for`].
 
 use std::fs::File;
+use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
@@ -33,8 +34,10 @@ impl Signal {
 }
 
 /// A child process that dies with its test. Dropped unreaped, it gets
-/// `SIGCONT` (in case it was stopped) and `SIGKILL` and is reaped; its
-/// stdout and stderr are in `DIR/NAME.out` and `DIR/NAME.err`.
+/// `SIGCONT` (in case it was stopped) and `SIGKILL` and is reaped; if the
+/// thread that started it dies (the test process killed), the kernel sends
+/// it `SIGKILL` (`PR_SET_PDEATHSIG`). Its stdout and stderr are in
+/// `DIR/NAME.out` and `DIR/NAME.err`.
 pub struct Proc {
     name: String,
     child: Child,
@@ -54,6 +57,16 @@ impl Proc {
         cmd.stdin(Stdio::null())
             .stdout(file(&out))
             .stderr(file(&err));
+        // A test process that is itself killed takes its children along.
+        // SAFETY: prctl(2) is async-signal-safe and touches no parent memory.
+        unsafe {
+            cmd.pre_exec(|| {
+                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                Ok(())
+            });
+        }
         let child = cmd
             .spawn()
             .unwrap_or_else(|e| panic!("starting {name} ({cmd:?}): {e}"));
