@@ -7,6 +7,8 @@
 //! use std::sync::Arc;
 //! use striker_proto::transport::Transport;
 //! transport_conformance!(inproc, || -> Arc<dyn Transport> { Arc::new(make()) });
+//! // Publishers and subscribers in sessions of different hosts:
+//! transport_conformance!(zenoh, || -> Arc<dyn Transport> { Arc::new(pair()) }, networked);
 //! ```
 //!
 //! The factory gives a fresh transport isolated from every other one (its
@@ -31,6 +33,15 @@ use striker_proto::transport::{Channel, Publisher, Subscriber, Transport, Transp
 /// makes. Items of the invoking file are in scope (`use super::*`).
 macro_rules! transport_conformance {
     ($name:ident, $factory:expr) => {
+        transport_conformance!(@suite $name, $factory, false);
+    };
+    // Publishers and subscribers on different hosts' sessions: a new
+    // subscriber may first get older messages still in flight (see
+    // `dropped_subscriber_does_not_block_publishers`).
+    ($name:ident, $factory:expr, networked) => {
+        transport_conformance!(@suite $name, $factory, true);
+    };
+    (@suite $name:ident, $factory:expr, $networked:expr) => {
         mod $name {
             #[allow(unused_imports)]
             use super::*;
@@ -82,7 +93,7 @@ macro_rules! transport_conformance {
             }
             #[test]
             fn dropped_subscriber_does_not_block_publishers() {
-                c::dropped_subscriber_does_not_block_publishers(&factory());
+                c::dropped_subscriber_does_not_block_publishers(&factory(), $networked);
             }
             #[test]
             fn waiting_uses_no_cpu() {
@@ -328,7 +339,11 @@ pub fn backpressure_then_drain_loses_nothing(factory: Factory, channel: Channel)
     drain_exactly(sub.as_mut(), 9, next, next + 1);
 }
 
-pub fn dropped_subscriber_does_not_block_publishers(factory: Factory) {
+/// `networked`: the subscriber's side learns of the subscription only a
+/// moment later, so messages published before it existed (in flight, or
+/// kept for the next subscriber) may reach it first; they must still be
+/// this publisher's older messages, in order.
+pub fn dropped_subscriber_does_not_block_publishers(factory: Factory, networked: bool) {
     let t = factory();
     let sub = t.subscriber(Channel::Trajectory).unwrap();
     let mut publisher = t.publisher(Channel::Trajectory, Some(2)).unwrap();
@@ -346,8 +361,17 @@ pub fn dropped_subscriber_does_not_block_publishers(factory: Factory) {
     // A new subscriber gets what is published after it exists.
     let mut sub = t.subscriber(Channel::Trajectory).unwrap();
     publisher.publish(8, &mut fill_tagged(2, 77_777)).unwrap();
-    let bytes = recv_copy(sub.as_mut(), LONG).expect("new subscriber");
-    assert_eq!(tag(&bytes), (2, 77_777));
+    let mut earlier: Option<u32> = None;
+    loop {
+        let bytes = recv_copy(sub.as_mut(), LONG).expect("new subscriber");
+        match tag(&bytes) {
+            (2, 77_777) => break,
+            (2, s) if networked && s < 4 * seq && earlier.is_none_or(|e| s > e) => {
+                earlier = Some(s)
+            }
+            other => panic!("new subscriber got {other:?} before (2, 77777)"),
+        }
+    }
 }
 
 pub fn ports_work_from_other_threads(factory: Factory) {
