@@ -426,6 +426,10 @@ pub fn run(
     };
     let stop = actor.run()?;
     actor.goodbye();
+    // The ports close before the transport: a Zenoh publisher's drop hands
+    // its last message (the goodbye) to the session, which the transport
+    // closes when it goes (tests/zenoh_goodbye.rs).
+    drop(actor.conn.take());
     let mut report = actor.report;
     report.stop = stop;
     report.env_steps = actor.worker.env_steps();
