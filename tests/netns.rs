@@ -15,9 +15,11 @@
 //! `STRIKER_SKIP_NETNS=1` to skip these tests explicitly elsewhere (they
 //! fail otherwise, naming what is missing).
 
+mod common;
 mod harness;
 
-use harness::{Fleet, NetnsPair, Proc, RunDir, finish, in_netns, runs_with_chunks, wait_status};
+use common::{spawn_command, unique_prefix};
+use harness::{Fleet, NetnsPair, RunDir, finish, in_netns, runs_with_chunks, wait_status};
 use serde_json::Value;
 use std::io::{ErrorKind, Read, Write};
 use std::net::{Ipv4Addr, SocketAddr, TcpListener, TcpStream};
@@ -140,7 +142,7 @@ fn two_hosts_network_namespaces() {
     let Some(pair) = netns_pair() else { return };
     let dir = tempfile::tempdir().unwrap();
     let run = RunDir::new(dir.path().join("run"));
-    let prefix = harness::iceoryx2_prefix("netns");
+    let prefix = unique_prefix("netns");
     let addr_a = pair.addr_a;
     // A free port on A's veth address (a fresh namespace has nothing else).
     let port = in_netns(&pair.a, || {
@@ -169,7 +171,7 @@ fn two_hosts_network_namespaces() {
         "--set",
         "learner.drain_s=20",
     ]);
-    let mut learner = Proc::spawn("learner", learner_cmd, dir.path());
+    let mut learner = spawn_command(dir.path(), "learner", &mut learner_cmd);
     wait_status(&run, &mut learner, "the learner training", START, |st| {
         st["phase"] == "training"
     });
@@ -228,7 +230,15 @@ fn two_hosts_network_namespaces() {
         String::from_utf8_lossy(&over_veth.stderr)
     );
     let remote: Value = serde_json::from_slice(&over_veth.stdout).expect("status JSON");
-    assert_eq!(remote["phase"], "training", "{remote}");
+    let local = run.status().expect("status.json");
+    assert_eq!(
+        remote["learner_run_id"], local["learner_run_id"],
+        "{remote}"
+    );
+    assert!(
+        (0..2).all(|id| !runs_with_chunks(&remote, id).is_empty()),
+        "the remote status lists both actors: {remote}"
+    );
 
     let report = finish(&run, &mut learner, &mut fleet, TRAIN);
     eprintln!(
@@ -245,11 +255,18 @@ fn two_hosts_network_namespaces() {
         "{}",
         report["identity_error"]
     );
-    assert_eq!(report["drained"], true);
+    assert_eq!(
+        report["drained"],
+        true,
+        "accounting {}\nactors {}\n{}",
+        report["accounting"],
+        report["status"]["actors"],
+        fleet.logs() + &learner.logs()
+    );
     let runs = report["accounting"]["runs"].as_array().unwrap();
     assert_eq!(runs.len(), 2, "one run per actor: {runs:?}");
     for p in &fleet.procs {
-        let actor: Value = serde_json::from_str(p.stdout().trim()).expect("actor --json report");
+        let actor = p.stdout_json();
         assert_eq!(actor["said_goodbye"], true, "{actor}");
         let line = runs
             .iter()

@@ -1,8 +1,9 @@
 //! The learner's run folder read from outside, process memory from
 //! `/proc`, and iceoryx2 leftovers of a prefix.
 
+use crate::common::read_json;
 use serde_json::Value;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use striker_proto::transport::Iceoryx2Config;
 use striker_proto::transport::iceoryx2::{dead_node_count, resource_files};
 
@@ -10,12 +11,6 @@ use striker_proto::transport::iceoryx2::{dead_node_count, resource_files};
 #[derive(Clone, Debug)]
 pub struct RunDir {
     pub path: PathBuf,
-}
-
-/// `None` while the file is missing or half written.
-fn read_json(path: &Path) -> Option<Value> {
-    let text = std::fs::read_to_string(path).ok()?;
-    serde_json::from_str(&text).ok()
 }
 
 impl RunDir {
@@ -35,7 +30,8 @@ impl RunDir {
         self.path.join("checkpoints").join("latest.safetensors")
     }
 
-    /// The learner's last `status.json` (a `StatusReport`).
+    /// The learner's last `status.json` (a `StatusReport`); `None` while
+    /// missing.
     pub fn status(&self) -> Option<Value> {
         read_json(&self.status_path())
     }
@@ -74,19 +70,6 @@ pub fn rss_bytes(pid: u32) -> Option<u64> {
     let line = status.lines().find(|l| l.starts_with("VmRSS:"))?;
     let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kib * 1024)
-}
-
-/// A prefix of iceoryx2 resources (and Zenoh keys) no other test or test
-/// process uses: `ft-PID-TEST`, within the 64 characters and the letters,
-/// digits and `-` iceoryx2 accepts.
-pub fn iceoryx2_prefix(test: &str) -> String {
-    let clean: String = test
-        .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
-        .collect();
-    let mut p = format!("ft-{}-{clean}", std::process::id());
-    p.truncate(64);
-    p
 }
 
 /// After every process of `prefix` is gone: no node of the prefix is
