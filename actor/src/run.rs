@@ -426,9 +426,9 @@ pub fn run(
     };
     let stop = actor.run()?;
     actor.goodbye();
-    // The ports close before the transport: a Zenoh publisher's drop hands
-    // its last message (the goodbye) to the session, which the transport
-    // closes when it goes (tests/zenoh_goodbye.rs).
+    // The ports go before the transport: a Zenoh publisher's drop waits
+    // for its last message (the goodbye) to reach zenoh, which needs the
+    // session the transport's drop would close.
     drop(actor.conn.take());
     let mut report = actor.report;
     report.stop = stop;
