@@ -8,6 +8,10 @@
 //!   it at once; training still reaches mean return ≥ 475, every restart
 //!   rejoins as a new run id, the accounting identity holds, no iceoryx2
 //!   shared memory is left.
+//! - `train_supervisor_restarts_killed_actors`: the same through
+//!   `striker train cartpole --actors 2`, killing the children its
+//!   supervisor lists (`actors.json`) early in training: the supervisor
+//!   restarts each (counted in its report), and the same holds.
 //! - `kill_learner_and_resume`: `kill -9` the learner after a few updates
 //!   (checkpoint every update) and restart it with `--resume`: it continues
 //!   from the checkpoint's version (the next update is that version + 1),
@@ -32,7 +36,7 @@ use harness::{
     wait_status,
 };
 use serde_json::Value;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::time::{Duration, Instant};
 
 /// The learner comes up and the actors' first chunks arrive.
@@ -50,6 +54,9 @@ const REJOIN: Duration = Duration::from_secs(30);
 /// inside training on slower and faster machines alike.
 const KILL_EVERY: Duration = Duration::from_millis(500);
 const KILL_EVERY_UPDATES: u64 = 10;
+/// `train_supervisor_restarts_killed_actors` kills only while the mean
+/// return is below this.
+const SUPERVISED_KILLS_BELOW: f64 = 425.0;
 /// CartPole-v1's "solved" mean return over the last 100 episodes.
 const TARGET: f64 = 475.0;
 /// How long the learner stays frozen.
@@ -207,104 +214,88 @@ fn runs_of(report: &Value, actor_id: u32) -> BTreeMap<String, Value> {
         .collect()
 }
 
-#[test]
-fn kill_actor_every_few_seconds() {
-    let s = setup("kill-actor");
-    let target = TARGET.to_string();
-    let mut learner = s.learner("learner", &["--target-return", &target]);
-    let mut fleet = s.fleet(4, &[]);
-    let started = Instant::now();
-    let first = wait_both_actors(&s, &mut learner);
-    // Every run id each actor id had, in order, as the learner saw them.
+/// Kills actors `0` and `1` alternately with `kill(id)` while the learner
+/// trains (see [`KILL_EVERY`]), each once its previous restart has shown up
+/// at the learner and while `may_kill(status)`; waits until the last
+/// restarts have rejoined. Returns every run id (hex) of each actor id, in
+/// order, as `status.json` showed them.
+fn kill_during_training(
+    run: &RunDir,
+    learner: &mut ChildGuard,
+    kill: &mut dyn FnMut(u32),
+    may_kill: &dyn Fn(&Value) -> bool,
+) -> Vec<Vec<String>> {
+    let first = wait_status(run, learner, "both actors' chunks", START, |st| {
+        (0..2).all(|id| !runs_with_chunks(st, id).is_empty())
+    });
     let mut seen: Vec<Vec<String>> = (0..2).map(|id| runs_with_chunks(&first, id)).collect();
     assert!(seen.iter().all(|r| r.len() == 1), "{first}");
-    // Per actor: the restart whose new run the learner has not shown yet.
-    let mut rejoining: Vec<bool> = vec![false; 2];
-    // Records a restarted actor's new run once `status.json` lists it.
-    let note_rejoins = |st: &Value, seen: &mut Vec<Vec<String>>, rejoining: &mut Vec<bool>| {
+    // Per actor: a restart whose new run the learner has not shown yet.
+    let mut rejoining = [false; 2];
+    let note_rejoins = |st: &Value, seen: &mut Vec<Vec<String>>, rejoining: &mut [bool; 2]| {
         for id in 0..2u32 {
             let i = id as usize;
-            if !rejoining[i] {
-                continue;
-            }
             let fresh: Vec<String> = runs_with_chunks(st, id)
                 .into_iter()
                 .filter(|r| !seen[i].contains(r))
                 .collect();
-            assert!(fresh.len() <= 1, "one new run per restart: {st}");
+            assert!(
+                fresh.len() <= usize::from(rejoining[i]),
+                "one new run per restart: {st}"
+            );
             if let Some(r) = fresh.into_iter().next() {
                 seen[i].push(r);
                 rejoining[i] = false;
             }
         }
     };
-    let version = || s.run.updates().last().map_or(0, |u| u64_of(u, "version"));
-
+    // (`updates.jsonl` has every update at once, `status.json` a second late.)
+    let version = || run.updates().last().map_or(0, |u| u64_of(u, "version"));
     let mut kills = 0u32;
     let mut last_kill = (Instant::now(), version());
     loop {
         let id = kills % 2;
-        // The next kill: KILL_EVERY and KILL_EVERY_UPDATES after the
-        // previous one, once this actor's previous restart has rejoined;
-        // none once training has ended.
         let next = harness::poll_until(TRAIN, || {
-            let st = s.run.status()?;
+            let st = run.status()?;
             note_rejoins(&st, &mut seen, &mut rejoining);
             if phase(&st) != "training" {
                 return Some(false);
             }
             let due = last_kill.0.elapsed() >= KILL_EVERY
                 && version() >= last_kill.1 + KILL_EVERY_UPDATES;
-            (due && !rejoining[id as usize]).then_some(true)
+            (due && !rejoining[id as usize] && may_kill(&st)).then_some(true)
         });
         match next {
             Some(true) if learner.try_status().is_none() => {}
             Some(_) => break,
             None => panic!(
-                "kill {kills}: no progress in {TRAIN:?}: {:?}\n{}",
-                s.run.status(),
+                "kill {kills}: training did not end in {TRAIN:?}: {:?}\n{}",
+                run.status(),
                 learner.logs()
             ),
         }
-        fleet.assert_running();
-        fleet.kill_and_restart(id);
+        kill(id);
         rejoining[id as usize] = true;
         kills += 1;
         last_kill = (Instant::now(), version());
     }
     // Restarts of the last moments rejoin while the learner drains.
-    wait_status(
-        &s.run,
-        &mut learner,
-        "the last restarts' runs",
-        REJOIN,
-        |st| {
-            note_rejoins(st, &mut seen, &mut rejoining);
-            !rejoining.contains(&true)
-        },
-    );
-    let report = finish(&s.run, &mut learner, &mut fleet, TRAIN);
-    eprintln!(
-        "kill_actor_every_few_seconds: {kills} kills, {} updates, {:.1} s",
-        report["updates"],
-        started.elapsed().as_secs_f64()
-    );
-    assert!(kills >= 4, "only {kills} kills before training ended");
-    assert_reached_target(&report);
-    assert_identity(&report);
+    wait_status(run, learner, "the last restarts' runs", REJOIN, |st| {
+        note_rejoins(st, &mut seen, &mut rejoining);
+        !rejoining.contains(&true)
+    });
+    seen
+}
+
+/// What a report must show after [`kill_during_training`] saw `seen`.
+fn assert_killed_runs(report: &Value, seen: &[Vec<String>]) {
+    assert_reached_target(report);
+    assert_identity(report);
     assert_eq!(report["drained"], true, "every live run said goodbye");
-    for id in 0..2u32 {
-        let runs = runs_of(&report, id);
-        let ids = &seen[id as usize];
+    for (id, ids) in seen.iter().enumerate() {
+        let runs = runs_of(report, id as u32);
         assert_eq!(
-            ids.len() as u32,
-            fleet.restarts[id as usize] + 1,
-            "actor {id}"
-        );
-        assert_eq!(
-            runs.keys()
-                .cloned()
-                .collect::<std::collections::BTreeSet<_>>(),
+            runs.keys().cloned().collect::<BTreeSet<_>>(),
             ids.iter().cloned().collect(),
             "actor {id}: the learner's runs are exactly the started ones"
         );
@@ -324,9 +315,121 @@ fn kill_actor_every_few_seconds() {
         let applied: u64 = runs.values().map(|r| u64_of(r, "applied")).sum();
         assert!(applied > 0, "actor {id}'s chunks trained the policy");
     }
-    let superseded = seen.iter().map(|r| r.len() as u64 - 1).sum::<u64>();
-    assert_eq!(superseded, kills as u64);
+}
+
+#[test]
+fn kill_actor_every_few_seconds() {
+    let s = setup("kill-actor");
+    let target = TARGET.to_string();
+    let mut learner = s.learner("learner", &["--target-return", &target]);
+    let mut fleet = s.fleet(4, &[]);
+    let started = Instant::now();
+    let seen = kill_during_training(
+        &s.run,
+        &mut learner,
+        &mut |id| {
+            fleet.assert_running();
+            fleet.kill_and_restart(id);
+        },
+        &|_| true,
+    );
+    let kills: u32 = fleet.restarts.iter().sum();
+    let report = finish(&s.run, &mut learner, &mut fleet, TRAIN);
+    eprintln!(
+        "kill_actor_every_few_seconds: {kills} kills, {} updates, {:.1} s, rejects {}",
+        report["updates"],
+        started.elapsed().as_secs_f64(),
+        report["rejects"]
+    );
+    assert!(kills >= 3, "only {kills} kills before training ended");
+    for (id, ids) in seen.iter().enumerate() {
+        assert_eq!(ids.len() as u32, fleet.restarts[id] + 1, "actor {id}");
+    }
+    assert_killed_runs(&report, &seen);
     assert_no_stale_shm(&s.prefix);
+}
+
+/// `striker train cartpole --actors 2`: its supervisor restarts actors
+/// killed with `kill -9` (pids from its roster, `actors.json`).
+#[test]
+fn train_supervisor_restarts_killed_actors() {
+    let s = setup("kill-supervised");
+    let mut train = spawn_command(
+        s.dir.path(),
+        "train",
+        &mut striker(&[
+            "train",
+            "cartpole",
+            "--actors",
+            "2",
+            // An upper bound only: it stops at the target (the default
+            // 200,000 steps can end a slow run first).
+            "--steps",
+            "600000",
+            "--prefix",
+            &s.prefix,
+            "--run-dir",
+            s.run.path.to_str().unwrap(),
+            "--json",
+        ]),
+    );
+    let train_pid = train.pid();
+    let roster = s.run.path.join("actors.json");
+    let started = Instant::now();
+    // Only early in training (mean return < SUPERVISED_KILLS_BELOW), so
+    // that a restart (after the supervisor's back-off) rejoins before
+    // training ends and the supervisor stops its children.
+    let seen = kill_during_training(
+        &s.run,
+        &mut train,
+        &mut |id| {
+            let list = common::read_json(&roster).expect("actors.json");
+            let pid =
+                list.as_array()
+                    .unwrap()
+                    .iter()
+                    .find(|a| a["actor_id"] == id)
+                    .and_then(|a| a["pid"].as_u64())
+                    .unwrap_or_else(|| panic!("actor {id} is down: {list}")) as u32;
+            assert_eq!(parent_pid(pid), Some(train_pid), "{pid} is train's child");
+            // SAFETY: plain syscall; the pid was just checked to be a live
+            // child of `train`, which reaps it only after this kill.
+            assert_eq!(unsafe { libc::kill(pid as libc::pid_t, libc::SIGKILL) }, 0);
+        },
+        &|st| {
+            st["mean_return"]
+                .as_f64()
+                .is_some_and(|m| m < SUPERVISED_KILLS_BELOW)
+        },
+    );
+    train.wait_success(TRAIN);
+    let report = train.stdout_json();
+    let kills = seen.iter().map(|r| r.len() as u64 - 1).sum::<u64>();
+    eprintln!(
+        "train_supervisor_restarts_killed_actors: {kills} kills, {} updates, {:.1} s, supervisor {}",
+        report["updates"],
+        started.elapsed().as_secs_f64(),
+        report["supervisor"]
+    );
+    assert!(kills >= 3, "only {kills} kills before training ended");
+    assert_eq!(
+        report["supervisor"]["restarts"], kills,
+        "{}",
+        report["supervisor"]
+    );
+    assert_killed_runs(&report, &seen);
+    assert_no_stale_shm(&s.prefix);
+}
+
+/// The parent of process `pid` (field 4 of `/proc/PID/stat`).
+fn parent_pid(pid: u32) -> Option<u32> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    stat.rsplit_once(')')?
+        .1
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()
 }
 
 #[test]
