@@ -1,7 +1,8 @@
 //! Fault tests of distributed training on one host (iceoryx2): a learner
 //! process (`striker learner --iceoryx2`) and two actor processes
-//! (`striker actor --transport iceoryx2`, 4 CartPole envs each: one
-//! update = one chunk of each), driven from outside as an operator would:
+//! (`striker actor --transport iceoryx2`, 4 CartPole envs each unless
+//! said otherwise: one update = one chunk of each), driven from outside as
+//! an operator would:
 //!
 //! - `kill_actor_every_few_seconds`: `kill -9` an actor (alternately)
 //!   every ≥ 0.5 s and ≥ 10 updates (each actor every ~2 s) and restart
