@@ -40,8 +40,8 @@ const CONNECT: Duration = Duration::from_secs(2);
 /// The namespace pair, or `None` when the run opted out with
 /// `STRIKER_SKIP_NETNS`.
 fn netns_pair() -> Option<NetnsPair> {
-    if std::env::var_os("STRIKER_SKIP_NETNS").is_some() {
-        eprintln!("STRIKER_SKIP_NETNS is set: skipping a network-namespace test");
+    if std::env::var("STRIKER_SKIP_NETNS").as_deref() == Ok("1") {
+        eprintln!("STRIKER_SKIP_NETNS=1: skipping a network-namespace test");
         return None;
     }
     Some(NetnsPair::create().unwrap_or_else(|e| {
