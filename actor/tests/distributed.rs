@@ -174,3 +174,63 @@ fn a_restarted_actor_supersedes_its_previous_run() {
     let new = acc.runs.iter().find(|l| l.run_id == second.run_id).unwrap();
     assert_eq!((new.sent, new.applied), (2, 2));
 }
+
+/// The arena task through the services: two actors step G1 tracker envs
+/// (rapier) and the learner applies their chunks in PPO updates of the
+/// tracker's 207-d observations and 29-d actions.
+#[test]
+fn tracker_on_the_arena_through_the_services() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = ServiceTask::from_name("tracker").unwrap();
+    let config = LearnerServiceConfig {
+        ppo: striker_learner::ppo::PpoConfig {
+            num_envs: 4,
+            steps_per_env: 8,
+            minibatches: 2,
+            epochs: 1,
+            actor_hidden: vec![64],
+            critic_hidden: vec![64],
+            ..task.preset()
+        },
+        task: "tracker".into(),
+        max_updates: 2,
+        eval_episodes: 0,
+        run_dir: dir.path().to_path_buf(),
+        drain_s: 30.0,
+        ..LearnerServiceConfig::default()
+    };
+    let t = transport();
+    let (learner, learner_stop, board) = start_learner(config, &t);
+    let actors_stop = Shutdown::new();
+    let actors: Vec<_> = (0..2)
+        .map(|a| {
+            let config = ActorConfig {
+                task: "tracker".into(),
+                ..actor(a, 2)
+            };
+            start_actor(config, &t, &actors_stop)
+        })
+        .collect();
+    let done = board.wait_until(TRAIN, |s| matches!(s.phase, Phase::Draining | Phase::Done));
+    actors_stop.trigger();
+    if done.is_none() {
+        learner_stop.trigger();
+    }
+    let reports: Vec<ActorReport> = actors.into_iter().map(|h| h.join().unwrap()).collect();
+    let r = learner.join().unwrap();
+    assert!(done.is_some(), "the learner did not stop in time");
+    assert_eq!(r.stop, StopReason::MaxUpdates);
+    assert_eq!((r.updates, r.version), (2, 2));
+    // Two updates of 4 envs × 8 steps, from both actors.
+    assert_eq!(r.env_steps, 2 * 4 * 8);
+    let acc = &r.accounting;
+    acc.check().unwrap();
+    assert!(acc.applied >= 4, "{acc:?}");
+    assert_eq!(acc.sent, acc.applied + acc.rejected + acc.in_transit);
+    for a in &reports {
+        assert!(a.chunks_sent >= 1, "actor {} sent nothing", a.actor_id);
+    }
+    for u in &r.curve {
+        assert!(u.log.policy_loss.is_finite() && u.log.value_loss.is_finite());
+    }
+}

@@ -37,7 +37,7 @@ pub struct ActorArgs {
     #[arg(long)]
     pub id: Option<u32>,
     /// The task (`actor.task`); must be the learner's.
-    #[arg(long, value_parser = ["cartpole", "pendulum"])]
+    #[arg(long, value_parser = ["cartpole", "pendulum", "tracker"])]
     pub task: Option<String>,
     #[command(flatten)]
     pub security: ClientSecurityArgs,

@@ -48,7 +48,7 @@ pub struct LearnerArgs {
     #[arg(long)]
     pub resume: bool,
     /// The task (`learner.task`); [learner.ppo] starts from its preset.
-    #[arg(long, value_parser = ["cartpole", "pendulum"])]
+    #[arg(long, value_parser = ["cartpole", "pendulum", "tracker"])]
     pub task: Option<String>,
     /// Stop after this many updates (`learner.max_updates`).
     #[arg(long)]

@@ -4,26 +4,32 @@
 use crate::classic::Classic;
 use crate::envs::Env;
 use crate::ppo::{PpoConfig, PpoConfigError};
+use crate::tasks::tracker::{TrackerConfig, TrackerEnv};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
+use striker_sim::motion::MotionLibrary;
 
 /// A task served over the network; actors and learner agree on its name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ServiceTask {
     Classic(Classic),
+    /// Stage I on the G1 arena: tracking the built-in boxing clips with the
+    /// default `[tracker]` settings (rapier).
+    Tracker,
 }
 
 /// A task name no service knows.
 #[derive(Debug, thiserror::Error, PartialEq)]
-#[error("unknown task `{0}` (known: cartpole, pendulum)")]
+#[error("unknown task `{0}` (known: cartpole, pendulum, tracker)")]
 pub struct UnknownTask(pub String);
 
 impl ServiceTask {
-    /// `cartpole` or `pendulum`.
+    /// `cartpole`, `pendulum` or `tracker`.
     pub fn from_name(name: &str) -> Result<Self, UnknownTask> {
         match name {
             "cartpole" => Ok(ServiceTask::Classic(Classic::CartPole)),
             "pendulum" => Ok(ServiceTask::Classic(Classic::Pendulum)),
+            "tracker" => Ok(ServiceTask::Tracker),
             _ => Err(UnknownTask(name.to_string())),
         }
     }
@@ -32,6 +38,15 @@ impl ServiceTask {
     pub fn env(self, seed: u64, index: usize) -> Box<dyn Env> {
         match self {
             ServiceTask::Classic(c) => c.env(seed, index),
+            ServiceTask::Tracker => {
+                let model = striker_sim::robot::g1();
+                let library = MotionLibrary::builtin(&model);
+                // As `striker train tracker` seeds its envs.
+                let seed = seed.wrapping_mul(1_000_003).wrapping_add(index as u64);
+                let env = TrackerEnv::new(&model, library, TrackerConfig::default(), seed)
+                    .expect("the built-in clips suit the default tracker settings");
+                Box::new(env)
+            }
         }
     }
 
@@ -39,6 +54,13 @@ impl ServiceTask {
     pub fn preset(self) -> PpoConfig {
         match self {
             ServiceTask::Classic(c) => c.preset(),
+            // The tracker's settings of `striker train tracker` (see
+            // config/default.toml [ppo]), one env thread per actor.
+            ServiceTask::Tracker => PpoConfig {
+                num_envs: 32,
+                init_noise_std: 0.5,
+                ..PpoConfig::default()
+            },
         }
     }
 }
