@@ -140,8 +140,17 @@ impl ChildGuard {
             let lines: Vec<&str> = s.lines().collect();
             lines[lines.len().saturating_sub(40)..].join("\n")
         };
+        // The process state (`Z`: exited, not yet reaped) from /proc.
+        let state = std::fs::read_to_string(format!("/proc/{}/stat", self.pid()))
+            .ok()
+            .and_then(|s| {
+                s.rsplit(')')
+                    .next()
+                    .map(|r| r.trim().chars().take(1).collect())
+            })
+            .unwrap_or_else(|| "gone".to_string());
         format!(
-            "--- {} stderr (tail) ---\n{}\n--- {} stdout (tail) ---\n{}",
+            "--- {} (state {state}) stderr (tail) ---\n{}\n--- {} stdout (tail) ---\n{}",
             self.name,
             tail(&err),
             self.name,
@@ -197,6 +206,11 @@ pub fn wait_json(
     context: impl Fn() -> String,
     pred: impl Fn(&Value) -> bool,
 ) -> Value {
+    // On a timeout, say what the file held last.
+    let context = || {
+        let last = std::fs::read_to_string(path).unwrap_or_else(|e| format!("({e})"));
+        format!("last content: {last}\n{}", context())
+    };
     wait_for(&format!("{}", path.display()), timeout, context, || {
         read_json(path).filter(|v| pred(v))
     })
