@@ -54,6 +54,28 @@ fn actor(actor_id: u32, envs: usize) -> ActorConfig {
     }
 }
 
+/// Runs the learner and `actors` until the learner stops training (or
+/// `TRAIN` passes), then stops the actors; `stopped` is false on a timeout.
+fn train_until_stopped(
+    config: LearnerServiceConfig,
+    actors: Vec<ActorConfig>,
+) -> (bool, Vec<ActorReport>, LearnerReport) {
+    let t = transport();
+    let (learner, learner_stop, board) = start_learner(config, &t);
+    let actors_stop = Shutdown::new();
+    let handles: Vec<_> = actors
+        .into_iter()
+        .map(|a| start_actor(a, &t, &actors_stop))
+        .collect();
+    let done = board.wait_until(TRAIN, |s| matches!(s.phase, Phase::Draining | Phase::Done));
+    actors_stop.trigger();
+    if done.is_none() {
+        learner_stop.trigger();
+    }
+    let reports = handles.into_iter().map(|h| h.join().unwrap()).collect();
+    (done.is_some(), reports, learner.join().unwrap())
+}
+
 #[test]
 fn distributed_cartpole_inproc() {
     let dir = tempfile::tempdir().unwrap();
@@ -69,20 +91,9 @@ fn distributed_cartpole_inproc() {
         ..LearnerServiceConfig::default()
     };
     let per_actor = config.ppo.num_envs / 2;
-    let t = transport();
     let start = Instant::now();
-    let (learner, learner_stop, board) = start_learner(config, &t);
-    let actors_stop = Shutdown::new();
-    let actors: Vec<_> = (0..2)
-        .map(|a| start_actor(actor(a, per_actor), &t, &actors_stop))
-        .collect();
-    let done = board.wait_until(TRAIN, |s| matches!(s.phase, Phase::Draining | Phase::Done));
-    actors_stop.trigger();
-    if done.is_none() {
-        learner_stop.trigger();
-    }
-    let reports: Vec<ActorReport> = actors.into_iter().map(|h| h.join().unwrap()).collect();
-    let r = learner.join().unwrap();
+    let (done, reports, r) =
+        train_until_stopped(config, (0..2).map(|a| actor(a, per_actor)).collect());
     let wall = start.elapsed().as_secs_f64();
     let acc = &r.accounting;
     println!(
@@ -107,7 +118,7 @@ fn distributed_cartpole_inproc() {
             a.actor_id, a.chunks_sent, a.env_steps, a.backpressure_retries, a.reconnects
         );
     }
-    assert!(done.is_some(), "the learner did not stop in time");
+    assert!(done, "the learner did not stop in time");
     assert_eq!(r.stop, StopReason::TargetReturn, "{:?}", r.curve.last());
     assert!(r.mean_return >= 475.0);
     acc.check().unwrap();
@@ -199,26 +210,14 @@ fn tracker_on_the_arena_through_the_services() {
         drain_s: 30.0,
         ..LearnerServiceConfig::default()
     };
-    let t = transport();
-    let (learner, learner_stop, board) = start_learner(config, &t);
-    let actors_stop = Shutdown::new();
-    let actors: Vec<_> = (0..2)
-        .map(|a| {
-            let config = ActorConfig {
-                task: "tracker".into(),
-                ..actor(a, 2)
-            };
-            start_actor(config, &t, &actors_stop)
+    let actors = (0..2)
+        .map(|a| ActorConfig {
+            task: "tracker".into(),
+            ..actor(a, 2)
         })
         .collect();
-    let done = board.wait_until(TRAIN, |s| matches!(s.phase, Phase::Draining | Phase::Done));
-    actors_stop.trigger();
-    if done.is_none() {
-        learner_stop.trigger();
-    }
-    let reports: Vec<ActorReport> = actors.into_iter().map(|h| h.join().unwrap()).collect();
-    let r = learner.join().unwrap();
-    assert!(done.is_some(), "the learner did not stop in time");
+    let (done, reports, r) = train_until_stopped(config, actors);
+    assert!(done, "the learner did not stop in time");
     assert_eq!(r.stop, StopReason::MaxUpdates);
     assert_eq!((r.updates, r.version), (2, 2));
     // Two updates of 4 envs × 8 steps, from both actors.
