@@ -8,110 +8,27 @@
 //! certificate, as mTLS requires) and fails over plain TCP; SIGTERM stops the learner gracefully (drain, report).
 
 mod common;
+#[path = "../proto/tests/zenoh_support/pki.rs"]
+mod pki;
 
 use common::{ChildGuard, all_logs, spawn_striker, wait_for, wait_json};
-use std::path::Path;
+use pki::Pki;
 use std::process::Command;
 use std::time::Duration;
 
 const WAIT: Duration = Duration::from_secs(120);
 
-fn openssl(dir: &Path, args: &[&str]) {
-    let out = Command::new("openssl")
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run openssl (is it installed?)");
-    assert!(
-        out.status.success(),
-        "openssl {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
-/// `name`.key/.pem signed by ca.pem with the extensions file `ext`.
-fn sign(d: &Path, name: &str, ext: &str) {
-    let subj = format!("/CN={name}");
-    let (key, csr, pem) = (
-        format!("{name}.key"),
-        format!("{name}.csr"),
-        format!("{name}.pem"),
-    );
-    openssl(
-        d,
-        &[
-            "req", "-newkey", "rsa:2048", "-nodes", "-subj", &subj, "-keyout", &key, "-out", &csr,
-        ],
-    );
-    openssl(
-        d,
-        &[
-            "x509",
-            "-req",
-            "-in",
-            &csr,
-            "-CA",
-            "ca.pem",
-            "-CAkey",
-            "ca.key",
-            "-CAcreateserial",
-            "-days",
-            "2",
-            "-extfile",
-            ext,
-            "-out",
-            &pem,
-        ],
-    );
-}
-
-fn pki(d: &Path) {
-    openssl(
-        d,
-        &[
-            "req",
-            "-x509",
-            "-newkey",
-            "rsa:2048",
-            "-nodes",
-            "-days",
-            "2",
-            "-subj",
-            "/CN=striker-ca",
-            "-keyout",
-            "ca.key",
-            "-out",
-            "ca.pem",
-        ],
-    );
-    std::fs::write(
-        d.join("learner.ext"),
-        "subjectAltName=DNS:localhost,IP:127.0.0.1\n",
-    )
-    .unwrap();
-    std::fs::write(
-        d.join("client.ext"),
-        "basicConstraints=CA:FALSE\nextendedKeyUsage=clientAuth\n",
-    )
-    .unwrap();
-    sign(d, "learner", "learner.ext");
-    sign(d, "actor-0", "client.ext");
-    sign(d, "operator", "client.ext");
+#[test]
+fn tls_passwords_and_acl_through_the_cli() {
+    let pki = Pki::new(&["actor-0", "operator"]);
+    let d = pki.dir.path();
     std::fs::write(d.join("actor-0.password"), "right-horse-battery\n").unwrap();
     std::fs::write(d.join("wrong.password"), "wrong-horse-battery\n").unwrap();
     std::fs::write(d.join("operator.password"), "operator-pw\n").unwrap();
-    std::fs::write(
-        d.join("users.txt"),
-        "actor-0:right-horse-battery\noperator:operator-pw\n",
-    )
-    .unwrap();
-}
-
-#[test]
-fn tls_passwords_and_acl_through_the_cli() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    pki(d);
+    pki.users_file(&[
+        ("actor-0", "right-horse-battery"),
+        ("operator", "operator-pw"),
+    ]);
     let p = |f: &str| d.join(f).to_str().unwrap().to_string();
     let run = d.join("run");
     let port = common::free_port();

@@ -4,8 +4,6 @@
 #![allow(dead_code)]
 
 use std::net::TcpListener;
-use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::{Duration, Instant};
 
 use striker_proto::transport::zenoh::{ZenohConfig, ZenohTransport};
@@ -75,116 +73,9 @@ pub fn expect_msg(sub: &mut dyn Subscriber) -> Msg {
         .expect("a message within the wait")
 }
 
-/// A throwaway PKI: a CA, the learner's certificate (SAN localhost and
-/// 127.0.0.1), client certificates by common name, and one client
-/// certificate from an unrelated CA.
-pub struct Pki {
-    pub dir: tempfile::TempDir,
-}
-
-fn openssl(dir: &Path, args: &[&str]) {
-    let out = Command::new("openssl")
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run openssl (is it installed?)");
-    assert!(
-        out.status.success(),
-        "openssl {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
-impl Pki {
-    pub fn new(clients: &[&str]) -> Self {
-        let dir = tempfile::tempdir().expect("tempdir");
-        let d = dir.path();
-        for ca in ["ca", "rogue-ca"] {
-            openssl(
-                d,
-                &[
-                    "req",
-                    "-x509",
-                    "-newkey",
-                    "rsa:2048",
-                    "-nodes",
-                    "-days",
-                    "2",
-                    "-subj",
-                    &format!("/CN={ca}"),
-                    "-keyout",
-                    &format!("{ca}.key"),
-                    "-out",
-                    &format!("{ca}.pem"),
-                ],
-            );
-        }
-        std::fs::write(
-            d.join("learner.ext"),
-            "subjectAltName=DNS:localhost,IP:127.0.0.1\n",
-        )
-        .unwrap();
-        // Extensions make v3 certificates (webpki refuses v1 ones).
-        std::fs::write(
-            d.join("client.ext"),
-            "basicConstraints=CA:FALSE\nextendedKeyUsage=clientAuth\n",
-        )
-        .unwrap();
-        let sign = |name: &str, ca: &str, ext: &str| {
-            openssl(
-                d,
-                &[
-                    "req",
-                    "-newkey",
-                    "rsa:2048",
-                    "-nodes",
-                    "-subj",
-                    &format!("/CN={name}"),
-                    "-keyout",
-                    &format!("{name}.key"),
-                    "-out",
-                    &format!("{name}.csr"),
-                ],
-            );
-            let args = [
-                "x509",
-                "-req",
-                "-in",
-                &format!("{name}.csr"),
-                "-CA",
-                &format!("{ca}.pem"),
-                "-CAkey",
-                &format!("{ca}.key"),
-                "-CAcreateserial",
-                "-days",
-                "2",
-                "-out",
-                &format!("{name}.pem"),
-                "-extfile",
-                ext,
-            ];
-            openssl(d, &args);
-        };
-        sign("learner", "ca", "learner.ext");
-        for c in clients {
-            sign(c, "ca", "client.ext");
-        }
-        sign("rogue", "rogue-ca", "client.ext");
-        Self { dir }
-    }
-
-    pub fn path(&self, name: &str) -> PathBuf {
-        self.dir.path().join(name)
-    }
-
-    /// Writes `user:password` lines to `users.txt` and returns its path.
-    pub fn users_file(&self, users: &[(&str, &str)]) -> PathBuf {
-        let text: String = users.iter().map(|(u, p)| format!("{u}:{p}\n")).collect();
-        let p = self.path("users.txt");
-        std::fs::write(&p, text).unwrap();
-        p
-    }
-}
+mod pki;
+#[allow(unused_imports)] // the security tests use it, the transport tests do not
+pub use pki::Pki;
 
 /// A learner listening on loopback and an actor session connected to it,
 /// seen as one [`Transport`]: trajectory/control publishers and the policy
