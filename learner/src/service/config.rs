@@ -7,7 +7,9 @@ use crate::ppo::{PpoConfig, PpoConfigError};
 use crate::tasks::tracker::{TrackerConfig, TrackerEnv};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
+use std::sync::{Arc, OnceLock};
 use striker_sim::motion::MotionLibrary;
+use striker_sim::robot::RobotModel;
 
 /// A task served over the network; actors and learner agree on its name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -39,11 +41,16 @@ impl ServiceTask {
         match self {
             ServiceTask::Classic(c) => c.env(seed, index),
             ServiceTask::Tracker => {
-                let model = striker_sim::robot::g1();
-                let library = MotionLibrary::builtin(&model);
+                // One model and clip library for all of a process's envs.
+                static SHARED: OnceLock<(RobotModel, Arc<MotionLibrary>)> = OnceLock::new();
+                let (model, library) = SHARED.get_or_init(|| {
+                    let model = striker_sim::robot::g1();
+                    let library = Arc::new(MotionLibrary::builtin(&model));
+                    (model, library)
+                });
                 // As `striker train tracker` seeds its envs.
                 let seed = seed.wrapping_mul(1_000_003).wrapping_add(index as u64);
-                let env = TrackerEnv::new(&model, library, TrackerConfig::default(), seed)
+                let env = TrackerEnv::new(model, library.clone(), TrackerConfig::default(), seed)
                     .expect("the built-in clips suit the default tracker settings");
                 Box::new(env)
             }
