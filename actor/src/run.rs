@@ -426,6 +426,10 @@ pub fn run(
     };
     let stop = actor.run()?;
     actor.goodbye();
+    // The ports go before the transport: a Zenoh publisher's drop waits
+    // for its last message (the goodbye) to reach zenoh, which needs the
+    // session the transport's drop would close.
+    drop(actor.conn.take());
     let mut report = actor.report;
     report.stop = stop;
     report.env_steps = actor.worker.env_steps();

@@ -3,8 +3,7 @@
 //! session, before its publishers, whose drop waits for the last message
 //! to be handed to zenoh; the goodbye still in the publisher's slot then
 //! went nowhere, and the learner's drain waited `drain_s` for it in vain.
-//! Now a Zenoh publisher's sender holds the session open until it is
-//! done, whatever the drop order. Five rounds, each a fresh actor run sending one
+//! Now the ports go first. Five rounds, each a fresh actor run sending one
 //! chunk and its goodbye to a raw learner-side session on loopback.
 
 use std::sync::Arc;

@@ -225,14 +225,10 @@ impl ZenohPublisher {
             None
         };
         let s = shared.clone();
-        // The sender holds the session open (zenoh closes it with its last
-        // handle): a publisher outliving its transport still delivers what
-        // its drop waits for.
-        let session = session.clone();
         thread::Builder::new()
             .name(format!("zenoh-pub {}", p.key))
             .spawn(move || {
-                let (_listener, _session) = (listener, session);
+                let _listener = listener;
                 send_loop(&publisher, &s, wait_for_match)
             })
             .map_err(|e| TransportError::Open {
