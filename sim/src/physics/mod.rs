@@ -11,4 +11,4 @@ pub use engine::{Body, ContactForce, PhysicsEngine, RobotState, WorldVariation};
 pub use mjcf_scene::{MjcfScene, MujocoConfig, arena_mjcf, scoped};
 #[cfg(feature = "mujoco")]
 pub use mujoco::{MujocoEngine, MujocoError};
-pub use rapier::{RapierConfig, RapierEngine};
+pub use rapier::{RapierConfig, RapierEngine, SolverPoints};

@@ -33,6 +33,22 @@ pub struct RapierConfig {
     pub internal_pgs_iterations: usize,
     /// Contacts between links of the same robot (MJCF semantics). Default true.
     pub self_collisions: bool,
+    /// One collider per link: a link's geoms (of equal friction) become one
+    /// compound shape, so rapier's contact clustering merges their
+    /// same-normal manifolds into one contact patch of at most 4 solver
+    /// points (a G1 sole of 7 capsules on the floor: 4 points instead of
+    /// 14). The geometry is unchanged; the solver sees fewer, equivalent
+    /// contact rows. `false` gives one collider per geom. Default true.
+    pub merge_link_colliders: bool,
+    /// Joint-limit constraint rows only for joints beyond their limits at
+    /// the start of the step. Rapier builds a limit row for every limited
+    /// joint each step, but a row for a joint within its limits has zero
+    /// impulse bounds and changes nothing, while still costing a dense
+    /// solve against the multibody mass matrix; leaving it out gives the
+    /// same trajectory, bit for bit (tested). Applies with one substep
+    /// (`solver_iterations = 1`); with more, limits are always on.
+    /// Default true.
+    pub lazy_joint_limits: bool,
 }
 
 impl Default for RapierConfig {
@@ -41,8 +57,19 @@ impl Default for RapierConfig {
             solver_iterations: 1,
             internal_pgs_iterations: 4,
             self_collisions: true,
+            merge_link_colliders: true,
+            lazy_joint_limits: true,
         }
     }
+}
+
+/// Solver contact points of one step, see [`RapierEngine::solver_contact_points`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct SolverPoints {
+    /// Between a link and the ground.
+    pub ground: usize,
+    /// Between two links (of one robot or of both).
+    pub links: usize,
 }
 
 struct RobotHandles {
@@ -213,21 +240,13 @@ impl RapierEngine {
                     .additional_mass_properties(mprops)
                     .can_sleep(false);
                 let h = world.bodies.insert(rb);
-                for g in &link.geoms {
-                    let builder = match g.shape {
-                        Shape::Sphere { center, radius } => ColliderBuilder::ball(radius as f32)
-                            .translation(v3(&Vector3::from(center))),
-                        Shape::Capsule { from, to, radius } => {
-                            ColliderBuilder::capsule_from_endpoints(
-                                v3(&Vector3::from(from)),
-                                v3(&Vector3::from(to)),
-                                radius as f32,
-                            )
-                        }
-                    };
-                    let mut builder = builder
+                for (pose, shape, friction) in
+                    link_shapes(&link.geoms, self.config.merge_link_colliders)
+                {
+                    let mut builder = ColliderBuilder::new(shape)
+                        .position(pose)
                         .density(0.0)
-                        .friction(g.friction as f32)
+                        .friction(friction as f32)
                         .user_data(tag(r, i));
                     if hooked.contains(&i) {
                         builder = builder.active_hooks(ActiveHooks::FILTER_CONTACT_PAIRS);
@@ -338,6 +357,29 @@ impl RapierEngine {
         }
     }
 
+    /// Contact points the solver saw in the last step (after clustering),
+    /// with the ground and between links; each is one normal and two
+    /// friction rows.
+    pub fn solver_contact_points(&self) -> SolverPoints {
+        let mut points = SolverPoints::default();
+        for pair in self.world.narrow_phase.contact_pairs() {
+            let n: usize = pair
+                .solver_manifolds()
+                .iter()
+                .map(|m| m.data.solver_contacts.len())
+                .sum();
+            let ground = [pair.collider1, pair.collider2]
+                .iter()
+                .any(|c| self.world.colliders[*c].user_data == 0);
+            if ground {
+                points.ground += n;
+            } else {
+                points.links += n;
+            }
+        }
+        points
+    }
+
     /// Writes robot `robot`'s stored PD targets and gains into its motors.
     fn apply_pd(&mut self, robot: usize) {
         let h = &self.robots[robot];
@@ -363,6 +405,26 @@ impl RapierEngine {
             let data = &mut link.joint.data;
             data.set_motor(JointAxis::AngX, t as f32, 0.0, kp as f32, kd as f32);
             data.set_motor_max_force(JointAxis::AngX, max_torque as f32);
+        }
+    }
+
+    /// With `lazy_joint_limits`, arms each joint's limit row only while the
+    /// joint is beyond a limit: rapier's limit row for a joint within its
+    /// limits has impulse bounds [0, 0] (it acts only past a limit, with no
+    /// speculative margin), so dropping it leaves the step unchanged.
+    fn arm_limits(&mut self) {
+        if !self.config.lazy_joint_limits || self.config.solver_iterations != 1 {
+            return;
+        }
+        for h in &self.robots {
+            let mb = multibody_mut(&mut self.world.multibody_joints, h);
+            for &l in h.mb_links.iter().skip(1) {
+                let joint = &mut mb.link_mut(l).expect("link").joint;
+                let q = joint.coords()[3];
+                let limits = joint.data.limits[JointAxis::AngX as usize];
+                let beyond = q < limits.min || q > limits.max;
+                joint.data.limit_axes.set(JointAxesMask::ANG_X, beyond);
+            }
         }
     }
 
@@ -394,10 +456,30 @@ impl RapierEngine {
             }
             let a = untag(self.world.colliders[pair.collider1].user_data);
             let b = untag(self.world.colliders[pair.collider2].user_data);
-            let force = pair.total_impulse().length() as f64 * inv_dt;
+            let force = solver_normal_impulse(pair).length() as f64 * inv_dt;
             add_contact(&mut self.contacts, a, b, force);
         }
     }
+}
+
+/// The pair's total normal impulse over the points the solver used. Not
+/// `ContactPair::total_impulse`: with contact clustering that sums every
+/// point of a cluster, and points the solver did not select keep the
+/// warm-start impulses carried over from the previous step (a merged G1
+/// sole then reports ~5x its weight).
+fn solver_normal_impulse(pair: &ContactPair) -> Vector {
+    pair.solver_manifolds()
+        .iter()
+        .map(|m| {
+            let impulse: Real = m
+                .data
+                .solver_contacts
+                .iter()
+                .map(|c| m.points[c.contact_indices()[0] as usize].data.impulse)
+                .sum();
+            impulse * m.data.normal
+        })
+        .sum()
 }
 
 fn multibody<'a>(set: &'a MultibodyJointSet, h: &RobotHandles) -> &'a Multibody {
@@ -408,6 +490,44 @@ fn multibody<'a>(set: &'a MultibodyJointSet, h: &RobotHandles) -> &'a Multibody 
 fn multibody_mut<'a>(set: &'a mut MultibodyJointSet, h: &RobotHandles) -> &'a mut Multibody {
     set.get_multibody_mut(h.multibody)
         .expect("every robot's multibody is in the set")
+}
+
+/// A link's collision shapes, each with its pose in the link frame and its
+/// friction: one shape per geom, or with `merge` one compound per friction
+/// value (a lone geom stays a plain shape).
+fn link_shapes(geoms: &[crate::robot::Geom], merge: bool) -> Vec<(Pose, SharedShape, f64)> {
+    let part = |g: &crate::robot::Geom| match g.shape {
+        Shape::Sphere { center, radius } => (
+            Pose::from_translation(v3(&Vector3::from(center))),
+            SharedShape::ball(radius as f32),
+        ),
+        Shape::Capsule { from, to, radius } => (
+            Pose::IDENTITY,
+            SharedShape::capsule(
+                v3(&Vector3::from(from)),
+                v3(&Vector3::from(to)),
+                radius as f32,
+            ),
+        ),
+    };
+    let mut groups: Vec<(f64, Vec<(Pose, SharedShape)>)> = Vec::new();
+    for g in geoms {
+        match groups.iter_mut().find(|(f, _)| merge && *f == g.friction) {
+            Some((_, parts)) => parts.push(part(g)),
+            None => groups.push((g.friction, vec![part(g)])),
+        }
+    }
+    groups
+        .into_iter()
+        .map(|(friction, mut parts)| {
+            if parts.len() == 1 {
+                let (pose, shape) = parts.pop().expect("one part");
+                (pose, shape, friction)
+            } else {
+                (Pose::IDENTITY, SharedShape::compound(parts), friction)
+            }
+        })
+        .collect()
 }
 
 fn com_of(model: &RobotModel, link: usize, offsets: &[(usize, Vector3<f64>)]) -> Vector3<f64> {
@@ -446,6 +566,7 @@ impl PhysicsEngine for RapierEngine {
     }
 
     fn step(&mut self) {
+        self.arm_limits();
         self.world.step_with_events(&self.hooks, &());
         self.update_torques();
         self.update_contacts();
