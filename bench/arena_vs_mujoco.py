@@ -47,6 +47,9 @@ Fairness choices (kept identical to the arena where the arena defines them):
   to one core. MuJoCo steps a model on one thread anyway.
 - Timing: time.perf_counter (wall) around S simulated seconds after a
   warm-up, median over `--repeats`; thread CPU time is reported alongside.
+  `--rounds` runs all cases that many times, interleaved, and each ratio is
+  taken within a round (paired) and reported as the median over rounds, so
+  a slow spell of a shared machine does not favour one side.
   The Python loop overhead (one mj_step(nstep=4) call per control step) is
   included, as the arena's controller loop is on its side.
 """
@@ -246,7 +249,8 @@ def run_mujoco(xml_path: Path, robots: int, args: argparse.Namespace) -> dict:
 
 def run_mujoco_striker_scene(striker: Path, robots: int, args: argparse.Namespace) -> dict:
     """MuJoCo on the scene the Rust backend compiles (`striker sim mjcf`)."""
-    cmd = [str(striker), "sim", "mjcf", "--robots", str(robots)]
+    sets = [a for kv in args.striker_set for a in ("--set", kv)]
+    cmd = [str(striker), *sets, "sim", "mjcf", "--robots", str(robots)]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
     if proc.returncode != 0:
         sys.exit(f"error: `{' '.join(cmd)}` exited {proc.returncode}:\n{proc.stderr[-2000:]}")
@@ -310,7 +314,8 @@ def run_striker(striker: Path, engine: str, robots: int,
                 args: argparse.Namespace) -> dict | None:
     """Runs `striker --engine E sim bench ... --json` `repeats` times; median
     by wall_s. None if this binary has no such engine."""
-    cmd = [str(striker), "--engine", engine, "sim", "bench", "--robots", str(robots),
+    sets = [a for kv in args.striker_set for a in ("--set", kv)]
+    cmd = [str(striker), "--engine", engine, *sets, "sim", "bench", "--robots", str(robots),
            "--seconds", str(args.seconds), "--json"]
     env = {**os.environ, **THREAD_ENV}
     runs = []
@@ -332,6 +337,15 @@ def run_striker(striker: Path, engine: str, robots: int,
     result["us_per_physics_step"] = 1e6 * result["wall_s"] / result["physics_steps"]
     if "pelvis_heights" in result:
         result["standing"] = all(z > STANDING_Z for z in result["pelvis_heights"])
+    return result
+
+
+def median_round(runs: list[dict]) -> dict:
+    """The run with the median control steps/s, with every round's figure."""
+    ranked = sorted(runs, key=lambda r: r["control_steps_per_s"])
+    result = dict(ranked[len(ranked) // 2])
+    result["control_steps_per_s_rounds"] = [r["control_steps_per_s"] for r in runs]
+    result["standing"] = all(r.get("standing") is not False for r in runs)
     return result
 
 
@@ -387,8 +401,9 @@ def print_table(results: list[dict], ratios: list[dict]) -> None:
             print(json.dumps(r["profile"], indent=2))
     print()
     for q in ratios:
+        spread = ", ".join(f"{x:.3f}" for x in q["ratio_rounds"])
         print(f"{q['robots']} robot(s), control steps/s, {q['ours']} / {q['peer']}: "
-              f"{q['ratio']:.3f}")
+              f"{q['ratio']:.3f} (median of rounds: {spread})")
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -404,7 +419,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--seconds", type=float, default=10.0, help="simulated seconds timed (default: 10)")
     p.add_argument("--warmup", type=float, default=1.0,
                    help="simulated seconds of MuJoCo warm-up before timing (default: 1)")
-    p.add_argument("--repeats", type=int, default=3, help="timed runs per case, median reported (default: 3)")
+    p.add_argument("--repeats", type=int, default=3, help="timed runs per case and round, median kept (default: 3)")
+    p.add_argument("--rounds", type=int, default=3,
+                   help="rounds over all cases, interleaved; ratios are paired per round and "
+                        "their median reported (default: 3)")
+    p.add_argument("--striker-set", action="append", default=[], metavar="KEY=VALUE",
+                   help="config override passed to striker as --set, e.g. "
+                        "arena.rapier.merge_link_colliders=false (repeatable)")
     p.add_argument("--stiff-factor", type=float, default=3.0,
                    help="standing controller: natural frequency x this (kp x f^2, kd x f; default: 3)")
     p.add_argument("--mj-solver", choices=sorted(SOLVERS), default="newton",
@@ -420,8 +441,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="seconds before a striker run is killed (default: 600)")
     p.add_argument("--json", action="store_true", help="print all figures as JSON instead of a table")
     args = p.parse_args(argv)
-    if args.seconds <= 0 or args.warmup < 0 or args.repeats < 1:
-        p.error("--seconds must be > 0, --warmup >= 0, --repeats >= 1")
+    if args.seconds <= 0 or args.warmup < 0 or args.repeats < 1 or args.rounds < 1:
+        p.error("--seconds must be > 0, --warmup >= 0, --repeats >= 1, --rounds >= 1")
     return args
 
 
@@ -441,20 +462,28 @@ def main(argv: list[str] | None = None) -> int:
         )
     results, ratios = [], []
     for robots in sorted(set(args.robots)):
-        g1xml = run_mujoco(xml_path, robots, args)
-        row = [g1xml]
-        if not args.skip_striker:
-            rapier = run_striker(args.striker, "rapier", robots, args)
-            ours_mj = run_striker(args.striker, "mujoco", robots, args)
-            same = run_mujoco_striker_scene(args.striker, robots, args)
-            row = [r for r in (rapier, ours_mj, same, g1xml) if r is not None]
-            pairs = [(rapier, same), (rapier, g1xml), (ours_mj, same)]
-            for ours, peer in pairs:
-                if ours is not None:
-                    ratios.append({"robots": robots, "ours": ours["engine"],
-                                   "peer": peer["engine"], "ratio":
-                                   ours["control_steps_per_s"] / peer["control_steps_per_s"]})
-        results += row
+        # Rounds interleave the cases, so a slow spell of a shared machine
+        # hits every case of a round alike; each ratio is paired per round.
+        rounds = []
+        for _ in range(args.rounds):
+            case = {"g1xml": run_mujoco(xml_path, robots, args)}
+            if not args.skip_striker:
+                case["rapier"] = run_striker(args.striker, "rapier", robots, args)
+                case["ours_mj"] = run_striker(args.striker, "mujoco", robots, args)
+                case["same"] = run_mujoco_striker_scene(args.striker, robots, args)
+            rounds.append(case)
+        order = ("rapier", "ours_mj", "same", "g1xml")
+        for name in order:
+            if rounds[0].get(name) is not None:
+                results.append(median_round([c[name] for c in rounds]))
+        for ours, peer in (("rapier", "same"), ("rapier", "g1xml"), ("ours_mj", "same")):
+            if rounds[0].get(ours) is None or rounds[0].get(peer) is None:
+                continue
+            paired = [c[ours]["control_steps_per_s"] / c[peer]["control_steps_per_s"]
+                      for c in rounds]
+            ratios.append({"robots": robots, "ours": rounds[0][ours]["engine"],
+                           "peer": rounds[0][peer]["engine"],
+                           "ratio": statistics.median(paired), "ratio_rounds": paired})
 
     if args.json:
         config = {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()}
