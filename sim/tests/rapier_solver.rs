@@ -16,10 +16,11 @@ fn home(model: &RobotModel, x: f64, yaw: f64) -> RobotState {
     )
 }
 
-fn engine(model: &RobotModel, config: RapierConfig) -> RapierEngine {
+/// Two robots facing each other, `distance` apart.
+fn engine(model: &RobotModel, config: RapierConfig, distance: f64) -> RapierEngine {
     let states = [
-        home(model, -0.35, 0.0),
-        home(model, 0.35, std::f64::consts::PI),
+        home(model, -distance / 2.0, 0.0),
+        home(model, distance / 2.0, std::f64::consts::PI),
     ];
     let variation = WorldVariation {
         ground_friction: 0.6,
@@ -55,8 +56,8 @@ fn lazy_joint_limits_give_the_same_bits() {
         lazy_joint_limits: false,
         ..RapierConfig::default()
     };
-    let mut a = engine(&model, always);
-    let mut b = engine(&model, RapierConfig::default());
+    let mut a = engine(&model, always, 0.7);
+    let mut b = engine(&model, RapierConfig::default(), 0.7);
     let stiff = Gains::from_armature(&model, 10.0, 2.0, 3.0);
     let zero = vec![0.0; model.num_joints()];
     let past: Vec<f64> = model
@@ -112,6 +113,7 @@ fn merged_link_colliders_cut_contact_points_and_keep_the_support() {
                 merge_link_colliders: merge,
                 ..RapierConfig::default()
             },
+            0.7,
         );
         for r in 0..2 {
             e.set_pd(r, &q, &stiff.kp, &stiff.kd);
@@ -149,4 +151,85 @@ fn merged_link_colliders_cut_contact_points_and_keep_the_support() {
     for (a, b) in heights_split.iter().zip(&heights_merged) {
         assert!(*a > 0.7 && (a - b).abs() < 0.005, "pelvis {a} vs {b}");
     }
+}
+
+/// Dynamics on the merged soles: under the standing controller robot 0 is
+/// pushed sideways (0.2 m/s) and recovers, robot 1 (3 m away) goes limp
+/// and falls. Per-geom and merged colliders give the same motion in
+/// summary: the push's peak lateral excursion and the standing sway's
+/// fore-aft range agree within 25 % (the sway is lightly damped, so its
+/// phase drifts apart: the paths themselves differ by ~1.5 cm at times),
+/// the mean pelvis height within 2 mm, and the limp robot reaches the
+/// ground (pelvis < 0.3 m) within 50 ms of each other.
+#[test]
+fn merged_link_colliders_keep_push_recovery_and_falls() {
+    let model = g1();
+    let stiff = Gains::from_armature(&model, 10.0, 2.0, 3.0);
+    let (_, q) = model.keyframe("home").unwrap();
+    let zero = vec![0.0; model.num_joints()];
+    let run = |merge: bool| {
+        let mut e = engine(
+            &model,
+            RapierConfig {
+                merge_link_colliders: merge,
+                ..RapierConfig::default()
+            },
+            3.0,
+        );
+        e.set_pd(0, &q, &stiff.kp, &stiff.kd);
+        e.set_pd(1, &zero, &zero, &zero);
+        let mut s = home(&model, 0.0, 0.0);
+        let (mut path, mut fell_at) = (Vec::new(), None);
+        for step in 0..600 {
+            if step == 100 {
+                e.push(0, Vector3::new(0.0, 0.2, 0.0));
+            }
+            e.step();
+            e.state(0, &mut s);
+            path.push(s.root_pos);
+            e.state(1, &mut s);
+            if fell_at.is_none() && s.root_pos.z < 0.3 {
+                fell_at = Some(step as f64 * 0.005);
+            }
+        }
+        let lateral = path[100..300]
+            .iter()
+            .map(|p| (p.y - path[100].y).abs())
+            .fold(0.0, f64::max);
+        let (lo, hi) = path.iter().fold((f64::MAX, f64::MIN), |(lo, hi), p| {
+            (lo.min(p.x), hi.max(p.x))
+        });
+        let mean_z = path.iter().map(|p| p.z).sum::<f64>() / path.len() as f64;
+        let end_z = path.last().unwrap().z;
+        let fell_at = fell_at.expect("the limp robot falls within 3 s");
+        (lateral, hi - lo, mean_z, end_z, fell_at)
+    };
+    let split = run(false);
+    let merged = run(true);
+    let within = |a: f64, b: f64, rel: f64| (a - b).abs() <= rel * a.max(b);
+    assert!(
+        split.0 > 0.01,
+        "the push moved the pelvis only {} m",
+        split.0
+    );
+    assert!(
+        split.3 > 0.7 && merged.3 > 0.7,
+        "pushed robot fell: {split:?} {merged:?}"
+    );
+    assert!(
+        within(split.0, merged.0, 0.25),
+        "lateral excursion {split:?} vs {merged:?}"
+    );
+    assert!(
+        within(split.1, merged.1, 0.25),
+        "fore-aft sway {split:?} vs {merged:?}"
+    );
+    assert!(
+        (split.2 - merged.2).abs() < 0.002,
+        "mean height {split:?} vs {merged:?}"
+    );
+    assert!(
+        (split.4 - merged.4).abs() < 0.05,
+        "falls {split:?} vs {merged:?}"
+    );
 }
