@@ -13,7 +13,11 @@
 //! Settings that matter (see `shared/notes/rapier-g1.md`): one solver
 //! iteration (substep) with several internal PGS iterations is the fastest
 //! stable setting for the G1 at 5 ms. Colliders carry no mass (the link
-//! inertials are given explicitly). Self-contacts follow MJCF semantics:
+//! inertials are given explicitly). Most of a step is rapier's dense
+//! multibody mass matrix and one dense solve per constraint row, so the
+//! engine hands rapier fewer rows: one compound collider per link (contact
+//! clustering) and limit rows only for joints beyond a limit (see
+//! [`RapierConfig`] and `bench/README.md`). Self-contacts follow MJCF semantics:
 //! parent/child pairs and the model's listed pairs are excluded.
 
 use super::engine::{Body, ContactForce, PhysicsEngine, RobotState, WorldVariation, add_contact};
@@ -37,8 +41,9 @@ pub struct RapierConfig {
     /// compound shape, so rapier's contact clustering merges their
     /// same-normal manifolds into one contact patch of at most 4 solver
     /// points (a G1 sole of 7 capsules on the floor: 4 points instead of
-    /// 14). The geometry is unchanged; the solver sees fewer, equivalent
-    /// contact rows. `false` gives one collider per geom. Default true.
+    /// 21). The geometry is unchanged; the solver sees fewer contact rows
+    /// spanning the same support. `false` gives one collider per geom.
+    /// Default true.
     pub merge_link_colliders: bool,
     /// Joint-limit constraint rows only for joints beyond their limits at
     /// the start of the step. Rapier builds a limit row for every limited
