@@ -29,6 +29,14 @@ fn engine(model: &RobotModel, config: RapierConfig, distance: f64) -> RapierEngi
     RapierEngine::new(model, config, 0.005, &states, &variation)
 }
 
+fn with_merge(model: &RobotModel, merge: bool, distance: f64) -> RapierEngine {
+    let config = RapierConfig {
+        merge_link_colliders: merge,
+        ..RapierConfig::default()
+    };
+    engine(model, config, distance)
+}
+
 fn state_bits(e: &RapierEngine, out: &mut Vec<u64>) {
     let mut s = home(&g1(), 0.0, 0.0);
     for r in 0..e.num_robots() {
@@ -107,14 +115,7 @@ fn merged_link_colliders_cut_contact_points_and_keep_the_support() {
     let stiff = Gains::from_armature(&model, 10.0, 2.0, 3.0);
     let (_, q) = model.keyframe("home").unwrap();
     let run = |merge: bool| {
-        let mut e = engine(
-            &model,
-            RapierConfig {
-                merge_link_colliders: merge,
-                ..RapierConfig::default()
-            },
-            0.7,
-        );
+        let mut e = with_merge(&model, merge, 0.7);
         for r in 0..2 {
             e.set_pd(r, &q, &stiff.kp, &stiff.kd);
         }
@@ -168,14 +169,7 @@ fn merged_link_colliders_keep_push_recovery_and_falls() {
     let (_, q) = model.keyframe("home").unwrap();
     let zero = vec![0.0; model.num_joints()];
     let run = |merge: bool| {
-        let mut e = engine(
-            &model,
-            RapierConfig {
-                merge_link_colliders: merge,
-                ..RapierConfig::default()
-            },
-            3.0,
-        );
+        let mut e = with_merge(&model, merge, 3.0);
         e.set_pd(0, &q, &stiff.kp, &stiff.kd);
         e.set_pd(1, &zero, &zero, &zero);
         let mut s = home(&model, 0.0, 0.0);
