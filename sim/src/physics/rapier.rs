@@ -192,6 +192,9 @@ impl RapierEngine {
         ip.dt = self.dt as f32;
         ip.num_solver_iterations = self.config.solver_iterations;
         ip.num_internal_pgs_iterations = self.config.internal_pgs_iterations;
+        // Rapier's default, set here because `merge_link_colliders` relies
+        // on it: same-normal manifolds of a pair become one patch.
+        ip.contact_clustering = true;
 
         let ground = world
             .bodies
