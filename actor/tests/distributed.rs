@@ -7,9 +7,13 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 use striker_actor::{ActorConfig, ActorReport};
 use striker_learner::service::{
-    LearnerReport, LearnerServiceConfig, Phase, ServiceTask, Shutdown, StatusBoard, StopReason,
+    LearnerReport, LearnerServiceConfig, Phase, ServiceTask, Shutdown, StopReason,
 };
 use striker_proto::transport::{InProcConfig, InProcTransport, Transport};
+
+#[path = "../../learner/tests/support/spawn.rs"]
+mod spawn;
+use spawn::start_learner;
 
 /// Generous bounds on waits; they only end a broken run, they never pace one.
 const START: Duration = Duration::from_secs(60);
@@ -17,21 +21,6 @@ const TRAIN: Duration = Duration::from_secs(600);
 
 fn transport() -> Arc<dyn Transport> {
     Arc::new(InProcTransport::new(InProcConfig::default()).unwrap())
-}
-
-fn start_learner(
-    config: LearnerServiceConfig,
-    t: &Arc<dyn Transport>,
-) -> (JoinHandle<LearnerReport>, Shutdown, StatusBoard) {
-    let (shutdown, board) = (Shutdown::new(), StatusBoard::new());
-    let (s, b, t) = (shutdown.clone(), board.clone(), t.clone());
-    let h =
-        std::thread::spawn(move || striker_learner::service::run(config, vec![t], &s, &b).unwrap());
-    // Actors start once the learner's subscribers are open.
-    board
-        .wait_until(START, |s| s.phase != Phase::Starting)
-        .expect("learner started");
-    (h, shutdown, board)
 }
 
 fn start_actor(
@@ -61,7 +50,7 @@ fn train_until_stopped(
     actors: Vec<ActorConfig>,
 ) -> (bool, Vec<ActorReport>, LearnerReport) {
     let t = transport();
-    let (learner, learner_stop, board) = start_learner(config, &t);
+    let (learner, learner_stop, board) = start_learner(config, &t, START);
     let actors_stop = Shutdown::new();
     let handles: Vec<_> = actors
         .into_iter()
@@ -146,7 +135,7 @@ fn a_restarted_actor_supersedes_its_previous_run() {
         ..LearnerServiceConfig::default()
     };
     let t = transport();
-    let (learner, learner_stop, board) = start_learner(config, &t);
+    let (learner, learner_stop, board) = start_learner(config, &t, START);
     let never = Shutdown::new();
     // Run 1 of actor 0: one chunk of 4 envs, half a batch: it waits.
     let first = start_actor(

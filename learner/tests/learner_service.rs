@@ -4,32 +4,21 @@
 //! balances; a resumed service continues from its checkpoint.
 
 use std::sync::Arc;
-use std::thread::JoinHandle;
 use std::time::Duration;
 use striker_learner::service::{
-    LearnerReport, LearnerServiceConfig, Phase, RolloutWorker, ServiceTask, Shutdown, StatusBoard,
-    StatusReport, StopReason,
+    LearnerServiceConfig, RolloutWorker, ServiceTask, StatusBoard, StatusReport, StopReason,
 };
 use striker_proto::codec::{Encode, Message, decode};
 use striker_proto::transport::{Channel, InProcConfig, InProcTransport, Publisher, Transport};
 use striker_proto::{Heartbeat, PolicySnapshot, TrajectoryChunk};
 
+mod support {
+    pub mod spawn;
+}
+use support::spawn::start_learner;
+
 /// Bounds on waits; they end a broken run, they never pace one.
 const WAIT: Duration = Duration::from_secs(60);
-
-fn learner(
-    config: LearnerServiceConfig,
-    t: &Arc<dyn Transport>,
-) -> (JoinHandle<LearnerReport>, Shutdown, StatusBoard) {
-    let (shutdown, board) = (Shutdown::new(), StatusBoard::new());
-    let (s, b, t) = (shutdown.clone(), board.clone(), t.clone());
-    let h =
-        std::thread::spawn(move || striker_learner::service::run(config, vec![t], &s, &b).unwrap());
-    board
-        .wait_until(WAIT, |s| s.phase != Phase::Starting)
-        .expect("learner started");
-    (h, shutdown, board)
-}
 
 fn wait(board: &StatusBoard, what: &str, pred: impl FnMut(&StatusReport) -> bool) -> StatusReport {
     board
@@ -88,7 +77,7 @@ fn bad_messages_are_counted_and_training_goes_on() {
         ..LearnerServiceConfig::default()
     };
     let t: Arc<dyn Transport> = Arc::new(InProcTransport::new(InProcConfig::default()).unwrap());
-    let (handle, shutdown, board) = learner(config, &t);
+    let (handle, shutdown, board) = start_learner(config, &t, WAIT);
     let v0 = snapshot(&t, 0);
     let traj = |id| t.publisher(Channel::Trajectory, Some(id)).unwrap();
     let (mut p0, mut p1, mut p2) = (traj(0), traj(1), traj(2));
@@ -165,7 +154,7 @@ fn a_resumed_service_continues_from_its_checkpoint() {
             wait(board, "an update", |s| s.policy_version > v);
         }
     };
-    let (h, _s, board) = learner(config.clone(), &t);
+    let (h, _s, board) = start_learner(config.clone(), &t, WAIT);
     let mut w = worker(0, 1, 8);
     feed(&t, &mut w, &board, 2);
     let first = h.join().unwrap();
@@ -180,7 +169,7 @@ fn a_resumed_service_continues_from_its_checkpoint() {
         ..config
     };
     let t2: Arc<dyn Transport> = Arc::new(InProcTransport::new(InProcConfig::default()).unwrap());
-    let (h, _s, board) = learner(resumed, &t2);
+    let (h, _s, board) = start_learner(resumed, &t2, WAIT);
     assert_eq!(
         snapshot(&t2, 0).version,
         2,
