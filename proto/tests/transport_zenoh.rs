@@ -90,6 +90,18 @@ fn actor(endpoint: &str, mode: ZenohMode) -> ZenohTransport {
     .expect("actor opens")
 }
 
+/// An actor whose publishes give up after `timeout_ms` (backpressure).
+fn impatient_actor(endpoint: &str, timeout_ms: u64) -> ZenohTransport {
+    ZenohTransport::open(connecting(
+        endpoint,
+        ZenohConfig {
+            publish_timeout_ms: timeout_ms,
+            ..Default::default()
+        },
+    ))
+    .expect("actor opens")
+}
+
 #[test]
 fn trajectories_arrive_in_order_per_actor_with_their_ids() {
     let (learner, endpoint) = learner();
@@ -202,14 +214,7 @@ fn a_learner_that_stops_draining_backpressures_the_actor_and_loses_nothing() {
         },
     );
     let mut traj = learner.subscriber(Channel::Trajectory).unwrap();
-    let actor = ZenohTransport::open(connecting(
-        &endpoint,
-        ZenohConfig {
-            publish_timeout_ms: 300,
-            ..Default::default()
-        },
-    ))
-    .unwrap();
+    let actor = impatient_actor(&endpoint, 300);
     let mut publisher = actor.publisher(Channel::Trajectory, Some(1)).unwrap();
     const LIMIT: u64 = 1000; // 1 GiB: far beyond every buffer on the way
     let mut sent = 0;
@@ -239,14 +244,7 @@ fn a_learner_that_stops_draining_backpressures_the_actor_and_loses_nothing() {
 #[test]
 fn an_actor_started_before_the_learner_subscribes_loses_nothing() {
     let (learner, endpoint) = learner();
-    let actor = ZenohTransport::open(connecting(
-        &endpoint,
-        ZenohConfig {
-            publish_timeout_ms: 200,
-            ..Default::default()
-        },
-    ))
-    .unwrap();
+    let actor = impatient_actor(&endpoint, 200);
     let mut publisher = actor.publisher(Channel::Trajectory, Some(4)).unwrap();
     send(&mut *publisher, 0, 32).unwrap();
     // No subscriber yet: the first message waits, so the slot is full.
@@ -262,14 +260,7 @@ fn an_actor_started_before_the_learner_subscribes_loses_nothing() {
 #[test]
 fn after_the_learner_left_publish_never_waits_and_the_next_learner_gets_the_newest() {
     let (learner, endpoint) = learner();
-    let actor = ZenohTransport::open(connecting(
-        &endpoint,
-        ZenohConfig {
-            publish_timeout_ms: 200,
-            ..Default::default()
-        },
-    ))
-    .unwrap();
+    let actor = impatient_actor(&endpoint, 200);
     let mut traj = learner.subscriber(Channel::Trajectory).unwrap();
     let mut publisher = actor.publisher(Channel::Trajectory, Some(5)).unwrap();
     send(&mut *publisher, 0, 32).unwrap();
