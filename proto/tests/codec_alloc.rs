@@ -75,6 +75,12 @@ fn a_chunk_claiming_2_pow_60_floats_allocates_nothing() {
     let (bytes, r) = allocated_by(|| decode_chunk_with(&b, &open()));
     assert!(r.is_err());
     assert_eq!(bytes, 0);
+    // Misaligned, the owned decoder's aligned copy is made only for input
+    // that validates.
+    let shifted = [&[0u8][..], &b].concat();
+    let (bytes, r) = allocated_by(|| decode_chunk_with(&shifted[1..], &open()));
+    assert!(r.is_err());
+    assert_eq!(bytes, 0);
     let mut aligned = vec![0u64; b.len() / 8];
     bytemuck::cast_slice_mut(&mut aligned).copy_from_slice(&b);
     let (bytes, r) = allocated_by(|| view_chunk(bytemuck::cast_slice(&aligned)));

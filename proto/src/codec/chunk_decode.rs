@@ -1,13 +1,14 @@
 //! Decoding a [`TrajectoryChunk`]: the whole size is computed from the
 //! header with checked arithmetic and compared with the input's length
 //! before any array is read; then every array is checked (finite floats,
-//! 0/1 flags, zero padding) and copied out, or borrowed by
-//! [`super::view_chunk`].
+//! 0/1 flags, zero padding) and borrowed by [`super::view_chunk`], whose
+//! view [`decode_chunk`] copies out.
 
-use super::chunk::{ARRAYS, ChunkHeader, Elem, EpisodeRecord, body_len, counts};
+use super::chunk::{ARRAYS, ChunkHeader, Elem, body_len, counts};
 use super::error::{DecodeError, DecodeErrorKind};
 use super::header::{DecodeLimits, HEADER_LEN, check_header};
-use super::wire::{Reader, check_finite, check_zero, to_vec};
+use super::view::{VIEW_ALIGN, view_chunk_with};
+use super::wire::{Reader, check_finite, check_zero};
 use crate::messages::{MessageKind, TrajectoryChunk};
 
 /// A validated chunk's header and the bytes of each of its [`ARRAYS`]
@@ -154,53 +155,20 @@ pub fn decode_chunk(bytes: &[u8]) -> Result<TrajectoryChunk, DecodeError> {
     decode_chunk_with(bytes, &DecodeLimits::default())
 }
 
-/// Decodes a chunk under `limits`; any alignment.
+/// Decodes a chunk under `limits`; any alignment. The validated view of
+/// the input is copied out; an input not aligned for the view is first
+/// validated in place (so a refused one allocates nothing), then copied to
+/// an aligned buffer.
 pub fn decode_chunk_with(
     bytes: &[u8],
     limits: &DecodeLimits,
 ) -> Result<TrajectoryChunk, DecodeError> {
-    let ChunkParts { header: h, arrays } = parse_chunk(bytes, limits)?;
-    let [
-        env_ids,
-        obs,
-        actions,
-        dist,
-        log_std,
-        log_probs,
-        values,
-        rewards,
-        truncation_values,
-        terminated,
-        truncated,
-        last_values,
-        episodes,
-    ] = arrays;
-    let flags = |b: &[u8]| b.iter().map(|&v| v == 1).collect();
-    let episodes = to_vec::<EpisodeRecord>(episodes);
-    Ok(TrajectoryChunk {
-        actor_id: h.actor_id,
-        run_id: h.run_id,
-        seq: h.seq,
-        policy_version: h.policy_version,
-        steps: h.steps,
-        env_ids: to_vec(env_ids),
-        obs_dim: h.obs_dim,
-        action_dim: h.action_dim,
-        dist_dim: h.dist_dim,
-        obs: to_vec(obs),
-        actions: to_vec(actions),
-        dist: to_vec(dist),
-        log_std: to_vec(log_std),
-        log_probs: to_vec(log_probs),
-        values: to_vec(values),
-        rewards: to_vec(rewards),
-        truncation_values: to_vec(truncation_values),
-        terminated: flags(terminated),
-        truncated: flags(truncated),
-        last_values: to_vec(last_values),
-        episodes: episodes
-            .iter()
-            .map(|e| (e.episode_return, e.length))
-            .collect(),
-    })
+    if (bytes.as_ptr() as usize).is_multiple_of(VIEW_ALIGN) {
+        return view_chunk_with(bytes, limits).map(|v| v.to_owned());
+    }
+    parse_chunk(bytes, limits)?;
+    let mut words = vec![0u32; bytes.len().div_ceil(4)];
+    let aligned = &mut bytemuck::cast_slice_mut::<u32, u8>(&mut words)[..bytes.len()];
+    aligned.copy_from_slice(bytes);
+    view_chunk_with(aligned, limits).map(|v| v.to_owned())
 }
