@@ -11,11 +11,12 @@ use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use striker_actor::ActorConfig;
 use striker_learner::ppo::PpoConfig;
-use striker_learner::service::{LearnerServiceConfig, ServiceTask};
-use striker_learner::tasks::tracker::TrackerConfig;
+use striker_learner::service::{LearnerServiceConfig, task_preset};
 use striker_proto::transport::{TransportConfig, TransportKind};
 use striker_sim::arena::ArenaConfig;
 use striker_sim::record::RecorderConfig;
+use striker_tasks::TaskRegistry;
+use striker_tasks::tracker::TrackerConfig;
 
 /// The default configuration, embedded in the binary.
 pub const DEFAULT_CONFIG: &str = include_str!("../config/default.toml");
@@ -132,8 +133,8 @@ fn set(root: &mut toml::Value, assignment: &str) -> Result<()> {
 fn defaults(task: Option<&str>) -> Result<toml::Value> {
     let mut root: toml::Value =
         toml::from_str(DEFAULT_CONFIG).context("embedded default config")?;
-    if let Some(task) = task.and_then(|t| ServiceTask::from_name(t).ok()) {
-        let preset = toml::Value::try_from(task.preset()).context("a task preset as TOML")?;
+    if let Some(preset) = task.and_then(task_preset) {
+        let preset = toml::Value::try_from(preset).context("a task preset as TOML")?;
         root.get_mut("learner")
             .and_then(|l| l.as_table_mut())
             .context("embedded default config: [learner]")?
@@ -187,6 +188,13 @@ pub fn load(file: Option<&std::path::Path>, overrides: &[String]) -> Result<Conf
 }
 
 impl Config {
+    /// The tracker's config: the `[tracker]` table run on the `[arena]` one.
+    pub fn tracker_config(&self) -> TrackerConfig {
+        let mut t = self.tracker.clone();
+        t.arena = self.arena.clone();
+        t
+    }
+
     /// Checks every section's ranges and names (the Zenoh section's files
     /// are checked when a transport opens).
     pub fn validate(&self) -> Result<()> {
@@ -194,7 +202,11 @@ impl Config {
         self.tracker.validate()?;
         self.ppo.validate()?;
         self.learner.validate()?;
-        self.actor.validate()?;
+        let registry = TaskRegistry::builtin();
+        registry.get(&self.learner.task)?;
+        if !self.actor.task.is_empty() {
+            registry.get(&self.actor.task)?;
+        }
         self.transport.iceoryx2.validate()?;
         self.transport.inproc.validate()?;
         Ok(())
@@ -221,10 +233,7 @@ mod tests {
     #[test]
     fn the_learner_ppo_follows_the_task_and_overrides_apply_on_top() {
         let c = load(None, &["learner.task=pendulum".into()]).unwrap();
-        assert_eq!(
-            c.learner.ppo,
-            ServiceTask::from_name("pendulum").unwrap().preset()
-        );
+        assert_eq!(c.learner.ppo, task_preset("pendulum").unwrap());
         let c = load(
             None,
             &[

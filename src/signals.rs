@@ -17,7 +17,7 @@
 use std::io;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicI32, AtomicUsize, Ordering};
-use striker_learner::service::Shutdown;
+use striker_proto::Shutdown;
 
 /// The write end of the handler's pipe (-1 until installed).
 static PIPE_WRITE: AtomicI32 = AtomicI32::new(-1);

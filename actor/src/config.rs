@@ -1,7 +1,8 @@
 //! [`ActorConfig`]: one actor process's settings.
 
 use serde::{Deserialize, Serialize};
-use striker_learner::service::{ServiceTask, UnknownTask};
+use striker_sim::arena::EngineKind;
+use striker_tasks::{TaskError, TaskRegistry, TaskSpec};
 
 /// Everything an actor needs; every field documents its default.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -14,8 +15,16 @@ pub struct ActorConfig {
     pub envs: usize,
     /// Threads stepping them (1 = inline). Default 1.
     pub threads: usize,
-    /// The task (`cartpole`, `pendulum`); must be the learner's. Default `cartpole`.
+    /// The task to insist on (`cartpole`, `pendulum`, `tracker`, ...), with
+    /// `task_config` and `engine`: its spec's hash must equal the spec the
+    /// learner publishes, or the actor refuses to run. Empty: build the
+    /// learner's spec as published. Default empty.
     pub task: String,
+    /// The insisted task's settings (see the learner's `task_config`).
+    /// Default empty.
+    pub task_config: toml::Table,
+    /// The insisted task's physics engine. Default `rapier`.
+    pub engine: EngineKind,
     /// Seeds the envs and the action sampling (with the actor id). Default 0.
     pub seed: u64,
     /// Heartbeat period, ms. Before the first snapshot the Hello is
@@ -45,7 +54,9 @@ impl Default for ActorConfig {
             actor_id: 0,
             envs: 4,
             threads: 1,
-            task: "cartpole".into(),
+            task: String::new(),
+            task_config: toml::Table::new(),
+            engine: EngineKind::Rapier,
             seed: 0,
             heartbeat_ms: 1000,
             reconnect_backoff_ms: 200,
@@ -61,15 +72,19 @@ impl Default for ActorConfig {
 #[derive(Debug, thiserror::Error)]
 pub enum ActorConfigError {
     #[error("actor config: `task`: {0}")]
-    Task(#[from] UnknownTask),
+    Task(#[from] TaskError),
     #[error("actor config: `{key}` = {value}: must be >= 1")]
     Zero { key: &'static str, value: u64 },
 }
 
 impl ActorConfig {
-    /// Checks ranges and the task; run after parsing and overrides.
-    pub fn validate(&self) -> Result<ServiceTask, ActorConfigError> {
-        let task = ServiceTask::from_name(&self.task)?;
+    /// Checks ranges and the insisted task; run after parsing and
+    /// overrides. Returns the insisted task's spec, if any.
+    pub fn validate(&self, registry: &TaskRegistry) -> Result<Option<TaskSpec>, ActorConfigError> {
+        let spec = match self.task.as_str() {
+            "" => None,
+            name => Some(registry.spec(name, &self.task_config, self.engine)?),
+        };
         for (key, value) in [
             ("envs", self.envs as u64),
             ("threads", self.threads as u64),
@@ -79,6 +94,6 @@ impl ActorConfig {
                 return Err(ActorConfigError::Zero { key, value });
             }
         }
-        Ok(task)
+        Ok(spec)
     }
 }

@@ -7,20 +7,25 @@
 //! with heartbeats, backpressure retries and reconnects.
 //!
 //! - [`ActorConfig`]: actor id, envs, threads, task, seed, heartbeat period.
-//! - [`run`]: the loop, until a [`Shutdown`](striker_learner::service::Shutdown);
+//! - [`run`]: the loop, until a [`Shutdown`](striker_proto::Shutdown);
 //!   returns an [`ActorReport`].
+//! - [`RolloutWorker`]: the deterministic part (envs, sampling, chunk numbering).
+//!
+//! The actor builds its environments from the task spec the learner
+//! publishes with its policy (`striker_tasks::registry`): it needs no task
+//! settings of its own. Given some (`ActorConfig::task`), it refuses a
+//! learner whose spec differs.
 //!
 //! Crash-only: an actor keeps no state on disk; every start draws a new
 //! random run id from OS entropy, and the learner drops what an earlier
 //! run of the same actor id left behind (SEED RL). The deterministic part
-//! (envs, sampling, chunk numbering) is
-//! [`RolloutWorker`](striker_learner::service::RolloutWorker): for a given
+//! (envs, sampling, chunk numbering) is [`RolloutWorker`]: for a given
 //! seed, actor id and sequence of snapshots the chunks are the same.
 //!
 //! ```no_run
 //! use std::sync::Arc;
 //! use striker_actor::{ActorConfig, run};
-//! use striker_learner::service::Shutdown;
+//! use striker_proto::Shutdown;
 //! use striker_proto::transport::{InProcConfig, InProcTransport};
 //!
 //! let transport = Arc::new(InProcTransport::new(InProcConfig::default()).unwrap());
@@ -33,6 +38,8 @@
 
 mod config;
 mod run;
+mod worker;
 
 pub use config::{ActorConfig, ActorConfigError};
 pub use run::{ActorError, ActorReport, ActorStop, rss_bytes, run};
+pub use worker::{RolloutWorker, WorkerError};

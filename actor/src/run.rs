@@ -1,8 +1,9 @@
 //! [`run`]: the actor loop.
 //!
 //! ```text
-//! run id ← OS entropy; Hello ─▶ control
-//! wait for the first snapshot (repeating the Hello each heartbeat period)
+//! run id ← OS entropy
+//! wait for the first snapshot; build the envs from the task spec it
+//! carries (refusing it if the actor insists on another spec); Hello ─▶ control
 //! loop: newest snapshot? (one chunk per snapshot received plus
 //!       `chunks_ahead`; else wait up to `policy_wait_ms` for one) ─▶ collect T steps ─▶ encode the chunk into the
 //!       publisher's buffer ─▶ (backpressure: retry; closed / I/O: reopen
@@ -14,12 +15,14 @@
 //! the learner drops whatever the previous run left queued.
 
 use super::config::{ActorConfig, ActorConfigError};
+use crate::worker::{RolloutWorker, WorkerError};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use striker_learner::service::{RolloutWorker, Shutdown, WorkerError};
 use striker_proto::codec::{Encode, Message, decode};
 use striker_proto::transport::{Channel, Publisher, Subscriber, Transport, TransportError};
-use striker_proto::{Heartbeat, Hello, PolicySnapshot};
+use striker_proto::{Heartbeat, Hello, PolicySnapshot, Shutdown};
+use striker_tasks::policy::{SnapshotError, snapshot_task};
+use striker_tasks::{TaskError, TaskRegistry, TaskSpec};
 
 /// Why an actor stopped with an error (a restart is always safe).
 #[derive(Debug, thiserror::Error)]
@@ -31,6 +34,29 @@ pub enum ActorError {
         actor_id: u32,
         #[source]
         source: WorkerError,
+    },
+    #[error("actor {actor_id}: the learner's snapshot v{version}: {source}")]
+    Snapshot {
+        actor_id: u32,
+        version: u64,
+        #[source]
+        source: SnapshotError,
+    },
+    #[error("actor {actor_id}: the learner's task: {source}")]
+    Task {
+        actor_id: u32,
+        #[source]
+        source: TaskError,
+    },
+    #[error(
+        "actor {actor_id}: the learner trains `{learner}` (spec {learner_hash:016x}), this actor insists on `{ours}` (spec {our_hash:016x}); refusing to train on another task, config or engine"
+    )]
+    TaskMismatch {
+        actor_id: u32,
+        learner: String,
+        learner_hash: u64,
+        ours: String,
+        our_hash: u64,
     },
     #[error("actor {actor_id}: {source}")]
     Transport {
@@ -106,7 +132,13 @@ struct Actor<'a> {
     transport: Arc<dyn Transport>,
     shutdown: &'a Shutdown,
     conn: Option<Conn>,
-    worker: RolloutWorker,
+    /// Built from the task spec of the first snapshot.
+    worker: Option<RolloutWorker>,
+    /// The spec the envs were built from.
+    spec: Option<TaskSpec>,
+    /// The spec the actor insists on (`config.task`), if any.
+    insisted: Option<TaskSpec>,
+    registry: TaskRegistry,
     report: ActorReport,
     last_beat: Instant,
     last_beat_steps: u64,
@@ -147,13 +179,28 @@ impl Actor<'_> {
         }
     }
 
+    /// The worker (built at the first snapshot, before any use).
+    fn worker(&mut self) -> &mut RolloutWorker {
+        self.worker.as_mut().expect("built from the first snapshot")
+    }
+
+    fn policy_version(&self) -> Option<u64> {
+        self.worker.as_ref().and_then(|w| w.policy_version())
+    }
+
+    fn env_steps(&self) -> u64 {
+        self.worker.as_ref().map_or(0, |w| w.env_steps())
+    }
+
     fn hello(&self) -> Hello {
+        let spec = self.spec.as_ref();
         Hello {
             actor_id: self.id(),
             run_id: self.report.run_id,
             envs: self.config.envs as u32,
             threads: self.config.threads as u32,
-            task: self.config.task.clone(),
+            task: spec.map(|s| s.name.clone()).unwrap_or_default(),
+            task_hash: spec.map_or(0, TaskSpec::hash),
             hostname: hostname(),
             software: concat!("striker-actor ", env!("CARGO_PKG_VERSION")).into(),
         }
@@ -179,12 +226,53 @@ impl Actor<'_> {
         }
     }
 
-    /// Takes the newest snapshot waiting (within `wait` for the first one).
-    fn poll_policy(&mut self, wait: Duration) {
+    /// Builds the envs from the task spec `snap` carries, after checking
+    /// it against the spec the actor insists on.
+    fn build_worker(&mut self, snap: &PolicySnapshot) -> Result<(), ActorError> {
+        let actor_id = self.id();
+        let spec = snapshot_task(snap).map_err(|source| ActorError::Snapshot {
+            actor_id,
+            version: snap.version,
+            source,
+        })?;
+        if let Some(ours) = &self.insisted
+            && ours.hash() != spec.hash()
+        {
+            return Err(ActorError::TaskMismatch {
+                actor_id,
+                learner: spec.name.clone(),
+                learner_hash: spec.hash(),
+                ours: ours.name.clone(),
+                our_hash: ours.hash(),
+            });
+        }
+        let maker = self
+            .registry
+            .build(&spec)
+            .map_err(|source| ActorError::Task { actor_id, source })?;
+        let c = &self.config;
+        self.worker = Some(RolloutWorker::new(
+            maker.as_ref(),
+            &spec.name,
+            c.actor_id,
+            self.report.run_id,
+            c.envs,
+            c.threads,
+            c.seed,
+        ));
+        self.spec = Some(spec);
+        Ok(())
+    }
+
+    /// Takes the newest snapshot waiting (within `wait` for the first one);
+    /// the first one builds the envs.
+    fn poll_policy(&mut self, wait: Duration) -> Result<(), ActorError> {
         let mut newest: Option<Result<PolicySnapshot, ()>> = None;
         let mut timeout = wait;
         loop {
-            let Some(conn) = self.conn() else { return };
+            let Some(conn) = self.conn() else {
+                return Ok(());
+            };
             let got = conn.policy.recv(timeout, &mut |r| {
                 newest = Some(match decode(r.bytes) {
                     Ok(Message::Policy(p)) => Ok(p),
@@ -206,10 +294,13 @@ impl Actor<'_> {
             None => {}
             Some(Err(())) => self.report.bad_snapshots += 1,
             Some(Ok(snap)) => {
-                if self.worker.policy_version() == Some(snap.version) {
-                    return;
+                if self.policy_version() == Some(snap.version) {
+                    return Ok(());
                 }
-                match self.worker.set_policy(&snap) {
+                if self.worker.is_none() {
+                    self.build_worker(&snap)?;
+                }
+                match self.worker().set_policy(&snap) {
                     Ok(()) => {
                         self.report.snapshots += 1;
                         self.credits = (self.credits + 1).min(1 + self.config.chunks_ahead);
@@ -218,17 +309,18 @@ impl Actor<'_> {
                 }
             }
         }
+        Ok(())
     }
 
     fn heartbeat(&mut self, last: bool) -> bool {
         let secs = self.last_beat.elapsed().as_secs_f64().max(1e-9);
-        let steps = self.worker.env_steps();
+        let steps = self.env_steps();
         let hb = Heartbeat {
             actor_id: self.id(),
             run_id: self.report.run_id,
             chunks_sent: self.report.chunks_sent,
             env_steps: steps,
-            policy_version: self.worker.policy_version().unwrap_or(0),
+            policy_version: self.policy_version().unwrap_or(0),
             steps_per_s: ((steps - self.last_beat_steps) as f64 / secs) as f32,
             rss_bytes: rss_bytes(),
             last,
@@ -257,7 +349,7 @@ impl Actor<'_> {
                 return Ok(false);
             }
             let conn = self.conn.as_mut().expect("connected");
-            let chunk = self.worker.last_chunk();
+            let chunk = self.worker.as_ref().expect("built").last_chunk();
             let r = conn
                 .traj
                 .publish(chunk.encoded_len(), &mut |b| chunk.encode_into(b));
@@ -283,37 +375,31 @@ impl Actor<'_> {
 
     fn run(&mut self) -> Result<ActorStop, ActorError> {
         let period = Duration::from_millis(self.config.heartbeat_ms);
-        let hello = self.hello();
-        self.send_control(&hello);
-        // The first snapshot; the Hello is repeated in case the learner
-        // was not listening yet.
-        let mut last_hello = Instant::now();
-        while self.worker.policy_version().is_none() {
+        // The first snapshot: it names the task.
+        while self.policy_version().is_none() {
             if self.shutdown.is_triggered() {
                 return Ok(ActorStop::Shutdown);
             }
-            self.poll_policy(period.min(Duration::from_millis(100)));
-            if last_hello.elapsed() >= period {
-                self.send_control(&hello);
-                last_hello = Instant::now();
-            }
+            self.poll_policy(period.min(Duration::from_millis(100)))?;
         }
+        let hello = self.hello();
+        self.send_control(&hello);
         self.credits = 1 + self.config.chunks_ahead;
         self.heartbeat(false);
         loop {
             if self.shutdown.is_triggered() {
                 return Ok(ActorStop::Shutdown);
             }
-            self.poll_policy(Duration::ZERO);
+            self.poll_policy(Duration::ZERO)?;
             if self.credits == 0 {
-                self.wait_for_newer_policy();
+                self.wait_for_newer_policy()?;
                 if self.credits == 0 {
                     return Ok(ActorStop::Shutdown);
                 }
             }
             self.credits -= 1;
             let id = self.id();
-            self.worker
+            self.worker()
                 .collect_chunk()
                 .map_err(|source| ActorError::Worker {
                     actor_id: id,
@@ -331,23 +417,24 @@ impl Actor<'_> {
 
     /// Waits up to `policy_wait_ms` for a newer snapshot (which grants a
     /// chunk), heartbeating meanwhile; a timeout grants one too.
-    fn wait_for_newer_policy(&mut self) {
+    fn wait_for_newer_policy(&mut self) -> Result<(), ActorError> {
         self.report.policy_waits += 1;
         let deadline = Instant::now() + Duration::from_millis(self.config.policy_wait_ms);
         let slice = Duration::from_millis(self.config.heartbeat_ms.min(100));
         while self.credits == 0 {
             if self.shutdown.is_triggered() {
-                return;
+                return Ok(());
             }
             let left = deadline.saturating_duration_since(Instant::now());
             if left.is_zero() {
                 self.report.policy_wait_timeouts += 1;
                 self.credits = 1;
-                return;
+                return Ok(());
             }
-            self.poll_policy(slice.min(left));
+            self.poll_policy(slice.min(left))?;
             self.beat_if_due();
         }
+        Ok(())
     }
 
     /// The final heartbeat, retried on backpressure up to `final_heartbeat_ms`.
@@ -386,17 +473,9 @@ pub fn run(
     shutdown: &Shutdown,
 ) -> Result<ActorReport, ActorError> {
     let start = Instant::now();
-    let task = config.validate()?;
+    let registry = TaskRegistry::builtin();
+    let insisted = config.validate(&registry)?;
     let run_id: u64 = rand::random();
-    let worker = RolloutWorker::new(
-        task,
-        &config.task,
-        config.actor_id,
-        run_id,
-        config.envs,
-        config.threads,
-        config.seed,
-    );
     let mut actor = Actor {
         report: ActorReport {
             actor_id: config.actor_id,
@@ -419,7 +498,10 @@ pub fn run(
         transport,
         shutdown,
         conn: None,
-        worker,
+        worker: None,
+        spec: None,
+        insisted,
+        registry,
         last_beat: Instant::now(),
         last_beat_steps: 0,
         credits: 0,
@@ -430,10 +512,11 @@ pub fn run(
     // for its last message (the goodbye) to reach zenoh, which needs the
     // session the transport's drop would close.
     drop(actor.conn.take());
+    let (env_steps, policy_version) = (actor.env_steps(), actor.policy_version());
     let mut report = actor.report;
     report.stop = stop;
-    report.env_steps = actor.worker.env_steps();
-    report.policy_version = actor.worker.policy_version();
+    report.env_steps = env_steps;
+    report.policy_version = policy_version;
     report.wall_s = start.elapsed().as_secs_f64();
     Ok(report)
 }

@@ -7,7 +7,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use striker_actor::{ActorConfig, ActorStop};
-use striker_learner::service::{LearnerCore, LearnerServiceConfig, Shutdown};
+use striker_learner::service::{LearnerCore, LearnerServiceConfig};
+use striker_proto::Shutdown;
 use striker_proto::codec::{Encode, Message, decode};
 use striker_proto::transport::{
     Channel, InProcConfig, InProcTransport, Publisher, Subscriber, Transport, TransportError,

@@ -7,8 +7,9 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 use striker_actor::{ActorConfig, ActorReport};
 use striker_learner::service::{
-    LearnerReport, LearnerServiceConfig, Phase, ServiceTask, Shutdown, StopReason,
+    LearnerReport, LearnerServiceConfig, Phase, StopReason, task_preset,
 };
+use striker_proto::Shutdown;
 use striker_proto::transport::{InProcConfig, InProcTransport, Transport};
 
 #[path = "../../learner/tests/support/spawn.rs"]
@@ -69,7 +70,7 @@ fn train_until_stopped(
 fn distributed_cartpole_inproc() {
     let dir = tempfile::tempdir().unwrap();
     let config = LearnerServiceConfig {
-        ppo: ServiceTask::from_name("cartpole").unwrap().preset(),
+        ppo: task_preset("cartpole").unwrap(),
         task: "cartpole".into(),
         target_return: Some(475.0),
         max_updates: 600,
@@ -181,7 +182,6 @@ fn a_restarted_actor_supersedes_its_previous_run() {
 #[test]
 fn tracker_on_the_arena_through_the_services() {
     let dir = tempfile::tempdir().unwrap();
-    let task = ServiceTask::from_name("tracker").unwrap();
     let config = LearnerServiceConfig {
         ppo: striker_learner::ppo::PpoConfig {
             num_envs: 4,
@@ -190,7 +190,7 @@ fn tracker_on_the_arena_through_the_services() {
             epochs: 1,
             actor_hidden: vec![64],
             critic_hidden: vec![64],
-            ..task.preset()
+            ..task_preset("tracker").unwrap()
         },
         task: "tracker".into(),
         max_updates: 2,

@@ -9,7 +9,8 @@
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use striker_actor::{ActorConfig, ActorStop};
-use striker_learner::service::{LearnerCore, LearnerServiceConfig, Shutdown};
+use striker_learner::service::{LearnerCore, LearnerServiceConfig};
+use striker_proto::Shutdown;
 use striker_proto::codec::{Encode, Message, decode};
 use striker_proto::transport::zenoh::{ZenohConfig, ZenohTransport};
 use striker_proto::transport::{Channel, Subscriber, Transport};

@@ -1,6 +1,7 @@
 //! Trains PPO on CartPole or Pendulum and prints the curve and the
 //! evaluation: `cargo run --release -p striker-learner --example classic -- cartpole 200000 1`.
-use striker_learner::classic::{Classic, train_classic};
+use striker_learner::classic::{preset, train_classic};
+use striker_tasks::Classic;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -10,7 +11,7 @@ fn main() {
     };
     let steps: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(200_000);
     let seed: u64 = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(1);
-    let (report, _) = train_classic(task, task.preset(), steps, seed, |l| {
+    let (report, _) = train_classic(task, preset(task), steps, seed, |l| {
         if l.iteration % 10 == 0 {
             println!(
                 "it {:4} steps {:7} return {:8.1} len {:6.1} kl {:.4} clip {:.3} ev {:.3} lr {:.1e} ent {:.3} {:.0} steps/s",

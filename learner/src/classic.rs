@@ -2,69 +2,50 @@
 //! fixed presets, a step budget and a final evaluation over 100 episodes.
 //! `striker train cartpole|pendulum` runs these.
 
-use crate::envs::{CartPole, Env, Pendulum};
-use crate::ppo::{
-    EvalReport, IterationLog, PpoConfig, Schedule, TrainError, Trainer, VecEnv, evaluate,
-};
+use crate::ppo::{IterationLog, PpoConfig, Schedule, TrainError, Trainer};
 use serde::Serialize;
 use std::time::Instant;
+use striker_tasks::Classic;
+use striker_tasks::policy::{EvalReport, evaluate};
+use striker_tasks::rollout::VecEnv;
 
-/// A classic-control task.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Classic {
-    CartPole,
-    Pendulum,
-}
-
-impl Classic {
-    /// The environment for env index `i` of a run seeded `seed`.
-    pub fn env(self, seed: u64, i: usize) -> Box<dyn Env> {
-        let s = seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
-        match self {
-            Classic::CartPole => Box::new(CartPole::new(s)),
-            Classic::Pendulum => Box::new(Pendulum::new(s)),
-        }
-    }
-
-    /// PPO settings that solve the task (rsl_rl's algorithm; sizes and
-    /// rates chosen for these small problems).
-    pub fn preset(self) -> PpoConfig {
-        match self {
-            Classic::CartPole => PpoConfig {
-                num_envs: 8,
-                steps_per_env: 128,
-                epochs: 4,
-                minibatches: 4,
-                entropy_coef: 0.01,
-                value_coef: 0.5,
-                max_grad_norm: 0.5,
-                learning_rate: 1e-3,
-                schedule: Schedule::Adaptive,
-                normalize_observations: false,
-                actor_hidden: vec![64, 64],
-                critic_hidden: vec![64, 64],
-                activation: "tanh".into(),
-                ..PpoConfig::default()
-            },
-            Classic::Pendulum => PpoConfig {
-                num_envs: 8,
-                steps_per_env: 256,
-                epochs: 10,
-                minibatches: 8,
-                entropy_coef: 0.0,
-                value_coef: 0.5,
-                max_grad_norm: 0.5,
-                learning_rate: 1e-3,
-                schedule: Schedule::Adaptive,
-                normalize_observations: true,
-                init_noise_std: 1.0,
-                actor_hidden: vec![64, 64],
-                critic_hidden: vec![64, 64],
-                activation: "tanh".into(),
-                ..PpoConfig::default()
-            },
-        }
+/// PPO settings that solve `task` (rsl_rl's algorithm; sizes and rates
+/// chosen for these small problems).
+pub fn preset(task: Classic) -> PpoConfig {
+    match task {
+        Classic::CartPole => PpoConfig {
+            num_envs: 8,
+            steps_per_env: 128,
+            epochs: 4,
+            minibatches: 4,
+            entropy_coef: 0.01,
+            value_coef: 0.5,
+            max_grad_norm: 0.5,
+            learning_rate: 1e-3,
+            schedule: Schedule::Adaptive,
+            normalize_observations: false,
+            actor_hidden: vec![64, 64],
+            critic_hidden: vec![64, 64],
+            activation: "tanh".into(),
+            ..PpoConfig::default()
+        },
+        Classic::Pendulum => PpoConfig {
+            num_envs: 8,
+            steps_per_env: 256,
+            epochs: 10,
+            minibatches: 8,
+            entropy_coef: 0.0,
+            value_coef: 0.5,
+            max_grad_norm: 0.5,
+            learning_rate: 1e-3,
+            schedule: Schedule::Adaptive,
+            normalize_observations: true,
+            init_noise_std: 1.0,
+            actor_hidden: vec![64, 64],
+            critic_hidden: vec![64, 64],
+            activation: "tanh".into(),
+            ..PpoConfig::default()
+        },
     }
 }
 
@@ -101,7 +82,7 @@ pub fn train_classic(
         curve.push(log);
     }
     let mut eval_env = task.env(seed ^ 0x5eed_e7a1, usize::MAX);
-    let eval = evaluate(&trainer.ac, eval_env.as_mut(), 100);
+    let eval = evaluate(&trainer.ac.policy, eval_env.as_mut(), 100);
     Ok((
         ClassicReport {
             task,

@@ -1,40 +1,27 @@
 //! # striker-learner
 //!
-//! The reinforcement-learning side of Striker. For now it holds the
-//! environments that on-policy training is checked against before it meets
-//! the humanoid arena.
+//! The training side of Striker. Environments, policy inference and
+//! rollout collection are `striker-tasks`', shared with the actors; this
+//! crate trains on what they produce.
 //!
-//! - [`envs`]: the [`envs::Env`] trait (flat `f32` observations and
-//!   actions, Gymnasium's terminated/truncated split) and two classic-control
-//!   environments that reproduce Gymnasium step for step:
-//!   [`envs::CartPole`] (CartPole-v1) and [`envs::Pendulum`] (Pendulum-v1).
-//! - [`ppo`]: PPO (collector, GAE, update, the local trainer).
+//! - [`ppo`]: PPO (GAE, the update, the local trainer, [`ppo::ActorCritic`]).
+//! - [`classic`]: PPO presets and runs on CartPole-v1 and Pendulum-v1.
+//! - [`tracker`]: the Stage I training job (`striker train tracker`):
+//!   progress, evaluations, checkpoints, curves, replays.
 //! - [`service`]: the distributed learner ([`service::LearnerCore`],
-//!   [`service::run`]) and the actor's deterministic part
-//!   ([`service::RolloutWorker`]).
-//! - [`tasks`]: environments on the G1 arena; [`tasks::tracker::TrackerEnv`]
-//!   tracks motion clips with reference state initialisation (Stage I).
+//!   [`service::run`]).
 //!
 //! ```
-//! use striker_learner::envs::{CartPole, Env};
-//! let mut env = CartPole::new(7);
-//! let mut obs = vec![0.0; env.obs_dim()];
-//! env.reset(&mut obs);
-//! let mut total = 0.0;
-//! loop {
-//!     let step = env.step(&[1.0], &mut obs); // always push right
-//!     total += step.reward;
-//!     if step.done() {
-//!         assert!(step.terminated, "the pole falls long before the time limit");
-//!         break;
-//!     }
-//! }
-//! assert!(total >= 1.0 && total < 100.0);
+//! use striker_learner::classic::{preset, train_classic};
+//! use striker_tasks::Classic;
+//! let (report, _) = train_classic(Classic::CartPole, preset(Classic::CartPole), 2048, 1, |_| {})
+//!     .unwrap();
+//! assert_eq!(report.env_steps, 2048);
+//! assert!(report.eval.mean_return.is_finite());
 //! ```
 
 pub mod classic;
-pub mod envs;
 pub mod plot;
 pub mod ppo;
 pub mod service;
-pub mod tasks;
+pub mod tracker;

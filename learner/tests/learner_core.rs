@@ -2,16 +2,14 @@
 //! reject reason counted, the accounting identities, and checkpoint /
 //! resume continuing bit-identically.
 
-use striker_learner::service::{
-    LearnerCore, LearnerServiceConfig, RejectReason, RolloutWorker, ServiceTask,
-};
+use striker_actor::RolloutWorker;
+use striker_learner::service::{LearnerCore, LearnerServiceConfig, RejectReason, task_preset};
 use striker_nn::Checkpoint;
 use striker_proto::{Heartbeat, Hello, PolicySnapshot, TrajectoryChunk};
 
 fn config(task: &str, max_policy_lag: u64) -> LearnerServiceConfig {
-    let t = ServiceTask::from_name(task).unwrap();
     LearnerServiceConfig {
-        ppo: t.preset(),
+        ppo: task_preset(task).unwrap(),
         task: task.into(),
         max_policy_lag,
         seed: 11,
@@ -21,11 +19,10 @@ fn config(task: &str, max_policy_lag: u64) -> LearnerServiceConfig {
 
 /// Two actors of `ppo.num_envs / 2` envs each, given the core's snapshot.
 fn workers(core: &LearnerCore, task: &str) -> Vec<RolloutWorker> {
-    let t = ServiceTask::from_name(task).unwrap();
     let n = core.config().ppo.num_envs / 2;
     (0..2)
         .map(|a| {
-            let mut w = RolloutWorker::new(t, task, a, 100 + a as u64, n, 1, 5);
+            let mut w = RolloutWorker::new(core.envs(), task, a, 100 + a as u64, n, 1, 5);
             w.set_policy(&core.snapshot()).unwrap();
             w
         })
@@ -35,11 +32,12 @@ fn workers(core: &LearnerCore, task: &str) -> Vec<RolloutWorker> {
 fn all_bits(core: &LearnerCore) -> Vec<u32> {
     let ac = core.policy();
     let mut v: Vec<u32> = ac
+        .policy
         .actor
         .params()
         .values()
         .iter()
-        .chain(ac.critic.params().values())
+        .chain(ac.policy.critic.params().values())
         .map(|x| x.to_bits())
         .collect();
     v.extend(
@@ -49,7 +47,7 @@ fn all_bits(core: &LearnerCore) -> Vec<u32> {
             .chain(ac.critic_opt.v())
             .map(|x| x.to_bits()),
     );
-    if let Some(n) = &ac.obs_norm {
+    if let Some(n) = &ac.policy.obs_norm {
         v.extend(n.mean().iter().chain(n.var()).map(|x| x.to_bits()));
     }
     v
@@ -240,7 +238,7 @@ fn resume_is_bit_identical() {
             ppo: striker_learner::ppo::PpoConfig {
                 steps_per_env: 32,
                 normalize_observations: true,
-                ..ServiceTask::from_name(task).unwrap().preset()
+                ..task_preset(task).unwrap()
             },
             ..config(task, 2)
         };

@@ -5,12 +5,12 @@
 
 use std::sync::Arc;
 use std::time::Duration;
-use striker_learner::service::{
-    LearnerServiceConfig, RolloutWorker, ServiceTask, StatusBoard, StatusReport, StopReason,
-};
+use striker_actor::RolloutWorker;
+use striker_learner::service::{LearnerServiceConfig, StatusBoard, StatusReport, StopReason};
 use striker_proto::codec::{Encode, Message, decode};
 use striker_proto::transport::{Channel, InProcConfig, InProcTransport, Publisher, Transport};
 use striker_proto::{Heartbeat, PolicySnapshot, TrajectoryChunk};
+use striker_tasks::Classic;
 
 mod support {
     pub mod spawn;
@@ -59,8 +59,7 @@ fn snapshot(t: &Arc<dyn Transport>, version: u64) -> PolicySnapshot {
 }
 
 fn worker(actor_id: u32, run_id: u64, envs: usize) -> RolloutWorker {
-    let task = ServiceTask::from_name("cartpole").unwrap();
-    RolloutWorker::new(task, "cartpole", actor_id, run_id, envs, 1, 4)
+    RolloutWorker::new(&Classic::CartPole, "cartpole", actor_id, run_id, envs, 1, 4)
 }
 
 fn chunk(w: &mut RolloutWorker) -> TrajectoryChunk {

@@ -1,14 +1,15 @@
 //! PPO against the classic-control peers (the targets), determinism,
 //! truncation bootstrapping and the NaN guard.
 
-use striker_learner::classic::{Classic, train_classic};
-use striker_learner::envs::{ActionSpace, Env, Step};
-use striker_learner::ppo::{PpoConfig, TrainError, Trainer, VecEnv};
+use striker_learner::classic::{preset, train_classic};
+use striker_learner::ppo::{PpoConfig, TrainError, Trainer};
+use striker_tasks::rollout::{RolloutError, VecEnv};
+use striker_tasks::{ActionSpace, Classic, Env, Seat, Step};
 
 /// Trains `task` for `steps` from seed 1 and checks the evaluation over
 /// 100 episodes reaches `target` from an untrained return below `poor`.
 fn solves(task: Classic, steps: u64, target: f64, poor: f64) {
-    let (r, _) = train_classic(task, task.preset(), steps, 1, |_| {}).unwrap();
+    let (r, _) = train_classic(task, preset(task), steps, 1, |_| {}).unwrap();
     let first = r.curve.iter().find(|l| l.mean_return.is_finite()).unwrap();
     println!(
         "{task:?}: {} steps in {:.1} s; training return {:.1} -> {:.1}; eval {:.1} ± {:.1} over {}",
@@ -20,7 +21,7 @@ fn solves(task: Classic, steps: u64, target: f64, poor: f64) {
         r.eval.std_return,
         r.eval.episodes
     );
-    let per_iteration = (task.preset().batch_size()) as u64;
+    let per_iteration = (preset(task).batch_size()) as u64;
     assert!(r.env_steps < steps + per_iteration, "{} steps", r.env_steps);
     assert_eq!(r.eval.episodes, 100);
     assert!(r.eval.mean_return >= target, "eval {:?}", r.eval);
@@ -44,7 +45,7 @@ fn short(task: Classic, threads: usize) -> PpoConfig {
     PpoConfig {
         steps_per_env: 32,
         env_threads: threads,
-        ..task.preset()
+        ..preset(task)
     }
 }
 
@@ -56,7 +57,7 @@ fn same_seed_same_training_bits_regardless_of_env_threads() {
             let curve: Vec<u64> = r.curve.iter().map(|l| l.policy_loss.to_bits()).collect();
             (
                 curve,
-                t.ac.actor.params().values().to_vec(),
+                t.ac.policy.actor.params().values().to_vec(),
                 r.eval.mean_return.to_bits(),
             )
         };
@@ -79,30 +80,38 @@ fn same_seed_same_training_bits_regardless_of_env_threads() {
 /// termination it would be the mean remaining truncated return, ~1.9.
 struct Endless {
     t: usize,
+    seat: [Seat; 1],
+}
+
+impl Endless {
+    fn new() -> Self {
+        let space = ActionSpace::Box {
+            low: vec![-1.0],
+            high: vec![1.0],
+        };
+        Endless {
+            t: 0,
+            seat: [Seat::new("agent", 1, space)],
+        }
+    }
 }
 
 impl Env for Endless {
-    fn obs_dim(&self) -> usize {
-        1
-    }
-    fn action_space(&self) -> ActionSpace {
-        ActionSpace::Box {
-            low: vec![-1.0],
-            high: vec![1.0],
-        }
+    fn seats(&self) -> &[Seat] {
+        &self.seat
     }
     fn reset(&mut self, obs: &mut [f32]) {
         self.t = 0;
         obs[0] = 0.5;
     }
-    fn step(&mut self, _action: &[f32], obs: &mut [f32]) -> Step {
+    fn step(&mut self, _action: &[f32], obs: &mut [f32], steps: &mut [Step]) {
         self.t += 1;
         obs[0] = 0.5;
-        Step {
+        steps[0] = Step {
             reward: 1.0,
             terminated: false,
             truncated: self.t >= 3,
-        }
+        };
     }
 }
 
@@ -117,19 +126,18 @@ fn time_limit_truncation_is_bootstrapped_not_terminal() {
         normalize_observations: false,
         ..PpoConfig::default()
     };
-    let envs: Vec<Box<dyn Env>> = (0..4).map(|_| Box::new(Endless { t: 0 }) as _).collect();
+    let envs: Vec<Box<dyn Env>> = (0..4).map(|_| Box::new(Endless::new()) as _).collect();
     let mut trainer = Trainer::new(config, VecEnv::new(envs, 1), 3).unwrap();
     for _ in 0..300 {
         trainer.iterate().unwrap();
     }
     let mut ws = Default::default();
-    trainer.ac.load_obs(
-        &mut ws,
-        faer::MatRef::from_row_major_slice(&[0.5], 1, 1),
-        false,
-    );
+    trainer
+        .ac
+        .policy
+        .load_obs(&mut ws, faer::MatRef::from_row_major_slice(&[0.5], 1, 1));
     let mut v = [0.0];
-    trainer.ac.value_of_loaded(&mut ws, &mut v);
+    trainer.ac.policy.value_of_loaded(&mut ws, &mut v);
     assert!(
         v[0] > 8.0,
         "V = {} (10 if bootstrapped, ~1.9 if terminal)",
@@ -162,15 +170,18 @@ fn a_non_finite_reward_fails_loudly_naming_the_env_and_step() {
     assert!(
         matches!(
             err,
-            TrainError::EnvOutput {
+            TrainError::EnvOutput(RolloutError {
                 what: "reward",
                 env: 1,
                 step: 2
-            }
+            })
         ),
         "{err}"
     );
-    assert!(err.to_string().contains("env 1 at rollout step 2"), "{err}");
+    assert!(
+        err.to_string().contains("env lane 1 at rollout step 2"),
+        "{err}"
+    );
 }
 
 /// Finite rewards for `finite_steps` steps, then NaN.
@@ -179,20 +190,20 @@ struct NanAfter {
     finite_steps: usize,
 }
 
+static NAN_AFTER_SEATS: std::sync::LazyLock<[Seat; 1]> =
+    std::sync::LazyLock::new(|| [Seat::new("agent", 2, ActionSpace::Discrete(2))]);
+
 impl Env for NanAfter {
-    fn obs_dim(&self) -> usize {
-        2
-    }
-    fn action_space(&self) -> ActionSpace {
-        ActionSpace::Discrete(2)
+    fn seats(&self) -> &[Seat] {
+        &*NAN_AFTER_SEATS
     }
     fn reset(&mut self, obs: &mut [f32]) {
         obs.fill(0.0);
     }
-    fn step(&mut self, _action: &[f32], obs: &mut [f32]) -> Step {
+    fn step(&mut self, _action: &[f32], obs: &mut [f32], steps: &mut [Step]) {
         self.t += 1;
         obs.fill(0.0);
-        Step {
+        steps[0] = Step {
             reward: if self.t > self.finite_steps {
                 f32::NAN
             } else {
@@ -200,6 +211,6 @@ impl Env for NanAfter {
             },
             terminated: false,
             truncated: false,
-        }
+        };
     }
 }

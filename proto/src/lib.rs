@@ -9,6 +9,7 @@
 //!   padded arrays), the same on iceoryx2 shared memory and on Zenoh, with
 //!   decoders that validate every size, float and flag;
 //! - [`transport`]: the channels that carry encoded messages;
+//! - [`Shutdown`]: the explicit stop signal of the services built on them;
 //! - `bench` (features `iceoryx2` and `zenoh`): chunk hand-off latency and
 //!   throughput over each transport against a memcpy bound.
 //!
@@ -38,6 +39,8 @@
 pub mod bench;
 pub mod codec;
 pub mod messages;
+mod shutdown;
 pub mod transport;
 
 pub use messages::*;
+pub use shutdown::Shutdown;

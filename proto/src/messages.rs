@@ -14,7 +14,7 @@
 //! | match results, reservoir samples | league (kinds reserved, layouts to come) | `striker/league/...` |
 
 /// Version of the byte layout. A decoder refuses any other version.
-pub const SCHEMA_VERSION: u16 = 1;
+pub const SCHEMA_VERSION: u16 = 2;
 
 /// What a message is; the `kind` field of every header.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -141,6 +141,10 @@ pub struct Hello {
     pub threads: u32,
     /// The task, e.g. `cartpole`.
     pub task: String,
+    /// The hash of the full task spec the actor built its environments
+    /// from (name, version, engine, config; `striker_tasks::TaskSpec::hash`):
+    /// the learner refuses a run whose hash is not its own.
+    pub task_hash: u64,
     pub hostname: String,
     /// The binary's version.
     pub software: String,

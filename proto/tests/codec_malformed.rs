@@ -84,18 +84,18 @@ fn wrong_magic_version_and_kind_are_refused() {
         b[0] = b'X';
         assert_eq!(dec(&b).unwrap_err().kind, K::BadMagic { found: *b"XTRK" });
         let mut b = bytes.clone();
-        put_u16(&mut b, 4, 2);
+        put_u16(&mut b, 4, 1);
         let err = dec(&b).unwrap_err();
         assert_eq!(
             err.kind,
             K::WrongVersion {
-                found: 2,
-                expected: 1
+                found: 1,
+                expected: 2
             }
         );
         assert_eq!(
             err.to_string(),
-            "message: field header.schema_version at byte 4: schema version 2, this decoder reads version 1"
+            "message: field header.schema_version at byte 4: schema version 1, this decoder reads version 2"
         );
         let mut b = bytes.clone();
         put_u16(&mut b, 6, 99);
@@ -275,13 +275,13 @@ fn non_zero_padding_is_refused() {
     b[111] = 1;
     let err = decode_policy(&b).unwrap_err();
     assert_eq!((err.field, err.offset), ("weights", 111));
-    // Hello: "cartpole" fills 48..56 exactly; the hostname (13 bytes) at 56 is padded from 69.
+    // Hello: "cartpole" fills 56..64 exactly; the hostname (13 bytes) at 64 is padded from 77.
     let mut b = common::hello().encode_to_vec();
-    b[70] = b' ';
+    b[78] = b' ';
     let err = decode_hello(&b).unwrap_err();
     assert_eq!(
         (err.kind, err.field, err.offset),
-        (K::NonZeroPadding { value: b' ' }, "hostname", 70)
+        (K::NonZeroPadding { value: b' ' }, "hostname", 78)
     );
     let mut b = common::heartbeat().encode_to_vec();
     b[71] = 1;

@@ -8,7 +8,7 @@ use anyhow::Result;
 use clap::{Args, ValueEnum};
 use serde::Serialize;
 use striker_actor::ActorConfig;
-use striker_learner::service::Shutdown;
+use striker_proto::Shutdown;
 
 /// The transport of an actor process.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize)]
@@ -36,8 +36,10 @@ pub struct ActorArgs {
     /// This actor's stable id (`actor.actor_id`).
     #[arg(long)]
     pub id: Option<u32>,
-    /// The task (`actor.task`); must be the learner's.
-    #[arg(long, value_parser = ["cartpole", "pendulum", "tracker"])]
+    /// Insist on this task with its default settings (`actor.task`): refuse
+    /// a learner whose published task spec differs. Without it the actor
+    /// builds whatever the learner publishes.
+    #[arg(long, value_parser = ["cartpole", "pendulum", "duel", "tracker"])]
     pub task: Option<String>,
     #[command(flatten)]
     pub security: ClientSecurityArgs,

@@ -14,7 +14,7 @@
 
 use super::transports::{self, SecurityArgs};
 use crate::config::Config;
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
@@ -22,8 +22,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;
 use striker_learner::service::{
-    LearnerReport, LearnerServiceConfig, Phase, Shutdown, StatusBoard, StatusReport,
+    LearnerReport, LearnerServiceConfig, Phase, StatusBoard, StatusReport,
 };
+use striker_proto::Shutdown;
 use striker_proto::transport::Transport;
 
 /// How often status.json and the progress line are refreshed.
@@ -48,8 +49,15 @@ pub struct LearnerArgs {
     #[arg(long)]
     pub resume: bool,
     /// The task (`learner.task`); [learner.ppo] starts from its preset.
-    #[arg(long, value_parser = ["cartpole", "pendulum", "tracker"])]
+    #[arg(long, value_parser = ["cartpole", "pendulum", "duel", "tracker"])]
     pub task: Option<String>,
+    /// The tracker's clips (`learner.task_config.motions`): `builtin`, a
+    /// LAFAN-style G1 CSV or a folder of them.
+    #[arg(long)]
+    pub motions: Option<String>,
+    /// The tracker's clips chained to this length (`learner.task_config.clip_seconds`).
+    #[arg(long)]
+    pub clip_seconds: Option<f64>,
     /// Stop after this many updates (`learner.max_updates`).
     #[arg(long)]
     pub max_updates: Option<u64>,
@@ -98,6 +106,27 @@ pub fn run(args: LearnerArgs, mut config: Config, seed: Option<u64>) -> Result<(
     }
     if let Some(s) = seed {
         lc.seed = s;
+    }
+    // The task's spec: `[tracker]` on `[arena]`, the engine of `--engine`.
+    lc.engine = config.arena.engine;
+    if lc.task == "tracker" {
+        let tc = &mut lc.task_config;
+        if !tc.contains_key("tracker") {
+            let mut t = config.tracker.clone();
+            t.arena = config.arena.clone();
+            tc.insert("tracker".into(), toml::Value::try_from(t)?);
+        }
+        if let Some(m) = &args.motions {
+            tc.insert("motions".into(), m.clone().into());
+        }
+        if let Some(s) = args.clip_seconds {
+            tc.insert("clip_seconds".into(), s.into());
+        }
+    } else if args.motions.is_some() || args.clip_seconds.is_some() {
+        bail!(
+            "--motions and --clip-seconds are tracker settings (the task is `{}`)",
+            lc.task
+        );
     }
     let plan = transports::learner_plan(&mut config, &args)?;
     config.validate()?;

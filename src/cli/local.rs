@@ -21,7 +21,8 @@ use anyhow::{Context, Result};
 use std::ffi::OsString;
 use std::path::PathBuf;
 use std::time::Duration;
-use striker_learner::service::{Shutdown, StatusBoard};
+use striker_learner::service::StatusBoard;
+use striker_proto::Shutdown;
 use striker_proto::transport::iceoryx2::cleanup_dead_nodes;
 
 /// How long stopped actors get to send their final heartbeat and exit.

@@ -21,7 +21,7 @@ use std::process::{Command, Stdio};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
-use striker_learner::service::Shutdown;
+use striker_proto::Shutdown;
 
 /// Pause before restarting a child that exited (a crash loop stays slow).
 pub const RESTART_BACKOFF: Duration = Duration::from_millis(500);

@@ -5,10 +5,11 @@ use anyhow::{Context, Result};
 use clap::Subcommand;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
-use striker_learner::classic::{Classic, train_classic};
-use striker_learner::tasks::tracker::{self, Progress, TrainOptions};
+use striker_learner::classic::{preset, train_classic};
+use striker_learner::tracker::{self, Progress, TrainOptions};
 use striker_sim::motion::MotionLibrary;
 use striker_sim::robot::{RobotModel, g1};
+use striker_tasks::Classic;
 
 #[derive(Subcommand, Debug)]
 pub enum TrainCmd {
@@ -126,11 +127,8 @@ fn bar(len: u64, unit: &str) -> ProgressBar {
     pb
 }
 
-/// The tracker's config: the `[tracker]` table run on the `[arena]` one.
-fn tracker_config(config: &Config) -> tracker::TrackerConfig {
-    let mut t = config.tracker.clone();
-    t.arena = config.arena.clone();
-    t
+fn tracker_config(config: &Config) -> striker_tasks::tracker::TrackerConfig {
+    config.tracker_config()
 }
 
 pub fn run(cmd: TrainCmd, config: Config, g: &super::Globals) -> Result<()> {
@@ -240,7 +238,7 @@ pub fn run(cmd: TrainCmd, config: Config, g: &super::Globals) -> Result<()> {
 }
 
 fn classic(task: Classic, steps: u64, seed: u64, json: bool) -> Result<()> {
-    let config = task.preset();
+    let config = preset(task);
     let pb = bar(steps, "steps");
     let (report, _) = train_classic(task, config, steps, seed, |l| {
         pb.set_position(l.env_steps.min(steps));

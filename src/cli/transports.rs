@@ -225,7 +225,7 @@ const CONNECT_RETRY: Duration = Duration::from_secs(1);
 pub fn actor_transport(
     config: &Config,
     kind: ActorTransport,
-    shutdown: &striker_learner::service::Shutdown,
+    shutdown: &striker_proto::Shutdown,
 ) -> Result<Option<Arc<dyn Transport>>> {
     match kind {
         ActorTransport::Iceoryx2 => iceoryx2(config).map(Some),

@@ -22,17 +22,18 @@
 //! as a learner should run it (see [`striker_nn::Threading`]).
 
 use super::config::{PpoConfig, PpoConfigError};
-use super::policy::{AcWorkspace, ActorCritic};
-use super::rollout::Rollout;
+use super::policy::ActorCritic;
 use super::trainer::{IterationLog, TrainError};
 use super::update::ppo_update;
-use crate::envs::ActionSpace;
 use faer::MatRef;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 use striker_nn::init::standard_normal;
+use striker_tasks::ActionSpace;
+use striker_tasks::policy::{AcWorkspace, Actor};
+use striker_tasks::rollout::Rollout;
 
 /// Shape and length of an update benchmark. Defaults: the Stage I tracker.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -213,17 +214,20 @@ fn synthetic_rollout(
     ro.obs
         .iter_mut()
         .for_each(|x| *x = standard_normal(rng) as f32);
-    ac.load_obs(ws, MatRef::from_row_major_slice(&ro.obs, n, d), true);
-    ac.forward(ws, &mut ro.val);
-    ac.actor
+    let obs = MatRef::from_row_major_slice(&ro.obs, n, d);
+    ac.policy.observe(obs);
+    ac.policy.load_obs(ws, obs);
+    ac.policy.forward(ws, &mut ro.val);
+    ac.policy
+        .actor
         .act(&ws.actor, rng, false, &mut ro.act, &mut ro.logp);
-    let mean = ac.actor.dist(&ws.actor);
+    let mean = ac.policy.actor.dist(&ws.actor);
     for i in 0..n {
         for j in 0..a {
             ro.dist[i * a + j] = mean[(i, j)];
         }
     }
-    if let super::actor::Actor::Gaussian(g) = &ac.actor {
+    if let Actor::Gaussian(g) = &ac.policy.actor {
         ro.old_log_std = g.log_std().to_vec();
     }
     for i in 0..n {

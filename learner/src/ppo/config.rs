@@ -2,6 +2,7 @@
 //! as the G1 tracking tasks run them; every field documents its default.
 
 use serde::{Deserialize, Serialize};
+use striker_tasks::policy::NetSpec;
 
 /// Learning-rate schedule.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -101,6 +102,17 @@ pub struct PpoConfigError {
 }
 
 impl PpoConfig {
+    /// The networks' shape and initialisation.
+    pub fn net(&self) -> NetSpec {
+        NetSpec {
+            actor_hidden: self.actor_hidden.clone(),
+            critic_hidden: self.critic_hidden.clone(),
+            activation: self.activation.clone(),
+            normalize_observations: self.normalize_observations,
+            init_noise_std: self.init_noise_std,
+        }
+    }
+
     /// Checks ranges; run after parsing and overrides.
     pub fn validate(&self) -> Result<(), PpoConfigError> {
         let err = |key, value: &dyn std::fmt::Display, reason| {

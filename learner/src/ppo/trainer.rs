@@ -8,17 +8,17 @@
 //! Rollout buffers are step-major `[T, N]` (sample `t·N + e`), each sample
 //! a row of `obs` / `actions` / distribution parameters.
 
-use super::collector::{Collector, Segment, compute_returns};
 use super::config::PpoConfig;
-use super::policy::{AcWorkspace, ActorCritic};
-use super::rollout::Rollout;
+use super::gae::gae;
+use super::policy::ActorCritic;
 use super::update::ppo_update;
-use super::vec_env::VecEnv;
 use faer::MatRef;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use std::time::Instant;
+use striker_tasks::policy::AcWorkspace;
+use striker_tasks::rollout::{CollectStats, Collector, Rollout, RolloutError, Segment, VecEnv};
 
 /// What one iteration did, for logs and curves.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -54,12 +54,8 @@ pub struct IterationLog {
 /// A non-finite number reached the learner; names its source.
 #[derive(Debug, thiserror::Error)]
 pub enum TrainError {
-    #[error("non-finite {what} from env {env} at rollout step {step} (check the environment)")]
-    EnvOutput {
-        what: &'static str,
-        env: usize,
-        step: usize,
-    },
+    #[error(transparent)]
+    EnvOutput(#[from] RolloutError),
     #[error("non-finite {0} in the PPO update (learning rate or loss scale too large?)")]
     Update(String),
     #[error(transparent)]
@@ -85,9 +81,9 @@ impl Trainer {
     pub fn new(config: PpoConfig, env: VecEnv, seed: u64) -> Result<Self, TrainError> {
         config.validate()?;
         assert_eq!(
-            env.num_envs(),
+            env.num_lanes(),
             config.num_envs,
-            "VecEnv size vs ppo.num_envs"
+            "VecEnv lanes vs ppo.num_envs"
         );
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let ac = ActorCritic::new(&config, env.obs_dim(), env.action_space(), &mut rng);
@@ -113,14 +109,14 @@ impl Trainer {
         let start = Instant::now();
         let mut log = IterationLog::default();
         let c = &self.config;
-        self.collector.collect(
-            &mut self.ac,
+        let stats = self.collector.collect(
+            &self.ac.policy,
             c.steps_per_env,
             c.gamma,
             &mut self.ro,
             &mut self.seg,
-            &mut log,
         )?;
+        log.add_collection(&stats);
         self.env_steps += self.ro.len() as u64;
         log.explained_variance = compute_returns(&mut self.ro, &self.seg.last_values, c);
         let t = Instant::now();
@@ -147,12 +143,42 @@ impl Trainer {
     }
 }
 
+impl IterationLog {
+    /// Adds a collection's time split and episode count.
+    pub fn add_collection(&mut self, s: &CollectStats) {
+        self.time_sim_s += s.time_sim_s;
+        self.time_inference_s += s.time_inference_s;
+        self.episodes += s.episodes;
+    }
+}
+
 /// Folds a rollout's raw observations into the observation normaliser (if any).
 pub fn observe_rollout(ac: &mut ActorCritic, ro: &Rollout) {
-    if let Some(norm) = &mut ac.obs_norm {
-        let d = ro.obs_dim;
-        norm.observe(MatRef::from_row_major_slice(&ro.obs, ro.len(), d));
+    let d = ro.obs_dim;
+    ac.policy
+        .observe(MatRef::from_row_major_slice(&ro.obs, ro.len(), d));
+}
+
+/// GAE advantages and returns over a filled rollout (`last_values`
+/// `V(s_T)` `[N]`, `ro.rew` already bootstrapped on truncated steps), then
+/// advantage normalisation if configured. Returns the explained variance
+/// of the values before the update.
+pub fn compute_returns(ro: &mut Rollout, last_values: &[f32], c: &PpoConfig) -> f64 {
+    gae(
+        &ro.rew,
+        &ro.val,
+        &ro.done,
+        last_values,
+        c.gamma,
+        c.lambda,
+        &mut ro.adv,
+        &mut ro.ret,
+    );
+    let ev = explained_variance(&ro.val, &ro.ret);
+    if c.normalize_advantages {
+        normalize(&mut ro.adv);
     }
+    ev
 }
 
 /// Mean in f64 (0 for an empty slice).

@@ -11,15 +11,15 @@
 //! `max_grad_norm` and each takes an Adam step. With the adaptive schedule
 //! the learning rate is set from KL(π_old ‖ π) before the step (rsl_rl).
 
-use super::actor::gather;
 use super::config::{PpoConfig, Schedule};
-use super::policy::{AcWorkspace, ActorCritic};
-use super::rollout::Rollout;
+use super::policy::ActorCritic;
 use super::trainer::{IterationLog, TrainError, mean};
 use faer::Mat;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use striker_nn::clip_grad_norm;
+use striker_tasks::policy::{AcWorkspace, gather};
+use striker_tasks::rollout::Rollout;
 
 /// Runs the update; fills the loss, KL, clip-fraction and gradient-norm
 /// fields of `log`.
@@ -55,9 +55,9 @@ pub fn ppo_update(
             gather(&ro.obs, d, ids, &mut obs);
             gather(&ro.act, a, ids, &mut act);
             gather(&ro.dist, p, ids, &mut old_dist);
-            ac.load_obs(ws, obs.as_ref(), false);
-            ac.forward(ws, &mut v);
-            let actor = &ac.actor;
+            ac.policy.load_obs(ws, obs.as_ref());
+            ac.policy.forward(ws, &mut v);
+            let actor = &ac.policy.actor;
             actor.log_prob(&ws.actor, act.as_ref(), &mut logp);
             actor.entropy(&ws.actor, &mut ent);
             if c.schedule == Schedule::Adaptive {
@@ -120,27 +120,28 @@ pub fn ppo_update(
                 };
                 d_v[(k, 0)] = c.value_coef * g / mb as f32;
             }
-            ac.actor.params_mut().zero_grad();
-            ac.critic.params_mut().zero_grad();
-            ac.actor
+            ac.policy.actor.params_mut().zero_grad();
+            ac.policy.critic.params_mut().zero_grad();
+            ac.policy
+                .actor
                 .backward(&mut ws.actor, act.as_ref(), &d_logp, &d_ent);
-            ac.critic.backward(&mut ws.critic, d_v.as_ref());
+            ac.policy.critic.backward(&mut ws.critic, d_v.as_ref());
             let norm = clip_grad_norm(
                 &mut [
-                    ac.actor.params_mut().grads_mut(),
-                    ac.critic.params_mut().grads_mut(),
+                    ac.policy.actor.params_mut().grads_mut(),
+                    ac.policy.critic.params_mut().grads_mut(),
                 ],
                 c.max_grad_norm,
             );
             if !norm.is_finite() {
-                let which = [ac.actor.params(), ac.critic.params()]
+                let which = [ac.policy.actor.params(), ac.policy.critic.params()]
                     .iter()
                     .find_map(|p| p.check_finite().err())
                     .map_or("gradient norm".to_string(), |e| format!("gradient ({e})"));
                 return Err(TrainError::Update(which));
             }
-            ac.actor_opt.step(ac.actor.params_mut());
-            ac.critic_opt.step(ac.critic.params_mut());
+            ac.actor_opt.step(ac.policy.actor.params_mut());
+            ac.critic_opt.step(ac.policy.critic.params_mut());
             let n = mb as f64;
             for (s, x) in
                 sums.iter_mut()
@@ -151,7 +152,7 @@ pub fn ppo_update(
             updates += 1;
         }
     }
-    for params in [ac.actor.params(), ac.critic.params()] {
+    for params in [ac.policy.actor.params(), ac.policy.critic.params()] {
         params
             .check_finite()
             .map_err(|e| TrainError::Update(format!("parameter ({e})")))?;

@@ -1,5 +1,6 @@
-//! Chunks ↔ rollouts. An actor cuts its [`Collector`](crate::ppo::Collector)
-//! output into a [`TrajectoryChunk`] ([`chunk_from_rollout`]); the learner
+//! Chunks → rollouts. An actor cuts its
+//! [`Collector`](striker_tasks::rollout::Collector) output into a
+//! [`TrajectoryChunk`] ([`chunk_from_rollout`](striker_tasks::rollout::chunk_from_rollout)); the learner
 //! joins accepted chunks of the same `T` into one step-major [`Rollout`]
 //! `[T, ΣN]` ([`assemble`]) and computes returns over it with the same
 //! [`compute_returns`] the local trainer uses.
@@ -10,76 +11,9 @@
 //! same f32 operations), `done = terminated ∨ truncated`. So a rollout cut
 //! into chunks and joined again gives bit-identical advantages and returns.
 
-use crate::ppo::{PpoConfig, Rollout, Segment, compute_returns};
-use std::ops::Range;
+use crate::ppo::{PpoConfig, compute_returns};
 use striker_proto::TrajectoryChunk;
-
-/// The envs `envs` of a collected rollout as a chunk. Identity fields
-/// (`actor_id`, `run_id`, `seq`, `policy_version`) are left 0 and
-/// `env_ids` are the env indices, for the caller to set.
-pub fn chunk_from_rollout(ro: &Rollout, seg: &Segment, envs: Range<usize>) -> TrajectoryChunk {
-    let mut c = TrajectoryChunk::default();
-    fill_chunk(ro, seg, envs, &mut c);
-    c
-}
-
-/// [`chunk_from_rollout`] into an existing chunk (buffers reused).
-pub fn fill_chunk(ro: &Rollout, seg: &Segment, envs: Range<usize>, c: &mut TrajectoryChunk) {
-    let t_len = seg.steps;
-    let n_all = seg.last_values.len();
-    assert!(
-        envs.end <= n_all && !envs.is_empty(),
-        "envs {envs:?} of {n_all}"
-    );
-    let (d, a, p) = (ro.obs_dim, ro.action_width, ro.dist_width);
-    let n = envs.len();
-    c.steps = t_len as u32;
-    c.env_ids = envs.clone().map(|e| e as u32).collect();
-    (c.obs_dim, c.action_dim, c.dist_dim) = (d as u32, a as u32, p as u32);
-    for b in [
-        &mut c.obs,
-        &mut c.actions,
-        &mut c.dist,
-        &mut c.log_probs,
-        &mut c.values,
-        &mut c.rewards,
-        &mut c.truncation_values,
-    ] {
-        b.clear();
-    }
-    c.terminated.clear();
-    c.truncated.clear();
-    for t in 0..t_len {
-        let rows = t * n_all + envs.start..t * n_all + envs.end;
-        c.obs
-            .extend_from_slice(&ro.obs[rows.start * d..rows.end * d]);
-        c.actions
-            .extend_from_slice(&ro.act[rows.start * a..rows.end * a]);
-        c.dist
-            .extend_from_slice(&ro.dist[rows.start * p..rows.end * p]);
-        c.log_probs.extend_from_slice(&ro.logp[rows.clone()]);
-        c.values.extend_from_slice(&ro.val[rows.clone()]);
-        c.rewards.extend_from_slice(&seg.rewards[rows.clone()]);
-        c.truncation_values
-            .extend_from_slice(&seg.truncation_values[rows.clone()]);
-        c.terminated
-            .extend_from_slice(&seg.terminated[rows.clone()]);
-        c.truncated.extend_from_slice(&seg.truncated[rows]);
-    }
-    c.log_std.clear();
-    c.log_std.extend_from_slice(&ro.old_log_std);
-    c.last_values.clear();
-    c.last_values
-        .extend_from_slice(&seg.last_values[envs.clone()]);
-    c.episodes.clear();
-    c.episodes.extend(
-        seg.episodes
-            .iter()
-            .filter(|e| envs.contains(&e.env))
-            .map(|e| (e.ret as f32, e.len as u32)),
-    );
-    debug_assert_eq!(c.samples(), n * t_len);
-}
+use striker_tasks::rollout::Rollout;
 
 /// Joins `chunks` (all of the same `steps`, obs/action/dist widths, each
 /// internally consistent: [`LearnerCore::offer`](super::LearnerCore::offer) checks that) into `ro`
@@ -163,10 +97,12 @@ pub fn batch_returns(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::classic::Classic;
-    use crate::ppo::{ActorCritic, Collector, IterationLog, VecEnv};
+    use crate::classic::preset;
+    use crate::ppo::ActorCritic;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
+    use striker_tasks::Classic;
+    use striker_tasks::rollout::{Collector, Segment, VecEnv, chunk_from_rollout};
 
     fn bits(x: &[f32]) -> Vec<u32> {
         x.iter().map(|v| v.to_bits()).collect()
@@ -182,16 +118,15 @@ mod tests {
             let ppo = PpoConfig {
                 num_envs: 8,
                 steps_per_env: 230,
-                ..task.preset()
+                ..preset(task)
             };
             let envs = (0..8).map(|i| task.env(3, i)).collect();
             let mut rng = ChaCha8Rng::seed_from_u64(2);
             let env = VecEnv::new(envs, 1);
-            let mut ac = ActorCritic::new(&ppo, env.obs_dim(), env.action_space(), &mut rng);
+            let ac = ActorCritic::new(&ppo, env.obs_dim(), env.action_space(), &mut rng);
             let mut col = Collector::new(env, rng);
             let (mut ro, mut seg) = (Rollout::default(), Segment::default());
-            let mut log = IterationLog::default();
-            col.collect(&mut ac, 230, ppo.gamma, &mut ro, &mut seg, &mut log)
+            col.collect(&ac.policy, 230, ppo.gamma, &mut ro, &mut seg)
                 .unwrap();
             assert!(seg.truncated.iter().any(|&t| t) || task == Classic::CartPole);
             assert!(seg.terminated.iter().any(|&t| t) || task == Classic::Pendulum);

@@ -1,74 +1,28 @@
-//! The learner service's settings ([`LearnerServiceConfig`]) and the tasks
-//! it can train ([`ServiceTask`]).
+//! The learner service's settings ([`LearnerServiceConfig`]), the task
+//! spec it trains ([`LearnerServiceConfig::spec`]) and PPO presets per
+//! task ([`task_preset`]).
 
-use crate::classic::Classic;
-use crate::envs::Env;
+use crate::classic::preset;
 use crate::ppo::{PpoConfig, PpoConfigError};
-use crate::tasks::tracker::{TrackerConfig, TrackerEnv};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
-use std::sync::{Arc, OnceLock};
-use striker_sim::motion::MotionLibrary;
-use striker_sim::robot::RobotModel;
+use striker_sim::arena::EngineKind;
+use striker_tasks::{Classic, TaskError, TaskRegistry, TaskSpec};
 
-/// A task served over the network; actors and learner agree on its name.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ServiceTask {
-    Classic(Classic),
-    /// Stage I on the G1 arena: tracking the built-in boxing clips with the
-    /// default `[tracker]` settings (rapier).
-    Tracker,
-}
-
-/// A task name no service knows.
-#[derive(Debug, thiserror::Error, PartialEq)]
-#[error("unknown task `{0}` (known: cartpole, pendulum, tracker)")]
-pub struct UnknownTask(pub String);
-
-impl ServiceTask {
-    /// `cartpole`, `pendulum` or `tracker`.
-    pub fn from_name(name: &str) -> Result<Self, UnknownTask> {
-        match name {
-            "cartpole" => Ok(ServiceTask::Classic(Classic::CartPole)),
-            "pendulum" => Ok(ServiceTask::Classic(Classic::Pendulum)),
-            "tracker" => Ok(ServiceTask::Tracker),
-            _ => Err(UnknownTask(name.to_string())),
-        }
-    }
-
-    /// The environment with global index `index` of a run seeded `seed`.
-    pub fn env(self, seed: u64, index: usize) -> Box<dyn Env> {
-        match self {
-            ServiceTask::Classic(c) => c.env(seed, index),
-            ServiceTask::Tracker => {
-                // One model and clip library for all of a process's envs.
-                static SHARED: OnceLock<(RobotModel, Arc<MotionLibrary>)> = OnceLock::new();
-                let (model, library) = SHARED.get_or_init(|| {
-                    let model = striker_sim::robot::g1();
-                    let library = Arc::new(MotionLibrary::builtin(&model));
-                    (model, library)
-                });
-                // As `striker train tracker` seeds its envs.
-                let seed = seed.wrapping_mul(1_000_003).wrapping_add(index as u64);
-                let env = TrackerEnv::new(model, library.clone(), TrackerConfig::default(), seed)
-                    .expect("the built-in clips suit the default tracker settings");
-                Box::new(env)
-            }
-        }
-    }
-
-    /// PPO settings known to solve the task.
-    pub fn preset(self) -> PpoConfig {
-        match self {
-            ServiceTask::Classic(c) => c.preset(),
-            // The tracker's settings of `striker train tracker` (see
-            // config/default.toml [ppo]), one env thread per actor.
-            ServiceTask::Tracker => PpoConfig {
-                num_envs: 32,
-                init_noise_std: 0.5,
-                ..PpoConfig::default()
-            },
-        }
+/// PPO settings known to solve the task `name` (`None`: no preset; the
+/// `[ppo]` table applies as it is).
+pub fn task_preset(name: &str) -> Option<PpoConfig> {
+    match name {
+        "cartpole" => Some(preset(Classic::CartPole)),
+        "pendulum" => Some(preset(Classic::Pendulum)),
+        // The tracker's settings of `striker train tracker` (see
+        // config/default.toml [ppo]), one env thread per actor.
+        "tracker" => Some(PpoConfig {
+            num_envs: 32,
+            init_noise_std: 0.5,
+            ..PpoConfig::default()
+        }),
+        _ => None,
     }
 }
 
@@ -81,8 +35,15 @@ pub struct LearnerServiceConfig {
     /// chunk length `T` every chunk must have. Default: the CartPole preset
     /// ([`Classic::preset`]: 8 envs × 128 steps).
     pub ppo: PpoConfig,
-    /// The task (`cartpole`, `pendulum`). Default `cartpole`.
+    /// The task's name in the registry (`cartpole`, `pendulum`, `duel`,
+    /// `tracker`). Default `cartpole`.
     pub task: String,
+    /// The task's settings (for `tracker`: `motions`, `clip_seconds`,
+    /// `tracker` = the `[tracker]` table); completed with defaults into
+    /// the spec the learner publishes. Default empty.
+    pub task_config: toml::Table,
+    /// The physics engine of tasks that have one. Default `rapier`.
+    pub engine: EngineKind,
     /// Chunks produced by a policy more than this many versions behind the
     /// current one are dropped (counted as `stale`). Default 2.
     pub max_policy_lag: u64,
@@ -118,8 +79,10 @@ pub struct LearnerServiceConfig {
 impl Default for LearnerServiceConfig {
     fn default() -> Self {
         LearnerServiceConfig {
-            ppo: Classic::CartPole.preset(),
+            ppo: preset(Classic::CartPole),
             task: "cartpole".into(),
+            task_config: toml::Table::new(),
+            engine: EngineKind::Rapier,
             max_policy_lag: 2,
             queue_capacity: 64,
             checkpoint_every: 10,
@@ -140,7 +103,7 @@ pub enum LearnerConfigError {
     #[error(transparent)]
     Ppo(#[from] PpoConfigError),
     #[error("learner config: `task`: {0}")]
-    Task(#[from] UnknownTask),
+    Task(#[from] TaskError),
     #[error("learner config: `{key}` = {value}: {reason}")]
     Range {
         key: &'static str,
@@ -150,10 +113,15 @@ pub enum LearnerConfigError {
 }
 
 impl LearnerServiceConfig {
-    /// Checks ranges and the task name; run after parsing and overrides.
-    pub fn validate(&self) -> Result<ServiceTask, LearnerConfigError> {
+    /// The full spec of the task to train, from `registry`.
+    pub fn spec(&self, registry: &TaskRegistry) -> Result<TaskSpec, LearnerConfigError> {
+        Ok(registry.spec(&self.task, &self.task_config, self.engine)?)
+    }
+
+    /// Checks ranges; run after parsing and overrides (the task's own
+    /// settings are checked by [`spec`](Self::spec)).
+    pub fn validate(&self) -> Result<(), LearnerConfigError> {
         self.ppo.validate()?;
-        let task = ServiceTask::from_name(&self.task)?;
         if self.queue_capacity == 0 {
             return Err(LearnerConfigError::Range {
                 key: "queue_capacity",
@@ -175,7 +143,7 @@ impl LearnerServiceConfig {
                 reason: "must be finite",
             });
         }
-        Ok(task)
+        Ok(())
     }
 
     /// `run_dir/checkpoints/latest.safetensors`.
@@ -194,9 +162,11 @@ mod tests {
         let text = toml::to_string(&c).unwrap();
         let back: LearnerServiceConfig = toml::from_str(&text).unwrap();
         assert_eq!(back, c);
+        c.validate().unwrap();
+        let spec = c.spec(&TaskRegistry::builtin()).unwrap();
         assert_eq!(
-            c.validate().unwrap(),
-            ServiceTask::Classic(Classic::CartPole)
+            (spec.name.as_str(), spec.engine.as_str()),
+            ("cartpole", "none")
         );
         let partial: LearnerServiceConfig =
             toml::from_str("task = \"pendulum\"\ntarget_return = -200.0").unwrap();
@@ -206,6 +176,7 @@ mod tests {
             task: "chess".into(),
             ..c
         };
-        assert!(bad.validate().unwrap_err().to_string().contains("chess"));
+        let err = bad.spec(&TaskRegistry::builtin()).unwrap_err().to_string();
+        assert!(err.contains("chess") && err.contains("tracker"), "{err}");
     }
 }

@@ -28,16 +28,15 @@
 use super::accounting::{Accounting, Counters, RejectReason, RunState};
 use super::batch::batch_returns;
 use super::config::{LearnerConfigError, LearnerServiceConfig};
-use super::snapshot::{PolicyArch, snapshot_of};
-use crate::ppo::{
-    AcWorkspace, ActorCritic, IterationLog, PpoConfig, Rollout, TrainError, observe_rollout,
-    ppo_update, push_recent, recent_means,
-};
+use crate::ppo::{ActorCritic, IterationLog, PpoConfig, TrainError, observe_rollout, ppo_update};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use std::collections::VecDeque;
 use striker_proto::{Heartbeat, Hello, PolicySnapshot, TrajectoryChunk};
+use striker_tasks::policy::{AcWorkspace, PolicyArch, TASK_SPEC_KEY, snapshot_of};
+use striker_tasks::rollout::{Rollout, push_recent, recent_means};
+use striker_tasks::{EnvMaker, TaskRegistry, TaskSpec};
 
 /// A chunk that was not accepted, and why.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -99,6 +98,9 @@ pub enum CoreError {
 pub struct LearnerCore {
     pub(super) config: LearnerServiceConfig,
     pub(super) arch: PolicyArch,
+    /// The task trained, as published with every snapshot.
+    pub(super) spec: TaskSpec,
+    pub(super) envs: Box<dyn EnvMaker>,
     pub(super) ac: ActorCritic,
     ws: AcWorkspace,
     pub(super) rng: ChaCha8Rng,
@@ -113,16 +115,36 @@ pub struct LearnerCore {
 }
 
 impl LearnerCore {
-    /// A fresh policy for `config.task` from `config.seed`, version 0.
+    /// A fresh policy for `config.task` (a built-in task) from
+    /// `config.seed`, version 0.
     pub fn new(config: LearnerServiceConfig, learner_run_id: u64) -> Result<Self, CoreError> {
-        let task = config.validate()?;
-        let env = task.env(config.seed, 0);
-        let arch = PolicyArch::new(&config.task, env.obs_dim(), env.action_space(), &config.ppo);
+        Self::with_registry(config, &TaskRegistry::builtin(), learner_run_id)
+    }
+
+    /// [`new`](Self::new) with the tasks of `registry`.
+    pub fn with_registry(
+        config: LearnerServiceConfig,
+        registry: &TaskRegistry,
+        learner_run_id: u64,
+    ) -> Result<Self, CoreError> {
+        config.validate()?;
+        let spec = config.spec(registry)?;
+        let envs = registry.build(&spec).map_err(LearnerConfigError::from)?;
+        let env = envs.env(config.seed, 0);
+        let arch = PolicyArch::new(
+            &config.task,
+            env.obs_dim(),
+            env.action_space(),
+            &config.ppo.net(),
+            config.ppo.steps_per_env,
+        );
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
         let ac = ActorCritic::new(&config.ppo, arch.obs_dim, &arch.action_space, &mut rng);
         Ok(LearnerCore {
             config,
             arch,
+            spec,
+            envs,
             ac,
             ws: AcWorkspace::default(),
             rng,
@@ -154,6 +176,14 @@ impl LearnerCore {
     pub fn arch(&self) -> &PolicyArch {
         &self.arch
     }
+    /// The task spec trained (published in every snapshot).
+    pub fn spec(&self) -> &TaskSpec {
+        &self.spec
+    }
+    /// Builds environments of the task (the learner's own evaluation).
+    pub fn envs(&self) -> &dyn EnvMaker {
+        self.envs.as_ref()
+    }
     pub fn counters(&self) -> &Counters {
         &self.counters
     }
@@ -175,7 +205,14 @@ impl LearnerCore {
     }
     /// The current policy as a snapshot.
     pub fn snapshot(&self) -> PolicySnapshot {
-        snapshot_of(&self.ac, &self.arch, self.version, self.learner_run_id)
+        let mut s = snapshot_of(
+            &self.ac.policy,
+            &self.arch,
+            self.version,
+            self.learner_run_id,
+        );
+        s.metadata.push((TASK_SPEC_KEY.into(), self.spec.to_toml()));
+        s
     }
     /// The accounting of every chunk so far.
     pub fn accounting(&self) -> Accounting {
@@ -377,7 +414,7 @@ impl LearnerCore {
         let a = &self.arch;
         let (t, n) = (c.steps as usize, c.num_envs());
         let (d, w) = (a.obs_dim, a.action_space.dim());
-        let p = self.ac.actor.dist_width();
+        let p = self.ac.policy.actor.dist_width();
         if t != self.config.ppo.steps_per_env {
             return Err(format!(
                 "{t} steps, the learner takes {}",
@@ -397,7 +434,10 @@ impl LearnerCore {
             }
         }
         let s = t * n;
-        let gaussian = matches!(self.arch.action_space, crate::envs::ActionSpace::Box { .. });
+        let gaussian = matches!(
+            self.arch.action_space,
+            striker_tasks::ActionSpace::Box { .. }
+        );
         let log_std = if gaussian { w } else { 0 };
         for (what, got, want) in [
             ("obs", c.obs.len(), s * d),
@@ -416,7 +456,7 @@ impl LearnerCore {
                 return Err(format!("`{what}` holds {got}, [T={t}, N={n}] needs {want}"));
             }
         }
-        if let crate::envs::ActionSpace::Discrete(k) = self.arch.action_space
+        if let striker_tasks::ActionSpace::Discrete(k) = self.arch.action_space
             && let Some(i) = c
                 .actions
                 .iter()

@@ -1,4 +1,4 @@
-//! The learner service and the pieces the actor service shares with it.
+//! The learner service.
 //!
 //! - [`LearnerCore`]: the learner as a pure state machine: offer chunks,
 //!   hellos and heartbeats; [`LearnerCore::update`] when a batch is ready;
@@ -8,10 +8,9 @@
 //! - [`run`]: the service around it: ingest threads per transport into a
 //!   bounded queue, snapshots on the policy channel, checkpoints, logs and
 //!   a [`StatusReport`].
-//! - [`snapshot`]: `ActorCritic` ↔ `PolicySnapshot` ([`apply_snapshot`]).
-//! - [`batch`]: chunks ↔ step-major rollouts, GAE exactly as the local trainer.
-//! - [`RolloutWorker`]: an actor's deterministic part (envs, policy, seq).
-//! - [`LearnerServiceConfig`], [`ServiceTask`], [`Shutdown`].
+//! - [`batch`]: chunks → step-major rollouts, GAE exactly as the local trainer.
+//! - [`LearnerServiceConfig`] (the task as a spec of the `striker-tasks`
+//!   registry), [`task_preset`].
 
 mod accounting;
 pub mod batch;
@@ -19,17 +18,11 @@ mod checkpoint;
 mod config;
 mod core;
 mod run;
-mod shutdown;
-pub mod snapshot;
 mod status;
-mod worker;
 
 pub use accounting::{Accounting, Counters, RejectCounts, RejectReason, RunAccounting, RunState};
 pub use checkpoint::ResumeError;
-pub use config::{LearnerConfigError, LearnerServiceConfig, ServiceTask, UnknownTask};
+pub use config::{LearnerConfigError, LearnerServiceConfig, task_preset};
 pub use core::{Accepted, CoreError, LagStats, LearnerCore, Reject, UpdateReport};
 pub use run::{LearnerReport, ServiceError, StopReason, run};
-pub use shutdown::Shutdown;
-pub use snapshot::{PolicyArch, SnapshotError, apply_snapshot, policy_from_snapshot, snapshot_of};
 pub use status::{ActorStatus, Phase, StatusBoard, StatusReport};
-pub use worker::{RolloutWorker, WorkerError};

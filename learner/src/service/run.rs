@@ -43,9 +43,8 @@ use super::accounting::{Accounting, RejectCounts};
 use super::checkpoint::ResumeError;
 use super::config::{LearnerConfigError, LearnerServiceConfig};
 use super::core::{CoreError, LagStats, LearnerCore, UpdateReport};
-use super::shutdown::Shutdown;
 use super::status::{ActorStatus, Phase, StatusBoard, StatusReport};
-use crate::ppo::{EvalReport, TrainError, evaluate};
+use crate::ppo::TrainError;
 use serde::Serialize;
 use std::collections::HashMap;
 use std::io::Write;
@@ -58,7 +57,8 @@ use std::time::{Duration, Instant};
 use striker_nn::{Checkpoint, CheckpointError};
 use striker_proto::codec::{Encode, Message, decode};
 use striker_proto::transport::{Channel, Publisher, Subscriber, Transport, TransportError};
-use striker_proto::{Heartbeat, Hello, PolicySnapshot, TrajectoryChunk};
+use striker_proto::{Heartbeat, Hello, PolicySnapshot, Shutdown, TrajectoryChunk};
+use striker_tasks::policy::{EvalReport, evaluate};
 
 /// How long one subscriber receive waits before the ingest thread checks
 /// whether to stop.
@@ -410,7 +410,7 @@ impl Service {
             return Ok(Some(StopReason::MaxUpdates));
         }
         let (mean, _) = self.core.recent_means();
-        let full = self.core.recent_episodes() >= crate::ppo::RECENT_EPISODES;
+        let full = self.core.recent_episodes() >= striker_tasks::rollout::RECENT_EPISODES;
         if full && c.target_return.is_some_and(|t| mean >= t) {
             return Ok(Some(StopReason::TargetReturn));
         }
@@ -481,9 +481,11 @@ impl Service {
         if n == 0 {
             return None;
         }
-        let task = self.config.validate().ok()?;
-        let mut env = task.env(self.config.seed ^ 0x5eed_e7a1, usize::MAX);
-        Some(evaluate(self.core.policy(), env.as_mut(), n))
+        let mut env = self
+            .core
+            .envs()
+            .env(self.config.seed ^ 0x5eed_e7a1, usize::MAX);
+        Some(evaluate(&self.core.policy().policy, env.as_mut(), n))
     }
 
     fn report(mut self, end: End) -> LearnerReport {

@@ -5,7 +5,8 @@
 use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::Duration;
-use striker_learner::service::{LearnerReport, LearnerServiceConfig, Phase, Shutdown, StatusBoard};
+use striker_learner::service::{LearnerReport, LearnerServiceConfig, Phase, StatusBoard};
+use striker_proto::Shutdown;
 use striker_proto::transport::Transport;
 
 /// Starts the service on `t` and returns once its subscribers are open (so

@@ -8,7 +8,7 @@ use super::header::{DecodeLimits, HEADER_LEN, check_header};
 use super::wire::{Encode, Reader, Writer, check_finite, check_zero, pad8};
 use crate::messages::{Heartbeat, Hello, MessageKind};
 
-/// The fixed part of a hello's body (message offsets 16..48); the task,
+/// The fixed part of a hello's body (message offsets 16..56); the task,
 /// hostname and software strings follow, each padded to 8.
 #[repr(C)]
 #[derive(Pod, Zeroable, Clone, Copy, Debug, PartialEq, Eq)]
@@ -20,6 +20,8 @@ pub struct HelloHeader {
     pub task_len: u32,
     pub hostname_len: u32,
     pub software_len: u32,
+    /// [`Hello::task_hash`].
+    pub task_hash: u64,
 }
 
 /// A heartbeat's whole body (message offsets 16..72).
@@ -40,7 +42,7 @@ pub struct HeartbeatBody {
     pub reserved: u32,
 }
 
-const _: () = assert!(size_of::<HelloHeader>() == 32 && size_of::<HeartbeatBody>() == 56);
+const _: () = assert!(size_of::<HelloHeader>() == 40 && size_of::<HeartbeatBody>() == 56);
 
 fn str_len(s: &str, field: &str) -> u32 {
     u32::try_from(s.len()).unwrap_or_else(|_| panic!("Hello::{field} exceeds u32 bytes"))
@@ -62,6 +64,7 @@ impl Encode for Hello {
             task_len: str_len(&self.task, "task"),
             hostname_len: str_len(&self.hostname, "hostname"),
             software_len: str_len(&self.software, "software"),
+            task_hash: self.task_hash,
         });
         for s in [&self.task, &self.hostname, &self.software] {
             w.padded(s.as_bytes());
@@ -133,6 +136,7 @@ pub fn decode_hello_with(bytes: &[u8], limits: &DecodeLimits) -> Result<Hello, D
         envs: h.envs,
         threads: h.threads,
         task,
+        task_hash: h.task_hash,
         hostname,
         software,
     })

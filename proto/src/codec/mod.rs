@@ -60,9 +60,9 @@
 //!
 //! ## Hello (kind 3), heartbeat (kind 4)
 //!
-//! [`HelloHeader`] at 16..48: `actor_id` u32, `envs` u32, `run_id` u64,
-//! `threads` u32, `task_len`, `hostname_len`, `software_len` u32; then the
-//! three strings, each padded. [`HeartbeatBody`] at 16..72: `actor_id` u32,
+//! [`HelloHeader`] at 16..56: `actor_id` u32, `envs` u32, `run_id` u64,
+//! `threads` u32, `task_len`, `hostname_len`, `software_len` u32,
+//! `task_hash` u64; then the three strings, each padded. [`HeartbeatBody`] at 16..72: `actor_id` u32,
 //! `steps_per_s` f32 (finite), `run_id`, `chunks_sent`, `env_steps`,
 //! `policy_version`, `rss_bytes` u64, `last` u32 (0/1), reserved u32 (0).
 //!

@@ -102,6 +102,7 @@ pub fn hello() -> Hello {
         envs: 64,
         threads: 3,
         task: "cartpole".into(),
+        task_hash: 0x0123_4567_89ab_cdef,
         hostname: "node-07.rack3".into(),
         software: String::new(),
     }

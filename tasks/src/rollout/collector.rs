@@ -1,9 +1,9 @@
-//! Rollout collection, shared by the local [`Trainer`](super::Trainer) and
-//! the distributed actors: a [`VecEnv`], its current observations, the
+//! Rollout collection, shared by the learner's local trainer and the
+//! distributed actors: a [`VecEnv`], its current observations, the
 //! sampling RNG, scratch space and the recent finished episodes.
 //!
-//! One [`Collector::collect`] call steps every env `T` times under a given
-//! [`ActorCritic`] and fills, step-major `[T, N]` (sample `t·N + e`):
+//! One [`Collector::collect`] call steps every lane `T` times under a given
+//! [`Policy`] and fills, step-major `[T, N]` (sample `t·N + e`):
 //!
 //! - a [`Rollout`]: raw observations, sampled actions, distribution
 //!   parameters, log-probabilities, values `V(s_t)`, rewards with
@@ -13,17 +13,12 @@
 //!   separately, `V(final observation)` on truncated steps, `V(s_T)` of the
 //!   observation after the last step `[N]`, and the episodes that ended.
 //!
-//! Returns and advantages are left to the caller ([`compute_returns`]), so
-//! the learner can compute them over several actors' segments exactly as
-//! the local trainer does over one.
+//! Returns and advantages are left to the learner, which computes them over
+//! several actors' segments exactly as its local trainer does over one.
 
-use super::actor::Actor;
-use super::config::PpoConfig;
-use super::gae::gae;
-use super::policy::{AcWorkspace, ActorCritic};
-use super::rollout::Rollout;
-use super::trainer::{IterationLog, TrainError, explained_variance, normalize};
+use super::buffer::Rollout;
 use super::vec_env::{Episode, VecEnv, VecStep};
+use crate::policy::{AcWorkspace, Actor, Policy};
 use faer::MatRef;
 use rand_chacha::ChaCha8Rng;
 use std::collections::VecDeque;
@@ -51,6 +46,29 @@ pub struct Segment {
     pub episodes: Vec<Episode>,
 }
 
+/// Time and episodes of one [`Collector::collect`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CollectStats {
+    /// Wall time in the envs' `step`, s.
+    pub time_sim_s: f64,
+    /// Wall time in the policy's forward passes, s.
+    pub time_inference_s: f64,
+    /// Episodes that ended.
+    pub episodes: usize,
+}
+
+/// A non-finite number came out of an environment; names where.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("non-finite {what} from env lane {env} at rollout step {step} (check the environment)")]
+pub struct RolloutError {
+    /// `reward`, `observation` or `final observation`.
+    pub what: &'static str,
+    /// The lane.
+    pub env: usize,
+    /// The step within the collection.
+    pub step: usize,
+}
+
 /// Lockstep envs plus everything needed to act in them.
 pub struct Collector {
     pub env: VecEnv,
@@ -68,7 +86,7 @@ pub struct Collector {
 impl Collector {
     /// Resets the envs; `rng` draws the sampled actions.
     pub fn new(mut env: VecEnv, rng: ChaCha8Rng) -> Self {
-        let mut obs = vec![0.0; env.num_envs() * env.obs_dim()];
+        let mut obs = vec![0.0; env.num_lanes() * env.obs_dim()];
         env.reset(&mut obs);
         Collector {
             env,
@@ -99,19 +117,19 @@ impl Collector {
         recent_means(&self.recent)
     }
 
-    /// Steps every env `steps` times under `ac`, filling `ro` and `seg`
-    /// (resized here) and the time and episode fields of `log`.
-    /// `gamma` scales the truncation bootstrap added to `ro.rew`.
+    /// Steps every lane `steps` times under `ac`, filling `ro` and `seg`
+    /// (resized here); `gamma` scales the truncation bootstrap added to
+    /// `ro.rew`.
     pub fn collect(
         &mut self,
-        ac: &mut ActorCritic,
+        ac: &Policy,
         steps: usize,
         gamma: f32,
         ro: &mut Rollout,
         seg: &mut Segment,
-        log: &mut IterationLog,
-    ) -> Result<(), TrainError> {
-        let n = self.env.num_envs();
+    ) -> Result<CollectStats, RolloutError> {
+        let mut log = CollectStats::default();
+        let n = self.env.num_lanes();
         let (d, a, p) = (
             self.env.obs_dim(),
             self.env.action_width(),
@@ -136,7 +154,7 @@ impl Collector {
         for t in 0..steps {
             let ti = Instant::now();
             let o = MatRef::from_row_major_slice(&self.obs, n, d);
-            ac.load_obs(&mut self.ws, o, false);
+            ac.load_obs(&mut self.ws, o);
             ac.forward(&mut self.ws, &mut self.values);
             let rows = t * n..(t + 1) * n;
             ro.obs[rows.start * d..rows.end * d].copy_from_slice(&self.obs);
@@ -175,7 +193,7 @@ impl Collector {
                 let ti = Instant::now();
                 check_env(&s.final_obs, d, "final observation", t)?;
                 let fo = MatRef::from_row_major_slice(&s.final_obs, n, d);
-                ac.load_obs(&mut self.ws, fo, false);
+                ac.load_obs(&mut self.ws, fo);
                 ac.value_of_loaded(&mut self.ws, &mut self.final_values);
                 for i in 0..n {
                     if s.truncated[i] {
@@ -194,10 +212,10 @@ impl Collector {
         self.env_steps += total as u64;
         let ti = Instant::now();
         let o = MatRef::from_row_major_slice(&self.obs, n, d);
-        ac.load_obs(&mut self.ws, o, false);
+        ac.load_obs(&mut self.ws, o);
         ac.value_of_loaded(&mut self.ws, &mut seg.last_values);
         log.time_inference_s += ti.elapsed().as_secs_f64();
-        Ok(())
+        Ok(log)
     }
 }
 
@@ -221,38 +239,16 @@ pub fn recent_means(recent: &VecDeque<(f64, usize)>) -> (f64, f64) {
     }
 }
 
-/// GAE advantages and returns over a filled rollout (`last_values`
-/// `V(s_T)` `[N]`, `ro.rew` already bootstrapped on truncated steps), then
-/// advantage normalisation if configured. Returns the explained variance
-/// of the values before the update.
-pub fn compute_returns(ro: &mut Rollout, last_values: &[f32], c: &PpoConfig) -> f64 {
-    gae(
-        &ro.rew,
-        &ro.val,
-        &ro.done,
-        last_values,
-        c.gamma,
-        c.lambda,
-        &mut ro.adv,
-        &mut ro.ret,
-    );
-    let ev = explained_variance(&ro.val, &ro.ret);
-    if c.normalize_advantages {
-        normalize(&mut ro.adv);
-    }
-    ev
-}
-
 /// Fails on the first non-finite value of a row-major `[N, width]` buffer.
 fn check_env(
     values: &[f32],
     width: usize,
     what: &'static str,
     step: usize,
-) -> Result<(), TrainError> {
+) -> Result<(), RolloutError> {
     match values.iter().position(|v| !v.is_finite()) {
         None => Ok(()),
-        Some(i) => Err(TrainError::EnvOutput {
+        Some(i) => Err(RolloutError {
             what,
             env: i / width,
             step,

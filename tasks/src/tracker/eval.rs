@@ -4,7 +4,7 @@
 use super::config::TrackerConfig;
 use super::env::{TrackerEnv, TrackerError};
 use super::reward::{RewardTerms, Termination};
-use crate::envs::Env;
+use crate::env::Env;
 use nalgebra::Isometry3;
 use serde::Serialize;
 use std::sync::Arc;
@@ -99,7 +99,7 @@ pub fn evaluate(
         let (mut sums, mut reward) = ([0.0; 2], 0.0);
         let step = loop {
             policy(&obs, &mut action);
-            let step = env.step(&action, &mut obs);
+            let step = env.step_one(&action, &mut obs);
             let m = env.mpkpe_mm();
             sums[0] += m[0];
             sums[1] += m[1];

@@ -1,8 +1,8 @@
 //! Evaluation: run a policy's deterministic actions for a number of
 //! episodes and report the returns.
 
-use super::policy::{AcWorkspace, ActorCritic};
-use crate::envs::Env;
+use super::net::{AcWorkspace, Policy};
+use crate::env::Env;
 use serde::Serialize;
 
 /// Returns of complete evaluation episodes.
@@ -17,7 +17,7 @@ pub struct EvalReport {
 
 /// Runs `episodes` episodes of `env` with the policy's deterministic action
 /// (Gaussian mean, most likely choice) and reports the undiscounted returns.
-pub fn evaluate(ac: &ActorCritic, env: &mut dyn Env, episodes: usize) -> EvalReport {
+pub fn evaluate(ac: &Policy, env: &mut dyn Env, episodes: usize) -> EvalReport {
     let mut ws = AcWorkspace::default();
     let mut obs = vec![0.0; env.obs_dim()];
     let mut action = vec![0.0; env.action_space().dim()];
@@ -27,7 +27,7 @@ pub fn evaluate(ac: &ActorCritic, env: &mut dyn Env, episodes: usize) -> EvalRep
         let (mut ret, mut len) = (0.0f64, 0usize);
         loop {
             ac.act_deterministic(&mut ws, &obs, &mut action);
-            let s = env.step(&action, &mut obs);
+            let s = env.step_one(&action, &mut obs);
             ret += s.reward as f64;
             len += 1;
             if s.done() {

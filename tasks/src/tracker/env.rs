@@ -4,7 +4,7 @@
 use super::config::{ActionOffset, TrackerConfig, TrackerConfigError};
 use super::reference::{empty_frame, empty_pose, pose_into, sample_into};
 use super::reward::{RewardContext, RewardTerms, Snapshot, Termination, local_pos, yaw_of};
-use crate::envs::{ActionSpace, Env, Step};
+use crate::env::{ActionSpace, Env, Seat, Step};
 use nalgebra::{Isometry3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -63,6 +63,8 @@ pub struct TrackerEnv {
     control_dt: f64,
     horizon: u32,
     layout: ObsLayout,
+    /// The one seat: the tracked robot.
+    seat: [Seat; 1],
     // Episode.
     clip: usize,
     start_s: f64,
@@ -191,6 +193,14 @@ impl TrackerEnv {
             control_dt,
             horizon,
             layout,
+            seat: [Seat::new(
+                "robot",
+                obs_dim,
+                ActionSpace::Box {
+                    low: vec![-config.action_clip; n],
+                    high: vec![config.action_clip; n],
+                },
+            )],
             clip: 0,
             start_s: 0.0,
             steps: 0,
@@ -234,7 +244,7 @@ impl TrackerEnv {
             start_s.is_finite(),
             "tracker: start time {start_s} is not finite"
         );
-        crate::envs::check_len("Tracker", "observation", obs, self.obs_dim());
+        crate::env::check_len("Tracker", "observation", obs, self.obs_dim());
         self.clip = clip;
         self.start_s = start_s.clamp(0.0, self.library.clips[clip].duration());
         self.steps = 0;
@@ -363,17 +373,8 @@ impl TrackerEnv {
 }
 
 impl Env for TrackerEnv {
-    fn obs_dim(&self) -> usize {
-        self.layout.size()
-    }
-
-    fn action_space(&self) -> ActionSpace {
-        let c = self.config.action_clip;
-        let n = self.default_q.len();
-        ActionSpace::Box {
-            low: vec![-c; n],
-            high: vec![c; n],
-        }
+    fn seats(&self) -> &[Seat] {
+        &self.seat
     }
 
     /// Reference state initialisation: a clip uniformly from the library,
@@ -389,6 +390,10 @@ impl Env for TrackerEnv {
         self.reset_to_clip(clip, start, obs);
     }
 
+    fn diagnostics(&self, _seat: usize, out: &mut Vec<f64>) {
+        out.extend(self.last_reward_terms().values());
+    }
+
     /// One control step. A non-finite action does not panic (unlike the
     /// trait's default contract): it is counted ([`TrackerEnv::invalid_actions`]),
     /// the error naming the joint is kept in [`TrackerEnv::last_error`], the
@@ -398,15 +403,18 @@ impl Env for TrackerEnv {
     ///
     /// # Panics
     /// Before the first reset or on slices of the wrong length.
-    fn diagnostics(&self, out: &mut Vec<f64>) {
-        out.extend(self.last_reward_terms().values());
+    fn step(&mut self, action: &[f32], obs: &mut [f32], steps: &mut [Step]) {
+        crate::env::check_steps("Tracker", steps, 1);
+        steps[0] = self.advance(action, obs);
     }
+}
 
-    fn step(&mut self, action: &[f32], obs: &mut [f32]) -> Step {
+impl TrackerEnv {
+    fn advance(&mut self, action: &[f32], obs: &mut [f32]) -> Step {
         assert!(self.started, "Tracker: step before reset");
         let n = self.default_q.len();
-        crate::envs::check_len("Tracker", "action", action, n);
-        crate::envs::check_len("Tracker", "observation", obs, self.obs_dim());
+        crate::env::check_len("Tracker", "action", action, n);
+        crate::env::check_len("Tracker", "observation", obs, self.obs_dim());
         if let Some(j) = action.iter().position(|a| !a.is_finite()) {
             self.invalid_actions += 1;
             let err = TrackerError::NonFiniteAction {

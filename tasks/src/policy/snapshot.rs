@@ -1,4 +1,4 @@
-//! [`ActorCritic`] ↔ [`PolicySnapshot`]: what the learner broadcasts after
+//! [`Policy`] ↔ [`PolicySnapshot`]: what the learner broadcasts after
 //! every update and what an actor needs to act and to compute values.
 //!
 //! Manifest (all `f32`, row-major, back to back in `weights`):
@@ -21,8 +21,9 @@
 //! [`apply_snapshot`] checks every name, shape, offset and value before it
 //! changes anything, so a bad snapshot leaves the policy as it was.
 
-use crate::envs::ActionSpace;
-use crate::ppo::{ActorCritic, PpoConfig};
+use super::net::{NetSpec, Policy};
+use crate::env::ActionSpace;
+use crate::registry::TaskSpec;
 use rand::SeedableRng;
 use striker_proto::{PolicySnapshot, TensorEntry};
 
@@ -71,7 +72,7 @@ pub enum SnapshotError {
     },
 }
 
-/// The shape of a policy: enough to build an [`ActorCritic`] that a
+/// The shape of a policy: enough to build a [`Policy`] that a
 /// snapshot's weights fit.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PolicyArch {
@@ -94,37 +95,38 @@ fn widths(w: &[usize]) -> String {
 }
 
 impl PolicyArch {
-    /// The architecture the learner trains for `task` under `ppo`.
-    pub fn new(task: &str, obs_dim: usize, action_space: ActionSpace, ppo: &PpoConfig) -> Self {
+    /// The architecture of `net` for `task`, trained on chunks of `steps_per_env` steps.
+    pub fn new(
+        task: &str,
+        obs_dim: usize,
+        action_space: ActionSpace,
+        net: &NetSpec,
+        steps_per_env: usize,
+    ) -> Self {
         PolicyArch {
             task: task.to_string(),
             obs_dim,
             action_space,
-            actor_hidden: ppo.actor_hidden.clone(),
-            critic_hidden: ppo.critic_hidden.clone(),
-            activation: ppo.activation.clone(),
-            normalize_observations: ppo.normalize_observations,
-            steps_per_env: ppo.steps_per_env,
-        }
-    }
-
-    /// A [`PpoConfig`] whose network fields build this architecture.
-    fn ppo(&self) -> PpoConfig {
-        PpoConfig {
-            actor_hidden: self.actor_hidden.clone(),
-            critic_hidden: self.critic_hidden.clone(),
-            activation: self.activation.clone(),
-            normalize_observations: self.normalize_observations,
-            steps_per_env: self.steps_per_env,
-            ..PpoConfig::default()
+            actor_hidden: net.actor_hidden.clone(),
+            critic_hidden: net.critic_hidden.clone(),
+            activation: net.activation.clone(),
+            normalize_observations: net.normalize_observations,
+            steps_per_env,
         }
     }
 
     /// A policy of this architecture (weights to be overwritten by
-    /// [`apply_snapshot`]).
-    pub fn build(&self) -> ActorCritic {
+    /// [`apply_snapshot`]; the initial noise is a snapshot tensor too).
+    pub fn build(&self) -> Policy {
+        let net = NetSpec {
+            actor_hidden: self.actor_hidden.clone(),
+            critic_hidden: self.critic_hidden.clone(),
+            activation: self.activation.clone(),
+            normalize_observations: self.normalize_observations,
+            init_noise_std: 1.0,
+        };
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-        ActorCritic::new(&self.ppo(), self.obs_dim, &self.action_space, &mut rng)
+        Policy::new(&net, self.obs_dim, &self.action_space, &mut rng)
     }
 
     /// The snapshot metadata entries.
@@ -251,6 +253,23 @@ impl PolicyArch {
     }
 }
 
+/// The metadata key of the learner's [`TaskSpec`] (its canonical TOML).
+pub const TASK_SPEC_KEY: &str = "task_spec";
+
+/// The task spec a learner published with `snap`.
+pub fn snapshot_task(snap: &PolicySnapshot) -> Result<TaskSpec, SnapshotError> {
+    let text = meta(snap, TASK_SPEC_KEY).ok_or_else(|| SnapshotError::Metadata {
+        version: snap.version,
+        key: TASK_SPEC_KEY.into(),
+        problem: "missing".into(),
+    })?;
+    TaskSpec::from_toml(text).map_err(|e| SnapshotError::Metadata {
+        version: snap.version,
+        key: TASK_SPEC_KEY.into(),
+        problem: e.to_string(),
+    })
+}
+
 /// The value of metadata entry `key`.
 pub fn meta<'a>(snap: &'a PolicySnapshot, key: &str) -> Option<&'a str> {
     snap.metadata
@@ -260,7 +279,7 @@ pub fn meta<'a>(snap: &'a PolicySnapshot, key: &str) -> Option<&'a str> {
 }
 
 /// The tensors a snapshot of `ac` holds, in manifest order, with their values.
-fn tensors(ac: &ActorCritic) -> Vec<(String, Vec<usize>, &[f32])> {
+fn tensors(ac: &Policy) -> Vec<(String, Vec<usize>, &[f32])> {
     let mut out = Vec::new();
     for p in [ac.actor.params(), ac.critic.params()] {
         for t in p.tensors() {
@@ -276,7 +295,7 @@ fn tensors(ac: &ActorCritic) -> Vec<(String, Vec<usize>, &[f32])> {
 
 /// The snapshot of `ac` as version `version` of learner run `learner_run_id`.
 pub fn snapshot_of(
-    ac: &ActorCritic,
+    ac: &Policy,
     arch: &PolicyArch,
     version: u64,
     learner_run_id: u64,
@@ -309,7 +328,7 @@ pub fn snapshot_of(
 /// with the right shape, nothing else is listed, every value is finite and
 /// no variance is negative. On error `ac` is unchanged. Optimiser states
 /// are not part of a snapshot and stay as they are.
-pub fn apply_snapshot(ac: &mut ActorCritic, snap: &PolicySnapshot) -> Result<(), SnapshotError> {
+pub fn apply_snapshot(ac: &mut Policy, snap: &PolicySnapshot) -> Result<(), SnapshotError> {
     let version = snap.version;
     let expected: Vec<(String, Vec<usize>)> =
         tensors(ac).into_iter().map(|(n, s, _)| (n, s)).collect();
@@ -409,9 +428,7 @@ pub fn apply_snapshot(ac: &mut ActorCritic, snap: &PolicySnapshot) -> Result<(),
 
 /// Builds the policy a snapshot describes ([`PolicyArch::from_snapshot`])
 /// and loads its weights.
-pub fn policy_from_snapshot(
-    snap: &PolicySnapshot,
-) -> Result<(ActorCritic, PolicyArch), SnapshotError> {
+pub fn policy_from_snapshot(snap: &PolicySnapshot) -> Result<(Policy, PolicyArch), SnapshotError> {
     let arch = PolicyArch::from_snapshot(snap)?;
     let mut ac = arch.build();
     apply_snapshot(&mut ac, snap)?;
@@ -423,22 +440,25 @@ mod tests {
     use super::*;
     use crate::classic::Classic;
 
-    fn policy(task: Classic) -> (ActorCritic, PolicyArch) {
-        let ppo = PpoConfig {
+    fn policy(task: Classic) -> (Policy, PolicyArch) {
+        let net = NetSpec {
+            actor_hidden: vec![64, 64],
+            critic_hidden: vec![64, 64],
+            activation: "tanh".into(),
             normalize_observations: true,
-            ..task.preset()
+            init_noise_std: 0.7,
         };
         let env = task.env(0, 0);
-        let arch = PolicyArch::new("t", env.obs_dim(), env.action_space(), &ppo);
+        let arch = PolicyArch::new("t", env.obs_dim(), env.action_space(), &net, 128);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-        let mut ac = ActorCritic::new(&ppo, env.obs_dim(), &env.action_space(), &mut rng);
+        let mut ac = Policy::new(&net, env.obs_dim(), &env.action_space(), &mut rng);
         let obs: Vec<f32> = (0..8 * env.obs_dim()).map(|i| i as f32 * 0.37).collect();
         let n = ac.obs_norm.as_mut().unwrap();
         n.observe(faer::MatRef::from_row_major_slice(&obs, 8, env.obs_dim()));
         (ac, arch)
     }
 
-    fn all_values(ac: &ActorCritic) -> Vec<u32> {
+    fn all_values(ac: &Policy) -> Vec<u32> {
         let n = ac.obs_norm.as_ref().unwrap();
         ac.actor
             .params()

@@ -66,15 +66,15 @@
 //! [`evaluate`] turns it off and runs every clip from its start.
 //!
 //! ```no_run
-//! use striker_learner::envs::Env;
-//! use striker_learner::tasks::tracker::{TrackerConfig, TrackerEnv};
+//! use striker_tasks::Env;
+//! use striker_tasks::tracker::{TrackerConfig, TrackerEnv};
 //! use striker_sim::motion::MotionLibrary;
 //! let model = striker_sim::robot::g1();
 //! let lib = MotionLibrary::builtin(&model);
 //! let mut env = TrackerEnv::new(&model, lib, TrackerConfig::default(), 7).unwrap();
 //! let mut obs = vec![0.0; env.obs_dim()];
 //! env.reset(&mut obs);
-//! let step = env.step(&[0.0; 29], &mut obs);
+//! let step = env.step_one(&[0.0; 29], &mut obs);
 //! println!("{} {:?}", step.reward, env.last_reward_terms());
 //! ```
 
@@ -83,7 +83,6 @@ mod env;
 mod eval;
 mod reference;
 mod reward;
-mod train;
 
 pub use config::{
     ActionOffset, KernelTerm, RewardConfig, TerminationConfig, TrackerConfig, TrackerConfigError,
@@ -91,9 +90,6 @@ pub use config::{
 pub use env::{TrackerEnv, TrackerError};
 pub use eval::{ClipEval, EvalStep, evaluate};
 pub use reward::{RewardTerms, Termination};
-pub use train::{
-    EvalSummary, JobError, Progress, TrainOptions, TrainSummary, evaluate_run, plot, train,
-};
 
 #[cfg(doc)]
-use crate::envs::Env;
+use crate::env::Env;

@@ -5,9 +5,9 @@
 //! `cargo run --release -p striker-learner --example tracker_speed [steps]`
 
 use std::time::Instant;
-use striker_learner::envs::Env;
-use striker_learner::tasks::tracker::{TrackerConfig, TrackerEnv};
 use striker_sim::motion::MotionLibrary;
+use striker_tasks::Env;
+use striker_tasks::tracker::{TrackerConfig, TrackerEnv};
 
 fn main() {
     let steps: u64 = std::env::args()
@@ -28,7 +28,7 @@ fn main() {
         for (a, o) in action.iter_mut().zip(&obs[93..122]) {
             *a = o / scale;
         }
-        let s = env.step(&action, &mut obs);
+        let s = env.step_one(&action, &mut obs);
         reward += f64::from(s.reward);
         if s.done() {
             env.reset(&mut obs);

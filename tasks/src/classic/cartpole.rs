@@ -22,7 +22,12 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::env::{ActionSpace, Env, StateError, Step, check_len, check_state};
+use crate::env::{ActionSpace, Env, Seat, StateError, Step, check_len, check_state, check_steps};
+use std::sync::LazyLock;
+
+/// The one seat: the agent.
+static SEATS: LazyLock<[Seat; 1]> =
+    LazyLock::new(|| [Seat::new("agent", 4, ActionSpace::Discrete(2))]);
 
 const NAME: &str = "CartPole";
 const STATE_NAMES: [&str; 4] = ["x", "x_dot", "theta", "theta_dot"];
@@ -151,12 +156,8 @@ impl CartPole {
 }
 
 impl Env for CartPole {
-    fn obs_dim(&self) -> usize {
-        4
-    }
-
-    fn action_space(&self) -> ActionSpace {
-        ActionSpace::Discrete(2)
+    fn seats(&self) -> &[Seat] {
+        &*SEATS
     }
 
     fn reset(&mut self, obs: &mut [f32]) {
@@ -168,7 +169,14 @@ impl Env for CartPole {
         self.observe(obs);
     }
 
-    fn step(&mut self, action: &[f32], obs: &mut [f32]) -> Step {
+    fn step(&mut self, action: &[f32], obs: &mut [f32], steps: &mut [Step]) {
+        check_steps(NAME, steps, 1);
+        steps[0] = self.advance(action, obs);
+    }
+}
+
+impl CartPole {
+    fn advance(&mut self, action: &[f32], obs: &mut [f32]) -> Step {
         assert!(self.started, "{NAME}: step called before reset");
         check_len(NAME, "action", action, 1);
         check_len(NAME, "observation", obs, 4);

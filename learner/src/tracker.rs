@@ -15,10 +15,8 @@
 //! clip of the library from its start, randomisation off, with the
 //! policy's mean action.
 
-use super::{ClipEval, EvalStep, TrackerConfig, TrackerEnv, TrackerError, evaluate};
-use crate::envs::Env;
 use crate::plot::{Series, curves_png};
-use crate::ppo::{AcWorkspace, ActorCritic, IterationLog, PpoConfig, TrainError, Trainer, VecEnv};
+use crate::ppo::{ActorCritic, IterationLog, PpoConfig, TrainError, Trainer};
 use serde::Serialize;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -28,6 +26,12 @@ use striker_nn::{Checkpoint, CheckpointError};
 use striker_sim::motion::MotionLibrary;
 use striker_sim::record::{RecordError, Recorder, RobotVisual};
 use striker_sim::robot::RobotModel;
+use striker_tasks::Env;
+use striker_tasks::policy::AcWorkspace;
+use striker_tasks::rollout::VecEnv;
+use striker_tasks::tracker::{
+    ClipEval, EvalStep, TrackerConfig, TrackerEnv, TrackerError, evaluate,
+};
 
 /// What a training job is told.
 #[derive(Clone, Debug)]
@@ -260,7 +264,7 @@ fn run_eval(
     record: Option<&Path>,
 ) -> Result<EvalSummary, JobError> {
     let mut ws = AcWorkspace::default();
-    let mut policy = |o: &[f32], a: &mut [f32]| ac.act_deterministic(&mut ws, o, a);
+    let mut policy = |o: &[f32], a: &mut [f32]| ac.policy.act_deterministic(&mut ws, o, a);
     let clips = match record {
         None => evaluate(model, library, tracker, &mut policy, None)?,
         Some(dir) => {
@@ -343,7 +347,7 @@ fn csv_file(
     Ok(w)
 }
 
-const TERM_NAMES: [&str; 10] = super::RewardTerms::NAMES;
+const TERM_NAMES: [&str; 10] = striker_tasks::tracker::RewardTerms::NAMES;
 
 fn train_header() -> String {
     let mut h = String::from(
@@ -390,14 +394,15 @@ fn train_row(l: &IterationLog, wall: f64, terms: &[f64]) -> String {
 fn mean_terms(env: &VecEnv) -> Vec<f64> {
     let mut sum = vec![0.0; TERM_NAMES.len()];
     let mut d = Vec::new();
-    for i in 0..env.num_envs() {
+    for i in 0..env.num_lanes() {
         d.clear();
-        env.env(i).diagnostics(&mut d);
+        env.env(i / env.seats())
+            .diagnostics(i % env.seats(), &mut d);
         for (s, v) in sum.iter_mut().zip(&d) {
             *s += v;
         }
     }
-    sum.iter().map(|s| s / env.num_envs() as f64).collect()
+    sum.iter().map(|s| s / env.num_lanes() as f64).collect()
 }
 
 fn write_eval(dir: &Path, csv: &mut impl Write, e: &EvalSummary) -> Result<(), JobError> {

@@ -28,7 +28,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use serde::Deserialize;
-use striker_learner::envs::{CartPole, Env, Pendulum};
+use striker_tasks::{CartPole, Env, Pendulum};
 
 const STEPS: usize = 1000;
 const STATE_TOL: f64 = 1e-6;
@@ -100,7 +100,7 @@ fn crosscheck_cartpole(t: &EnvTrace) -> f64 {
     env.set_state(starts.next().unwrap()).expect("start state");
     let mut max_diff = 0.0f64;
     for i in 0..STEPS {
-        let step = env.step(&[t.actions[i] as f32], &mut obs);
+        let step = env.step_one(&[t.actions[i] as f32], &mut obs);
         max_diff = max_diff.max(state_diff("CartPole", i, &env.state(), &t.states[i]));
         assert_eq!(
             step.reward as f64, t.rewards[i],
@@ -137,7 +137,7 @@ fn crosscheck_pendulum(t: &EnvTrace) -> f64 {
     env.set_state(&t.starts[0]).expect("start state");
     let mut max_diff = 0.0f64;
     for i in 0..STEPS {
-        let step = env.step(&[t.actions[i] as f32], &mut obs);
+        let step = env.step_one(&[t.actions[i] as f32], &mut obs);
         max_diff = max_diff.max(state_diff("Pendulum", i, &env.state(), &t.states[i]));
         let gym_reward = t.rewards[i] as f32;
         assert!(

@@ -7,11 +7,11 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::Path;
 use std::sync::{Arc, OnceLock};
-use striker_learner::envs::Env;
-use striker_learner::tasks::tracker::*;
 use striker_sim::motion::MotionLibrary;
 use striker_sim::obs::write_reference;
 use striker_sim::robot::{RobotModel, g1};
+use striker_tasks::Env;
+use striker_tasks::tracker::*;
 
 fn model() -> &'static RobotModel {
     static M: OnceLock<RobotModel> = OnceLock::new();
@@ -62,7 +62,7 @@ fn run_clips(env: &mut TrackerEnv, policy: &mut dyn FnMut(&[f32], &mut [f32])) -
         env.reset_to_clip(clip, 0.0, &mut obs);
         loop {
             policy(&obs, &mut action);
-            let s = env.step(&action, &mut obs);
+            let s = env.step_one(&action, &mut obs);
             r.steps += 1;
             r.reward += f64::from(s.reward);
             if s.done() {
@@ -135,7 +135,7 @@ fn observation_layout_and_reference_window_follow_the_clip() {
         // The reference the reward compares with is the clip at t.
         assert_eq!(e.reference_frame(), &clip.sample(t), "step {n}");
         replay(&obs, &mut action, 0.25);
-        e.step(&action, &mut obs);
+        e.step_one(&action, &mut obs);
         let applied: Vec<f32> = action.clone();
         assert_eq!(
             bits(&obs[64..93]),
@@ -159,7 +159,7 @@ fn same_seed_gives_bit_identical_episodes() {
             trace.push(e.clip_index() as u32);
             for _ in 0..15 {
                 policy(&obs, &mut action);
-                let s = e.step(&action, &mut obs);
+                let s = e.step_one(&action, &mut obs);
                 trace.extend(bits(&obs));
                 trace.push(s.reward.to_bits());
                 if s.done() {
@@ -249,7 +249,7 @@ fn extreme_actions_terminate_and_report_why() {
     let mut sign = 1.0;
     let mut steps = 0;
     let last = loop {
-        let s = e.step(&[100.0 * sign; 29], &mut obs);
+        let s = e.step_one(&[100.0 * sign; 29], &mut obs);
         sign = -sign;
         steps += 1;
         if s.done() {
@@ -282,7 +282,7 @@ fn episodes_are_truncated_at_the_horizon_and_at_the_clip_end() {
     e.reset_to_clip(0, 0.0, &mut obs);
     for n in 1..=10 {
         replay(&obs, &mut action, scale);
-        let s = e.step(&action, &mut obs);
+        let s = e.step_one(&action, &mut obs);
         assert!(!s.terminated, "step {n}: {:?}", e.last_termination());
         assert_eq!(s.truncated, n == 10, "step {n}");
     }
@@ -292,7 +292,7 @@ fn episodes_are_truncated_at_the_horizon_and_at_the_clip_end() {
     e.reset_to_clip(0, d - 0.1, &mut obs);
     for n in 1..=5 {
         replay(&obs, &mut action, scale);
-        let s = e.step(&action, &mut obs);
+        let s = e.step_one(&action, &mut obs);
         assert!(!s.terminated, "step {n}: {:?}", e.last_termination());
         assert_eq!(s.truncated, n == 5, "step {n}");
     }
@@ -306,7 +306,7 @@ fn non_finite_actions_terminate_the_episode_and_name_the_joint() {
     let before = e.state().clone();
     let mut action = vec![0.0; 29];
     action[3] = f32::NAN;
-    let s = e.step(&action, &mut obs);
+    let s = e.step_one(&action, &mut obs);
     assert!(s.terminated && s.reward == 0.0, "{s:?}");
     assert_eq!(e.last_termination(), Some(Termination::InvalidAction));
     assert_eq!(e.invalid_actions(), 1);
@@ -319,7 +319,7 @@ fn non_finite_actions_terminate_the_episode_and_name_the_joint() {
     );
     action[3] = f32::INFINITY;
     assert!(
-        e.step(&action, &mut obs).terminated,
+        e.step_one(&action, &mut obs).terminated,
         "infinity is not clipped to the box"
     );
     assert_eq!(e.invalid_actions(), 2);
@@ -441,7 +441,7 @@ fn a_real_lafan_fight_clip_loads_and_steps() {
         assert!(k[..7].iter().all(|v| *v > 0.99), "RSI start {k:?}");
         for _ in 0..30 {
             replay(&obs, &mut action, 0.25);
-            let s = e.step(&action, &mut obs);
+            let s = e.step_one(&action, &mut obs);
             assert!(obs.iter().all(|v| v.is_finite()) && s.reward.is_finite());
             if s.done() {
                 break;
@@ -502,7 +502,7 @@ fn with_the_reference_offset_a_zero_action_replays_the_clip() {
         let mut rewards = Vec::new();
         for _ in 0..15 {
             policy(&obs, &mut action);
-            let s = e.step(&action, &mut obs);
+            let s = e.step_one(&action, &mut obs);
             rewards.push(s.reward);
             if s.done() {
                 break;

@@ -4,18 +4,19 @@
 //! with publishing, heartbeats and reconnects; tests drive it directly.
 //!
 //! Env `e` of actor `a` hosting `N` envs has the global index `a·N + e`
-//! (its `env_ids` entry) and is seeded from `(seed, a·N + e)` as
-//! [`ServiceTask::env`] does; actions are sampled from a ChaCha8 stream
+//! (its `env_ids` entry) and is seeded from `(seed, a·N + e)` by the
+//! task's [`EnvMaker`]; actions are sampled from a ChaCha8 stream
 //! seeded from `(seed, a)`. So an actor's trajectory is a function of its
 //! seed, its id and the policy snapshots it is given, not of its run id.
 
-use super::batch::fill_chunk;
-use super::config::ServiceTask;
-use super::snapshot::{PolicyArch, SnapshotError, apply_snapshot, policy_from_snapshot};
-use crate::ppo::{ActorCritic, Collector, IterationLog, Rollout, Segment, TrainError, VecEnv};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use striker_proto::{PolicySnapshot, TrajectoryChunk};
+use striker_tasks::EnvMaker;
+use striker_tasks::policy::{
+    Policy, PolicyArch, SnapshotError, apply_snapshot, policy_from_snapshot,
+};
+use striker_tasks::rollout::{Collector, Rollout, RolloutError, Segment, VecEnv, fill_chunk};
 
 /// Why a worker cannot act.
 #[derive(Debug, thiserror::Error)]
@@ -33,7 +34,7 @@ pub enum WorkerError {
         envs: String,
     },
     #[error(transparent)]
-    Env(#[from] TrainError),
+    Env(#[from] RolloutError),
 }
 
 /// One actor run's envs, policy and chunk counter.
@@ -44,7 +45,7 @@ pub struct RolloutWorker {
     pub next_seq: u64,
     task_name: String,
     collector: Collector,
-    policy: Option<(ActorCritic, PolicyArch, u64)>,
+    policy: Option<(Policy, PolicyArch, u64)>,
     ro: Rollout,
     seg: Segment,
     chunk: TrajectoryChunk,
@@ -60,9 +61,9 @@ fn mix(seed: u64, actor_id: u32) -> u64 {
 }
 
 impl RolloutWorker {
-    /// `envs` envs of `task` stepped on `threads` threads.
+    /// `envs` envs made by `task` stepped on `threads` threads.
     pub fn new(
-        task: ServiceTask,
+        task: &dyn EnvMaker,
         task_name: &str,
         actor_id: u32,
         run_id: u64,
@@ -159,17 +160,10 @@ impl RolloutWorker {
                 actor_id: self.actor_id,
             });
         };
-        let mut log = IterationLog::default();
         // γ only scales the bootstrap inside the collector's rollout; the
         // chunk carries the raw rewards and V(final) (the learner applies γ).
-        self.collector.collect(
-            ac,
-            arch.steps_per_env,
-            1.0,
-            &mut self.ro,
-            &mut self.seg,
-            &mut log,
-        )?;
+        self.collector
+            .collect(ac, arch.steps_per_env, 1.0, &mut self.ro, &mut self.seg)?;
         let n = self.env_ids.len();
         fill_chunk(&self.ro, &self.seg, 0..n, &mut self.chunk);
         let c = &mut self.chunk;

@@ -3,7 +3,7 @@
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use striker_learner::envs::{ActionSpace, CartPole, Env, Pendulum, StateError, Step};
+use striker_tasks::{ActionSpace, CartPole, Env, Pendulum, StateError, Step};
 
 /// Runs `episodes` episodes of random actions (from `action_seed`) and
 /// returns every observation and step.
@@ -23,7 +23,7 @@ fn rollout(env: &mut dyn Env, action_seed: u64, episodes: usize) -> (Vec<f32>, V
                     .map(|(l, h)| rng.random_range(*l..*h))
                     .collect(),
             };
-            let step = env.step(&action, &mut obs);
+            let step = env.step_one(&action, &mut obs);
             all_obs.extend_from_slice(&obs);
             steps.push(step);
             if step.done() {
@@ -103,7 +103,7 @@ fn cartpole_is_truncated_at_500_steps() {
         env.reset(&mut obs);
         let mut total = 0.0;
         for t in 1..=CartPole::MAX_EPISODE_STEPS {
-            let step = env.step(&[balance(&obs)], &mut obs);
+            let step = env.step_one(&[balance(&obs)], &mut obs);
             total += step.reward;
             assert!(
                 !step.terminated,
@@ -115,11 +115,11 @@ fn cartpole_is_truncated_at_500_steps() {
         assert_eq!(total, 500.0);
     }
     // Stepping on past the limit stays truncated, as Gymnasium's TimeLimit does.
-    assert!(env.step(&[balance(&obs)], &mut obs).truncated);
+    assert!(env.step_one(&[balance(&obs)], &mut obs).truncated);
     // set_state starts a new episode: the time limit starts over.
     env.set_state(&[0.0; 4]).unwrap();
     assert_eq!(env.elapsed_steps(), 0);
-    assert!(!env.step(&[1.0], &mut obs).truncated);
+    assert!(!env.step_one(&[1.0], &mut obs).truncated);
 }
 
 #[test]
@@ -128,21 +128,21 @@ fn pendulum_is_truncated_at_200_steps_and_never_terminates() {
     let mut obs = [0.0; 3];
     env.reset(&mut obs);
     for t in 1..=250u32 {
-        let step = env.step(&[0.7], &mut obs);
+        let step = env.step_one(&[0.7], &mut obs);
         assert!(!step.terminated);
         assert_eq!(step.truncated, t >= 200, "step {t}");
         assert!(step.reward <= 0.0);
     }
     env.reset(&mut obs);
     assert_eq!(env.elapsed_steps(), 0);
-    assert!(!env.step(&[0.0], &mut obs).truncated);
+    assert!(!env.step_one(&[0.0], &mut obs).truncated);
 }
 
 /// Steps once from `state` with `action` and returns the step and the next state.
 fn cartpole_from(state: [f64; 4], action: f32) -> (Step, [f64; 4]) {
     let mut env = CartPole::new(0);
     env.set_state(&state).unwrap();
-    let step = env.step(&[action], &mut [0.0; 4]);
+    let step = env.step_one(&[action], &mut [0.0; 4]);
     (step, env.state())
 }
 
@@ -182,13 +182,13 @@ fn cartpole_rewards_zero_after_termination_like_gymnasium() {
     let mut env = CartPole::new(0);
     let mut obs = [0.0; 4];
     env.set_state(&[0.0, 0.0, 0.2, 2.0]).unwrap();
-    let first = env.step(&[1.0], &mut obs);
+    let first = env.step_one(&[1.0], &mut obs);
     assert!(first.terminated && first.reward == 1.0);
-    let after = env.step(&[1.0], &mut obs);
+    let after = env.step_one(&[1.0], &mut obs);
     assert!(after.terminated && after.reward == 0.0);
     // A new episode rewards its terminating step again.
     env.set_state(&[0.0, 0.0, 0.2, 2.0]).unwrap();
-    assert_eq!(env.step(&[1.0], &mut obs), first);
+    assert_eq!(env.step_one(&[1.0], &mut obs), first);
 }
 
 #[test]
@@ -210,7 +210,7 @@ fn cartpole_push_direction_follows_the_action_index() {
 fn pendulum_from(state: [f64; 2], action: f32) -> (Step, [f64; 2]) {
     let mut env = Pendulum::new(0);
     env.set_state(&state).unwrap();
-    let step = env.step(&[action], &mut [0.0; 3]);
+    let step = env.step_one(&[action], &mut [0.0; 3]);
     (step, env.state())
 }
 
@@ -314,7 +314,7 @@ fn set_state_rejects_bad_states() {
 #[test]
 #[should_panic(expected = "before reset")]
 fn stepping_before_reset_panics() {
-    CartPole::new(0).step(&[1.0], &mut [0.0; 4]);
+    CartPole::new(0).step_one(&[1.0], &mut [0.0; 4]);
 }
 
 #[test]
@@ -322,7 +322,7 @@ fn stepping_before_reset_panics() {
 fn cartpole_rejects_an_invalid_index() {
     let mut env = CartPole::new(0);
     env.reset(&mut [0.0; 4]);
-    env.step(&[2.0], &mut [0.0; 4]);
+    env.step_one(&[2.0], &mut [0.0; 4]);
 }
 
 #[test]
@@ -330,7 +330,7 @@ fn cartpole_rejects_an_invalid_index() {
 fn pendulum_rejects_a_nan_action() {
     let mut env = Pendulum::new(0);
     env.reset(&mut [0.0; 3]);
-    env.step(&[f32::NAN], &mut [0.0; 3]);
+    env.step_one(&[f32::NAN], &mut [0.0; 3]);
 }
 
 #[test]

@@ -24,7 +24,20 @@ use std::f64::consts::PI;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::env::{ActionSpace, Env, StateError, Step, check_len, check_state};
+use crate::env::{ActionSpace, Env, Seat, StateError, Step, check_len, check_state, check_steps};
+use std::sync::LazyLock;
+
+/// The one seat: the agent.
+static SEATS: LazyLock<[Seat; 1]> = LazyLock::new(|| {
+    [Seat::new(
+        "agent",
+        3,
+        ActionSpace::Box {
+            low: vec![-Pendulum::MAX_TORQUE],
+            high: vec![Pendulum::MAX_TORQUE],
+        },
+    )]
+});
 
 const NAME: &str = "Pendulum";
 const STATE_NAMES: [&str; 2] = ["theta", "theta_dot"];
@@ -114,15 +127,8 @@ pub(crate) fn angle_normalize(theta: f64) -> f64 {
 }
 
 impl Env for Pendulum {
-    fn obs_dim(&self) -> usize {
-        3
-    }
-
-    fn action_space(&self) -> ActionSpace {
-        ActionSpace::Box {
-            low: vec![-Self::MAX_TORQUE],
-            high: vec![Self::MAX_TORQUE],
-        }
+    fn seats(&self) -> &[Seat] {
+        &*SEATS
     }
 
     fn reset(&mut self, obs: &mut [f32]) {
@@ -136,7 +142,14 @@ impl Env for Pendulum {
         self.observe(obs);
     }
 
-    fn step(&mut self, action: &[f32], obs: &mut [f32]) -> Step {
+    fn step(&mut self, action: &[f32], obs: &mut [f32], steps: &mut [Step]) {
+        check_steps(NAME, steps, 1);
+        steps[0] = self.advance(action, obs);
+    }
+}
+
+impl Pendulum {
+    fn advance(&mut self, action: &[f32], obs: &mut [f32]) -> Step {
         assert!(self.started, "{NAME}: step called before reset");
         check_len(NAME, "action", action, 1);
         check_len(NAME, "observation", obs, 3);

@@ -1,0 +1,442 @@
+//! Tasks by name: the typed, versioned [`TaskSpec`] that a learner
+//! publishes and actors build their environments from, the [`Task`] trait
+//! a new task implements, and the [`TaskRegistry`] that holds them.
+//!
+//! A spec is `name` + `version` + `engine` + the task's whole config table,
+//! defaults filled in by [`Task::spec`], so two specs that build the same
+//! environments are equal and have the same [`TaskSpec::hash`] (FNV-1a 64
+//! over the canonical TOML text: keys sorted, every value written). The
+//! handshake compares hashes: an actor with another task, config, version
+//! or engine is refused with both hashes and names in the reason.
+//!
+//! Adding a task: implement [`Task`] (parse and validate the table, build
+//! an [`EnvMaker`]) and [`TaskRegistry::register`] it; nothing in the
+//! protocol, the actor's worker or the learner's core changes.
+//!
+//! | task | version | engine | config keys |
+//! |---|---|---|---|
+//! | `cartpole` | 1 | `none` | none |
+//! | `pendulum` | 1 | `none` | none |
+//! | `duel` | 1 | `none` | none ([`crate::Duel`]: two seats) |
+//! | `tracker` | 1 | `rapier` or `mujoco` | `motions`, `clip_seconds`, `motions_digest`, `tracker` (the `[tracker]` table) |
+
+use crate::classic::Classic;
+use crate::duel::Duel;
+use crate::env::Env;
+use crate::tracker::{TrackerConfig, TrackerEnv};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::Arc;
+use striker_sim::arena::EngineKind;
+use striker_sim::motion::MotionLibrary;
+use striker_sim::robot::RobotModel;
+
+/// What environments to build: a task, its version, the physics engine and
+/// the task's whole config.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskSpec {
+    pub name: String,
+    /// The task's [`Task::version`] when the spec was made.
+    pub version: u32,
+    /// `rapier`, `mujoco`, or `none` for tasks without physics.
+    pub engine: String,
+    /// The task's settings, every default written out.
+    pub config: toml::Table,
+}
+
+/// A spec that cannot be made or built; names the task and the key.
+#[derive(Debug, thiserror::Error)]
+pub enum TaskError {
+    #[error("unknown task `{name}` (known: {known})")]
+    Unknown { name: String, known: String },
+    #[error("a task named `{0}` is registered already")]
+    Duplicate(String),
+    #[error("task `{name}`: spec version {found}, this build has version {expected}")]
+    Version {
+        name: String,
+        expected: u32,
+        found: u32,
+    },
+    #[error("task `{name}`: `{key}`: {problem}")]
+    Config {
+        name: String,
+        key: String,
+        problem: String,
+    },
+    #[error("task spec: {0}")]
+    Parse(String),
+}
+
+impl TaskSpec {
+    /// The canonical TOML text (what travels in a policy snapshot).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a spec is plain TOML data")
+    }
+
+    /// Reads what [`to_toml`](Self::to_toml) wrote.
+    pub fn from_toml(text: &str) -> Result<Self, TaskError> {
+        toml::from_str(text).map_err(|e| TaskError::Parse(e.to_string()))
+    }
+
+    /// FNV-1a 64 of the canonical text: equal specs, equal hashes.
+    pub fn hash(&self) -> u64 {
+        fnv1a(self.to_toml().as_bytes())
+    }
+}
+
+/// FNV-1a, 64-bit.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+/// Builds the environments of one spec.
+pub trait EnvMaker: Send + Sync {
+    /// The environment with global index `index` of a run seeded `seed`.
+    fn env(&self, seed: u64, index: usize) -> Box<dyn Env>;
+}
+
+/// A named family of environments.
+pub trait Task: Send + Sync {
+    /// The name in specs and on the command line.
+    fn name(&self) -> &'static str;
+    /// Raised whenever observations, actions or rewards change meaning.
+    fn version(&self) -> u32;
+    /// The full spec for a user's (possibly partial) config table and
+    /// engine: defaults filled in, validated.
+    fn spec(&self, config: &toml::Table, engine: EngineKind) -> Result<TaskSpec, TaskError>;
+    /// The environments of a spec of this task (name and version already
+    /// checked by the registry).
+    fn build(&self, spec: &TaskSpec) -> Result<Box<dyn EnvMaker>, TaskError>;
+}
+
+/// The tasks this process can build.
+pub struct TaskRegistry {
+    tasks: BTreeMap<&'static str, Box<dyn Task>>,
+}
+
+impl TaskRegistry {
+    /// No tasks.
+    pub fn empty() -> Self {
+        TaskRegistry {
+            tasks: BTreeMap::new(),
+        }
+    }
+
+    /// `cartpole`, `pendulum`, `duel` and `tracker`.
+    pub fn builtin() -> Self {
+        let mut r = Self::empty();
+        for t in [
+            Box::new(ClassicTask(Classic::CartPole)) as Box<dyn Task>,
+            Box::new(ClassicTask(Classic::Pendulum)),
+            Box::new(DuelTask),
+            Box::new(TrackerTask),
+        ] {
+            r.register(t).expect("built-in names are distinct");
+        }
+        r
+    }
+
+    /// Adds a task; a second task of the same name is refused.
+    pub fn register(&mut self, task: Box<dyn Task>) -> Result<(), TaskError> {
+        let name = task.name();
+        if self.tasks.contains_key(name) {
+            return Err(TaskError::Duplicate(name.into()));
+        }
+        self.tasks.insert(name, task);
+        Ok(())
+    }
+
+    /// The registered names, sorted.
+    pub fn names(&self) -> Vec<&'static str> {
+        self.tasks.keys().copied().collect()
+    }
+
+    /// The task called `name`.
+    pub fn get(&self, name: &str) -> Result<&dyn Task, TaskError> {
+        self.tasks
+            .get(name)
+            .map(|t| t.as_ref())
+            .ok_or_else(|| TaskError::Unknown {
+                name: name.into(),
+                known: self.names().join(", "),
+            })
+    }
+
+    /// [`Task::spec`] of the task called `name`.
+    pub fn spec(
+        &self,
+        name: &str,
+        config: &toml::Table,
+        engine: EngineKind,
+    ) -> Result<TaskSpec, TaskError> {
+        self.get(name)?.spec(config, engine)
+    }
+
+    /// The environments of `spec`, after checking its task and version.
+    pub fn build(&self, spec: &TaskSpec) -> Result<Box<dyn EnvMaker>, TaskError> {
+        let task = self.get(&spec.name)?;
+        if task.version() != spec.version {
+            return Err(TaskError::Version {
+                name: spec.name.clone(),
+                expected: task.version(),
+                found: spec.version,
+            });
+        }
+        task.build(spec)
+    }
+}
+
+fn no_config(name: &str, config: &toml::Table) -> Result<(), TaskError> {
+    match config.keys().next() {
+        None => Ok(()),
+        Some(key) => Err(TaskError::Config {
+            name: name.into(),
+            key: key.clone(),
+            problem: "this task has no settings".into(),
+        }),
+    }
+}
+
+fn physics_free_spec(task: &dyn Task, config: &toml::Table) -> Result<TaskSpec, TaskError> {
+    no_config(task.name(), config)?;
+    Ok(TaskSpec {
+        name: task.name().into(),
+        version: task.version(),
+        engine: "none".into(),
+        config: toml::Table::new(),
+    })
+}
+
+struct ClassicTask(Classic);
+
+impl Task for ClassicTask {
+    fn name(&self) -> &'static str {
+        self.0.name()
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn spec(&self, config: &toml::Table, _engine: EngineKind) -> Result<TaskSpec, TaskError> {
+        physics_free_spec(self, config)
+    }
+    fn build(&self, spec: &TaskSpec) -> Result<Box<dyn EnvMaker>, TaskError> {
+        no_config(&spec.name, &spec.config)?;
+        Ok(Box::new(self.0))
+    }
+}
+
+impl EnvMaker for Classic {
+    fn env(&self, seed: u64, index: usize) -> Box<dyn Env> {
+        Classic::env(*self, seed, index)
+    }
+}
+
+struct DuelTask;
+
+impl Task for DuelTask {
+    fn name(&self) -> &'static str {
+        "duel"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn spec(&self, config: &toml::Table, _engine: EngineKind) -> Result<TaskSpec, TaskError> {
+        physics_free_spec(self, config)
+    }
+    fn build(&self, spec: &TaskSpec) -> Result<Box<dyn EnvMaker>, TaskError> {
+        no_config(&spec.name, &spec.config)?;
+        Ok(Box::new(DuelTask))
+    }
+}
+
+impl EnvMaker for DuelTask {
+    fn env(&self, seed: u64, index: usize) -> Box<dyn Env> {
+        Box::new(Duel::new(
+            seed.wrapping_mul(1_000_003).wrapping_add(index as u64),
+        ))
+    }
+}
+
+/// The tracker task's config table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TrackerTaskConfig {
+    /// `builtin`, a LAFAN-style G1 CSV, or a folder of them (mirrors added).
+    #[serde(default = "builtin")]
+    motions: String,
+    /// Clips chained to this length (`MotionLibrary::chained`).
+    #[serde(default)]
+    clip_seconds: Option<f64>,
+    /// [`library_digest`] of the loaded clips, filled in by `spec`: an actor
+    /// whose files differ refuses to build.
+    #[serde(default)]
+    motions_digest: Option<String>,
+    /// The `[tracker]` table; its `arena.engine` is the spec's engine.
+    #[serde(default)]
+    tracker: TrackerConfig,
+}
+
+fn builtin() -> String {
+    "builtin".into()
+}
+
+/// The motion library a `motions` source names: `builtin`, or a CSV file
+/// or folder (with their mirrors), optionally chained to `clip_seconds`.
+pub fn load_library(
+    source: &str,
+    clip_seconds: Option<f64>,
+    model: &RobotModel,
+) -> Result<MotionLibrary, striker_sim::motion::MotionError> {
+    let lib = if source == "builtin" {
+        MotionLibrary::builtin(model)
+    } else {
+        MotionLibrary::load(Path::new(source), model)?.with_mirrors(model)
+    };
+    match clip_seconds {
+        Some(s) => lib.chained(s),
+        None => Ok(lib),
+    }
+}
+
+/// FNV-1a 64 over every clip's name, frame rate and frames (bits), hex.
+pub fn library_digest(lib: &MotionLibrary) -> String {
+    let mut bytes = Vec::new();
+    for clip in &lib.clips {
+        bytes.extend_from_slice(clip.name.as_bytes());
+        bytes.push(0);
+        bytes.extend_from_slice(&clip.fps.to_le_bytes());
+        for f in &clip.frames {
+            let q = f.root_quat.coords;
+            for v in f
+                .root_pos
+                .iter()
+                .chain(q.iter())
+                .chain(&f.joints)
+                .chain(f.root_lin_vel.iter())
+                .chain(f.root_ang_vel.iter())
+                .chain(&f.joint_vel)
+            {
+                bytes.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+    }
+    format!("{:016x}", fnv1a(&bytes))
+}
+
+struct TrackerTask;
+
+struct TrackerMaker {
+    model: RobotModel,
+    library: Arc<MotionLibrary>,
+    config: TrackerConfig,
+}
+
+impl TrackerTask {
+    fn config_error(key: &str, problem: impl ToString) -> TaskError {
+        TaskError::Config {
+            name: "tracker".into(),
+            key: key.into(),
+            problem: problem.to_string(),
+        }
+    }
+
+    fn parse(config: &toml::Table) -> Result<TrackerTaskConfig, TaskError> {
+        TrackerTaskConfig::deserialize(config.clone())
+            .map_err(|e| Self::config_error("config", e.message()))
+    }
+}
+
+impl TrackerTask {
+    /// Validates `c` and loads its clips, checking them against
+    /// `motions_digest` when one is given.
+    fn load(
+        c: &TrackerTaskConfig,
+        model: &RobotModel,
+    ) -> Result<(MotionLibrary, String), TaskError> {
+        c.tracker
+            .validate()
+            .map_err(|e| Self::config_error("tracker", e))?;
+        let lib = load_library(&c.motions, c.clip_seconds, model)
+            .map_err(|e| Self::config_error("motions", e))?;
+        let digest = library_digest(&lib);
+        match &c.motions_digest {
+            Some(d) if *d != digest => Err(Self::config_error(
+                "motions_digest",
+                format!(
+                    "the spec says {d}, the clips of `{}` here hash to {digest}",
+                    c.motions
+                ),
+            )),
+            _ => Ok((lib, digest)),
+        }
+    }
+}
+
+impl Task for TrackerTask {
+    fn name(&self) -> &'static str {
+        "tracker"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+
+    fn spec(&self, config: &toml::Table, engine: EngineKind) -> Result<TaskSpec, TaskError> {
+        let mut c = Self::parse(config)?;
+        c.tracker.arena.engine = engine;
+        let (_, digest) = Self::load(&c, &striker_sim::robot::g1())?;
+        c.motions_digest = Some(digest);
+        let config = toml::Table::try_from(&c).map_err(|e| Self::config_error("config", e))?;
+        Ok(TaskSpec {
+            name: self.name().into(),
+            version: self.version(),
+            engine: engine.to_string(),
+            config,
+        })
+    }
+
+    fn build(&self, spec: &TaskSpec) -> Result<Box<dyn EnvMaker>, TaskError> {
+        let c = Self::parse(&spec.config)?;
+        if c.motions_digest.is_none() {
+            return Err(Self::config_error(
+                "motions_digest",
+                "missing (make specs with `Task::spec`)",
+            ));
+        }
+        if c.tracker.arena.engine.to_string() != spec.engine {
+            return Err(Self::config_error(
+                "tracker.arena.engine",
+                format!(
+                    "`{}`, the spec's engine is `{}`",
+                    c.tracker.arena.engine, spec.engine
+                ),
+            ));
+        }
+        let model = striker_sim::robot::g1();
+        let library = Arc::new(Self::load(&c, &model)?.0);
+        // Fail here, not in an actor's env thread.
+        TrackerEnv::new(&model, library.clone(), c.tracker.clone(), 0)
+            .map_err(|e| Self::config_error("tracker", e))?;
+        Ok(Box::new(TrackerMaker {
+            model,
+            library,
+            config: c.tracker,
+        }))
+    }
+}
+
+impl EnvMaker for TrackerMaker {
+    fn env(&self, seed: u64, index: usize) -> Box<dyn Env> {
+        // As `striker train tracker` seeds its envs.
+        let seed = seed.wrapping_mul(1_000_003).wrapping_add(index as u64);
+        let env = TrackerEnv::new(&self.model, self.library.clone(), self.config.clone(), seed)
+            .expect("the spec was built with these settings");
+        Box::new(env)
+    }
+}

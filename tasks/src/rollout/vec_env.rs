@@ -1,0 +1,218 @@
+//! Environments stepped in lockstep, optionally on several threads, with
+//! automatic resets and episode bookkeeping. Every seat of every env is a
+//! *lane*: `N` = envs × seats, lane `env · seats + seat`.
+//!
+//! Buffers are row-major over lanes: observations `[N, obs]`, actions
+//! `[N, A]` (an env's seats are adjacent rows, as [`Env`] lays them out). When
+//! an episode ends its env is reset at once, so the observation written for
+//! it is the next episode's first; the observation the episode ended on is
+//! kept in [`VecStep::final_obs`] (PPO bootstraps truncated episodes from
+//! it). Each env owns its RNG, so results do not depend on the thread
+//! count.
+
+use crate::env::{ActionSpace, Env, Step};
+
+/// One finished episode of one lane.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Episode {
+    /// The lane (`env · seats + seat`).
+    pub env: usize,
+    /// Undiscounted return of the lane's seat.
+    pub ret: f64,
+    /// Steps.
+    pub len: usize,
+    pub terminated: bool,
+}
+
+/// What one lockstep step produced, per lane.
+#[derive(Clone, Debug, Default)]
+pub struct VecStep {
+    pub rewards: Vec<f32>,
+    pub terminated: Vec<bool>,
+    pub truncated: Vec<bool>,
+    /// `[N, obs]`: the last observation of lanes whose episode ended.
+    pub final_obs: Vec<f32>,
+    pub episodes: Vec<Episode>,
+}
+
+struct Slot {
+    env: Box<dyn Env>,
+    /// Per seat: return and length of the running episode, and the last step.
+    ret: Vec<f64>,
+    len: usize,
+    steps: Vec<Step>,
+}
+
+/// Lockstep vector of environments, one lane per seat.
+pub struct VecEnv {
+    slots: Vec<Slot>,
+    threads: usize,
+    seats: usize,
+    obs_dim: usize,
+    action_width: usize,
+    space: ActionSpace,
+}
+
+/// Per env: its lanes' episode ends (lane within the env, return, length, terminated).
+type Ended = Vec<(usize, f64, usize, bool)>;
+
+impl VecEnv {
+    /// Wraps `envs`: all with the same number of seats, and every seat of
+    /// one observation size and action space (one policy acts in all of
+    /// them; bind other seats with [`Controlled`](crate::Controlled)).
+    pub fn new(envs: Vec<Box<dyn Env>>, threads: usize) -> Self {
+        assert!(!envs.is_empty(), "VecEnv needs at least one env");
+        let first = envs[0].seats()[0].clone();
+        let seats = envs[0].seats().len();
+        for (i, e) in envs.iter().enumerate() {
+            assert_eq!(e.seats().len(), seats, "env {i}: seat count");
+            for (k, s) in e.seats().iter().enumerate() {
+                assert_eq!(
+                    s.obs_dim, first.obs_dim,
+                    "env {i} seat {k}: observation size"
+                );
+                assert_eq!(
+                    s.action_space, first.action_space,
+                    "env {i} seat {k}: action space"
+                );
+            }
+        }
+        VecEnv {
+            slots: envs
+                .into_iter()
+                .map(|env| Slot {
+                    env,
+                    ret: vec![0.0; seats],
+                    len: 0,
+                    steps: vec![Step::default(); seats],
+                })
+                .collect(),
+            threads: threads.max(1),
+            seats,
+            obs_dim: first.obs_dim,
+            action_width: first.action_space.dim(),
+            space: first.action_space,
+        }
+    }
+
+    /// Lanes `N`: one per seat of every env (lane `env · seats + seat`).
+    pub fn num_lanes(&self) -> usize {
+        self.slots.len() * self.seats
+    }
+    /// Seats per env.
+    pub fn seats(&self) -> usize {
+        self.seats
+    }
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+    /// Values per action row (1 for a discrete choice).
+    pub fn action_width(&self) -> usize {
+        self.action_width
+    }
+    pub fn action_space(&self) -> &ActionSpace {
+        &self.space
+    }
+    /// Env `i`, e.g. to read task-specific statistics.
+    pub fn env(&self, i: usize) -> &dyn Env {
+        self.slots[i].env.as_ref()
+    }
+
+    /// Resets every env; writes `[N, obs]`.
+    pub fn reset(&mut self, obs: &mut [f32]) {
+        let d = self.obs_dim * self.seats;
+        for (slot, o) in self.slots.iter_mut().zip(obs.chunks_mut(d)) {
+            slot.env.reset(o);
+            slot.ret.fill(0.0);
+            slot.len = 0;
+        }
+    }
+
+    /// Steps every env with its lanes' action rows; writes the next
+    /// observations.
+    ///
+    /// # Panics
+    /// If an env ends the episode for some of its seats but not all (the
+    /// [`Env`] contract).
+    pub fn step(&mut self, actions: &[f32], obs: &mut [f32], out: &mut VecStep) {
+        let (n, s) = (self.num_lanes(), self.seats);
+        let (d, a) = (self.obs_dim * s, self.action_width * s);
+        assert_eq!(actions.len(), n * self.action_width, "actions: [N, A]");
+        assert_eq!(obs.len(), n * self.obs_dim, "observations: [N, obs]");
+        out.rewards.resize(n, 0.0);
+        out.terminated.resize(n, false);
+        out.truncated.resize(n, false);
+        out.final_obs.resize(n * self.obs_dim, 0.0);
+        let mut ended: Vec<Ended> = vec![Vec::new(); self.slots.len()];
+        let per = self.slots.len().div_ceil(self.threads);
+        let work = |slots: &mut [Slot],
+                    acts: &[f32],
+                    obs: &mut [f32],
+                    fin: &mut [f32],
+                    res: &mut [Ended]| {
+            for (k, slot) in slots.iter_mut().enumerate() {
+                let o = &mut obs[k * d..(k + 1) * d];
+                slot.env.step(&acts[k * a..(k + 1) * a], o, &mut slot.steps);
+                let done = slot.steps[0].done();
+                assert!(
+                    slot.steps.iter().all(|st| st.done() == done),
+                    "an env ended the episode for some of its seats only: {:?}",
+                    slot.steps
+                );
+                slot.len += 1;
+                for (ret, st) in slot.ret.iter_mut().zip(&slot.steps) {
+                    *ret += st.reward as f64;
+                }
+                res[k].clear();
+                if done {
+                    fin[k * d..(k + 1) * d].copy_from_slice(o);
+                    for (seat, st) in slot.steps.iter().enumerate() {
+                        res[k].push((seat, slot.ret[seat], slot.len, st.terminated));
+                    }
+                    slot.env.reset(o);
+                    slot.ret.fill(0.0);
+                    slot.len = 0;
+                }
+            }
+        };
+        if self.threads == 1 || self.slots.len() == 1 {
+            work(
+                &mut self.slots,
+                actions,
+                obs,
+                &mut out.final_obs,
+                &mut ended,
+            );
+        } else {
+            std::thread::scope(|scope| {
+                let chunks = self
+                    .slots
+                    .chunks_mut(per)
+                    .zip(actions.chunks(per * a))
+                    .zip(obs.chunks_mut(per * d))
+                    .zip(out.final_obs.chunks_mut(per * d))
+                    .zip(ended.chunks_mut(per));
+                for ((((slots, acts), o), fin), res) in chunks {
+                    scope.spawn(move || work(slots, acts, o, fin, res));
+                }
+            });
+        }
+        out.episodes.clear();
+        for (e, slot) in self.slots.iter().enumerate() {
+            for (seat, st) in slot.steps.iter().enumerate() {
+                let i = e * s + seat;
+                out.rewards[i] = st.reward;
+                out.terminated[i] = st.terminated;
+                out.truncated[i] = st.truncated && !st.terminated;
+            }
+            for &(seat, ret, len, terminated) in &ended[e] {
+                out.episodes.push(Episode {
+                    env: e * s + seat,
+                    ret,
+                    len,
+                    terminated,
+                });
+            }
+        }
+    }
+}
