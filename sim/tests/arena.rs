@@ -7,6 +7,7 @@ mod common;
 use common::punch_pose;
 
 use striker_sim::arena::{Arena, ArenaConfig, BoutResult, Controller, EndReason, EngineKind};
+use striker_sim::metrics::{base_stability, engaged, l2_diff};
 use striker_sim::robot::g1;
 
 per_engine!(
@@ -15,6 +16,7 @@ per_engine!(
     a_single_limp_robot_ends_the_episode_with_a_fall,
     a_scripted_punch_from_0_65_m_hits_the_torso,
     same_seed_same_actions_same_bits,
+    metrics_follow_their_definitions_and_freeze_at_the_knockdown,
 );
 
 fn arena_on(engine: EngineKind, robots: usize, distance: f64) -> Arena {
@@ -175,4 +177,111 @@ fn settle_holds_the_robots_then_restarts_the_bout_clock() {
     // Robot 0's own controller (limp) is restored after settling.
     let end = run(&mut a, 500, &[vec![], vec![]]).expect("robot 0 falls");
     assert_eq!(end.winner, Some(1));
+}
+
+/// The arena's bout metrics, recomputed by their definitions from what the
+/// arena reports each step (root poses, applied torques, hits), agree with
+/// the accumulated ones; once the bout is decided further steps change
+/// none of them. Regression: metrics kept accumulating after the end.
+fn metrics_follow_their_definitions_and_freeze_at_the_knockdown(engine: EngineKind) {
+    let mut a = arena_on(engine, 2, 0.65);
+    let cfg = a.config().bout.clone();
+    // Robot 0 throws a jab and holds it; robot 1 is limp and goes down.
+    a.set_controller(0, Controller::Stiff);
+    a.set_controller(1, Controller::Limp);
+    let mut engaged_steps = [0u64; 2];
+    let mut bos = [0.0f64; 2];
+    let mut ts = [0.0f64; 2];
+    let mut hits = [0u32; 2];
+    let mut prev: Vec<Vec<f64>> = Vec::new();
+    let mut steps = 0u64;
+    let end = loop {
+        assert!(steps < 500, "robot 1 should be down within 10 s");
+        let q = punch_pose(&a, (steps as f64 / 10.0).min(1.0));
+        let info = a.step(&[&q, &[]]).unwrap();
+        steps += 1;
+        for h in &info.hits {
+            hits[h.attacker] += 1;
+        }
+        for r in 0..2 {
+            let (me, opp) = (&a.link_poses(r)[0], &a.link_poses(1 - r)[0]);
+            engaged_steps[r] += engaged(me, opp, cfg.engage_distance, cfg.engage_facing_cos) as u64;
+            bos[r] += base_stability(&me.rotation);
+            if let Some(p) = prev.get(r) {
+                ts[r] += l2_diff(a.torques(r), p);
+            }
+        }
+        prev = (0..2).map(|r| a.torques(r).to_vec()).collect();
+        if let Some(end) = info.end {
+            break end;
+        }
+    };
+    assert!(
+        matches!(
+            end.reason,
+            EndReason::Knockdown | EndReason::DoubleKnockdown
+        ),
+        "{end:?}"
+    );
+    assert!(steps > 1);
+    let at_end: Vec<_> = (0..2).map(|r| a.metrics(r)).collect();
+    for r in 0..2 {
+        let m = &at_end[r];
+        let n = steps as f64;
+        assert_eq!(m.steps, steps);
+        assert_eq!(m.hits, hits[r], "robot {r}");
+        assert!((m.engagement_rate - engaged_steps[r] as f64 / n).abs() < 1e-12);
+        assert!((m.base_stability - bos[r] / n).abs() < 1e-12);
+        assert!((m.torque_smoothness - ts[r] / (n - 1.0)).abs() < 1e-9);
+    }
+    assert!(
+        at_end[0].torque_smoothness > 0.0,
+        "robot 0 moved its joints"
+    );
+    assert!(
+        at_end[0].engagement_rate > 0.0,
+        "robot 0 faced robot 1 at first"
+    );
+    assert!(at_end[1].base_stability < 1.0, "robot 1 tipped over");
+    // The bout is over: robot 0 keeps punching, robot 1 lies there.
+    for k in 0..50 {
+        let q = punch_pose(&a, if k % 10 < 5 { 0.0 } else { 1.0 });
+        a.step(&[&q, &[]]).unwrap();
+    }
+    for r in 0..2 {
+        assert_eq!(
+            a.metrics(r),
+            at_end[r],
+            "robot {r}: metrics moved after the end"
+        );
+    }
+    assert_eq!(a.end(), Some(&end));
+}
+
+#[test]
+fn metrics_freeze_at_the_time_limit() {
+    let cfg = ArenaConfig {
+        bout: striker_sim::arena::BoutConfig {
+            max_seconds: 0.5,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let mut a = Arena::new(&g1(), cfg, 3).unwrap();
+    let end = run(&mut a, 100, &[vec![], vec![]]).unwrap();
+    assert_eq!(end.reason, EndReason::Timeout);
+    let at_end = a.metrics(0);
+    assert_eq!(at_end.steps, 25);
+    // After the bell robot 0 goes limp and falls: its BOS would drop, and
+    // the fall must not turn the draw into a knockdown.
+    a.set_controller(0, Controller::Limp);
+    for _ in 0..100 {
+        a.step(&[&[], &[]]).unwrap();
+    }
+    assert_eq!(a.metrics(0), at_end);
+    assert_eq!(a.end(), Some(&end));
+    assert!(
+        base_stability(&a.link_poses(0)[0].rotation) < 0.5 * at_end.base_stability,
+        "robot 0 did fall after the end, so a moving BOS would show"
+    );
 }

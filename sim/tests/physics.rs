@@ -1,19 +1,31 @@
 //! Each physics engine behind `PhysicsEngine`: link frames against the
-//! model's forward kinematics, torque limits, ground force = weight, and
-//! state round trips (velocities included) through `reset`.
+//! model's forward kinematics, torque limits, ground force = weight (the
+//! normal force, also while sliding), state round trips (velocities
+//! included) through `reset`, and the contact filter.
 
 mod common;
 
 use nalgebra::{UnitQuaternion, Vector3};
-use striker_sim::arena::{ArenaConfig, EngineKind, Gains, new_engine};
-use striker_sim::physics::{PhysicsEngine, RobotState, WorldVariation};
+use striker_sim::arena::{ArenaConfig, BoutConfig, BoutRules, EngineKind, Gains, new_engine};
+use striker_sim::physics::{Body, PhysicsEngine, RobotState, WorldVariation};
 use striker_sim::robot::{Kinematics, RobotPose, g1};
 
 per_engine!(
     link_poses_match_fk_after_build,
     torques_respect_limits_and_contacts_report_the_weight,
     reset_round_trips_the_state,
+    the_contact_filter_reads_back_only_the_selected_pairs,
 );
+
+/// On rapier; MuJoCo's pyramidal-cone contacts throw the shoved robot into
+/// a hop (the normal force spikes, then is zero in flight), so its
+/// counterpart checks the normal force against the solver's own pyramid
+/// forces instead (`contact_forces_are_the_normal_force_of_the_solver` in
+/// `sim/src/physics/mujoco.rs`).
+#[test]
+fn rapier_contact_force_is_the_normal_force_of_a_sliding_robot() {
+    contact_force_is_the_normal_force_of_a_sliding_robot(EngineKind::Rapier);
+}
 
 fn engine(kind: EngineKind, states: &[RobotState]) -> Box<dyn PhysicsEngine> {
     let config = ArenaConfig {
@@ -134,4 +146,98 @@ fn reset_round_trips_the_state(kind: EngineKind) {
         "moved {moved:?}, want {want:?}"
     );
     assert_eq!(m.num_joints(), got.joint_pos.len());
+}
+
+/// Lets a limp robot fall and come to rest on the ground (3 s).
+fn lying(kind: EngineKind) -> Box<dyn PhysicsEngine> {
+    let s = home(0.0);
+    let mut e = engine(kind, std::slice::from_ref(&s));
+    let zero = vec![0.0; s.joint_pos.len()];
+    e.set_pd(0, &s.joint_pos, &zero, &zero);
+    for _ in 0..600 {
+        e.step();
+    }
+    e
+}
+
+/// A robot lying on the ground and shoved sideways slides with kinetic
+/// friction μ·N (μ = 0.6): the normal force reads its weight, |normal +
+/// friction| would read √(1 + μ²) ≈ 1.17 times it.
+fn contact_force_is_the_normal_force_of_a_sliding_robot(kind: EngineKind) {
+    let m = g1();
+    let mut e = lying(kind);
+    let weight = m.total_mass() * 9.81;
+    let mut s = home(0.0);
+    e.state(0, &mut s);
+    assert!(s.root_pos.z < 0.3, "lying: pelvis {} m", s.root_pos.z);
+    e.push(0, Vector3::new(2.0, 0.0, 0.0));
+    e.state(0, &mut s);
+    let (x0, v0) = (s.root_pos.x, s.root_lin_vel.x);
+    let steps = 20;
+    let mut sum = 0.0;
+    for _ in 0..steps {
+        e.step();
+        sum += e
+            .contacts()
+            .iter()
+            .filter(|c| c.a == Body::Ground)
+            .map(|c| c.force)
+            .sum::<f64>();
+    }
+    e.state(0, &mut s);
+    let (slid, v1) = (s.root_pos.x - x0, s.root_lin_vel.x);
+    let mean = sum / steps as f64;
+    println!(
+        "{kind}: slid {slid:.3} m, vx {v0:.2} -> {v1:.2} m/s, mean ground force {mean:.1} N, \
+         weight {weight:.1} N"
+    );
+    // It slid the whole time (friction acting at every contact) ...
+    assert!(slid > 0.1 && v1 > 0.3, "slid {slid} m, vx {v1} m/s");
+    assert!(v0 - v1 > 0.3, "friction slowed it: {v0} -> {v1} m/s");
+    // ... and the reported force is the normal one.
+    assert!(
+        (mean - weight).abs() < 0.06 * weight,
+        "mean ground force {mean} N vs weight {weight} N"
+    );
+}
+
+/// With the bout rules' filter an engine reports exactly the selected
+/// pairs of what it reports unfiltered (bit for bit), and nothing else: no
+/// foot–ground contacts, but the fallen robot's other links on the ground.
+fn the_contact_filter_reads_back_only_the_selected_pairs(kind: EngineKind) {
+    let m = g1();
+    let rules = BoutRules::new(&m, &BoutConfig::default()).unwrap();
+    let filter = rules.contact_filter();
+    let s = home(0.0);
+    let zero = vec![0.0; s.joint_pos.len()];
+    let mut all = engine(kind, std::slice::from_ref(&s));
+    let mut some = engine(kind, std::slice::from_ref(&s));
+    some.set_contact_filter(&filter);
+    let (mut dropped, mut kept) = (0, 0);
+    for e in [&mut all, &mut some] {
+        e.set_pd(0, &s.joint_pos, &zero, &zero);
+    }
+    for _ in 0..400 {
+        all.step();
+        some.step();
+        let want: Vec<_> = all
+            .contacts()
+            .iter()
+            .filter(|c| filter.wants(c.a, c.b))
+            .copied()
+            .collect();
+        assert_eq!(some.contacts(), &want[..]);
+        dropped += all.contacts().len() - want.len();
+        kept += want.len();
+    }
+    assert!(dropped > 0, "foot contacts were left out");
+    assert!(kept > 0, "the fallen robot's links on the ground were kept");
+    let foot = m.link_index("left_ankle_roll_link").unwrap();
+    assert!(!filter.wants(
+        Body::Ground,
+        Body::Link {
+            robot: 0,
+            link: foot
+        }
+    ));
 }

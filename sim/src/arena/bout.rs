@@ -1,8 +1,10 @@
 //! Bout rules: hits, knockdowns and the result.
 //!
 //! - A *hit* is a contact between an attacker's fist link and a target link
-//!   of the opponent whose force (largest over the control step's physics
-//!   steps) exceeds `bout.hit_force` (10 N). It is counted once, on the
+//!   of the opponent whose force exceeds `bout.hit_force` (10 N): the
+//!   normal force summed over the contact points between that fist and that
+//!   target link, N ([`ContactForce::force`], the same definition on both
+//!   engines), the largest over the control step's physics steps. It is counted once, on the
 //!   step the contact starts (rising edge per fist), so a fist resting on
 //!   the opponent is one hit, not one per step.
 //! - A robot is *down* when any of its links other than the feet touches
@@ -13,7 +15,7 @@
 
 use super::config::BoutConfig;
 use super::env::ArenaError;
-use crate::physics::{Body, ContactForce};
+use crate::physics::{Body, ContactFilter, ContactForce};
 use crate::robot::{RobotModel, Shape};
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -151,6 +153,22 @@ impl BoutRules {
 
     pub fn num_fists(&self) -> usize {
         self.fists.len()
+    }
+
+    /// The contacts these rules read: every fist against every target link
+    /// of another robot (hits) and every link but the feet against the
+    /// ground (down). The arena has its engine read back only these.
+    pub fn contact_filter(&self) -> ContactFilter {
+        let mut filter = ContactFilter::none(self.is_foot.len());
+        for (g, &foot) in filter.ground.iter_mut().zip(&self.is_foot) {
+            *g = !foot;
+        }
+        for &f in &self.fists {
+            for &t in &self.targets {
+                filter.pair(f, t);
+            }
+        }
+        filter
     }
 
     /// World position of a robot's fist `k` (collider centre).

@@ -97,7 +97,9 @@ impl Default for PdConfig {
 pub struct BoutConfig {
     /// Bout length before a draw by timeout, s. Default 20.
     pub max_seconds: f64,
-    /// Contact force above which a fist contact is a hit, N. Default 10.
+    /// A fist contact is a hit when its normal force, summed over the
+    /// contact points between the fist link and the target link, exceeds
+    /// this, N (the same definition on both engines). Default 10.
     pub hit_force: f64,
     /// Links that strike. Default the two wrist-yaw links (they carry the hands).
     pub fist_links: Vec<String>,

@@ -27,7 +27,8 @@ pub enum Controller {
 /// What one control step produced.
 #[derive(Clone, Debug, Default)]
 pub struct StepInfo {
-    /// Hits that started this step.
+    /// Hits that started this step (still reported after the bout's end,
+    /// as contacts, but no longer counted in the metrics).
     pub hits: Vec<Hit>,
     /// Set on the step the bout ended (and on every step after).
     pub end: Option<BoutEnd>,
@@ -146,6 +147,8 @@ impl Arena {
     ) -> Result<Self, ArenaError> {
         let (spawn_z, default_q) = spawn_pose(model, &config)?;
         let rules = BoutRules::new(model, &config.bout)?;
+        let mut engine = engine;
+        engine.set_contact_filter(&rules.contact_filter());
         let randomizer = Randomizer::new(model, &config)?;
         let n = model.num_joints();
         let p = &config.pd;
@@ -327,17 +330,19 @@ impl Arena {
         }
         let control_dt = dt * self.config.decimation as f64;
         let frame = self.rules.update(&self.links, &self.contacts, control_dt);
-        for r in 0..self.config.robots {
-            let opp = (self.config.robots == 2).then(|| &self.links[1 - r][0]);
-            let sample = StepSample {
-                root: &self.links[r][0],
-                opponent_root: opp,
-                torque: &self.torque[r],
-                fists: &frame.fists[r],
-            };
-            self.metrics[r].push(&sample, &self.config.bout);
-        }
+        // Metrics are frozen once the bout is decided: the deciding step is
+        // the last one they count.
         if self.end.is_none() {
+            for r in 0..self.config.robots {
+                let opp = (self.config.robots == 2).then(|| &self.links[1 - r][0]);
+                let sample = StepSample {
+                    root: &self.links[r][0],
+                    opponent_root: opp,
+                    torque: &self.torque[r],
+                    fists: &frame.fists[r],
+                };
+                self.metrics[r].push(&sample, &self.config.bout);
+            }
             self.end = self
                 .rules
                 .judge(&frame, self.time, self.config.bout.max_seconds);
@@ -399,7 +404,10 @@ impl Arena {
     pub fn torques(&self, robot: usize) -> &[f64] {
         &self.torque[robot]
     }
-    /// Contacts of the last control step (largest force over its physics steps).
+    /// Contacts of the last control step (largest force over its physics
+    /// steps), among those the bout rules read
+    /// ([`BoutRules::contact_filter`]: fists against the opponent's targets,
+    /// non-foot links against the ground).
     pub fn contacts(&self) -> &[ContactForce] {
         &self.contacts
     }
@@ -411,7 +419,8 @@ impl Arena {
     pub fn end(&self) -> Option<&BoutEnd> {
         self.end.as_ref()
     }
-    /// Bout metrics of a robot so far.
+    /// Bout metrics of a robot so far; once the bout has ended, those up to
+    /// and including the deciding step (further steps change nothing).
     pub fn metrics(&self, robot: usize) -> BoutMetrics {
         self.metrics[robot].summary()
     }

@@ -71,8 +71,67 @@ pub struct ContactForce {
     /// Ordered so that `a < b` (the ground sorts first).
     pub a: Body,
     pub b: Body,
-    /// Magnitude of the total contact force, N (total impulse / dt).
+    /// The normal force, summed over the contact points between the two
+    /// bodies, N: the solver's normal impulse / dt on rapier, the normal
+    /// component of `mj_contactForce` on MuJoCo. Friction is not included,
+    /// on either engine.
     pub force: f64,
+}
+
+/// Which contacts an engine reads back and reports ([`PhysicsEngine::contacts`]).
+/// Link indices are in model order and apply to every robot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ContactFilter {
+    /// Per link: whether its contacts with the ground are reported.
+    pub ground: Vec<bool>,
+    /// `between[a][b]`: whether contacts between link `a` of one robot and
+    /// link `b` of another are reported (kept symmetric by [`Self::pair`]).
+    pub between: Vec<Vec<bool>>,
+}
+
+impl ContactFilter {
+    /// Every robot–ground and robot–robot contact (the engines' default).
+    pub fn all(links: usize) -> Self {
+        ContactFilter {
+            ground: vec![true; links],
+            between: vec![vec![true; links]; links],
+        }
+    }
+
+    /// No contact at all.
+    pub fn none(links: usize) -> Self {
+        ContactFilter {
+            ground: vec![false; links],
+            between: vec![vec![false; links]; links],
+        }
+    }
+
+    /// Reports contacts between link `a` of one robot and link `b` of
+    /// another (either way round).
+    pub fn pair(&mut self, a: usize, b: usize) {
+        self.between[a][b] = true;
+        self.between[b][a] = true;
+    }
+
+    /// Whether a contact between `a` and `b` is reported (self-contacts never are).
+    pub fn wants(&self, a: Body, b: Body) -> bool {
+        match (a, b) {
+            (Body::Ground, Body::Link { link, .. }) | (Body::Link { link, .. }, Body::Ground) => {
+                self.ground[link]
+            }
+            (
+                Body::Link {
+                    robot: ra,
+                    link: la,
+                },
+                Body::Link {
+                    robot: rb,
+                    link: lb,
+                },
+            ) => ra != rb && self.between[la][lb],
+            (Body::Ground, Body::Ground) => false,
+        }
+    }
 }
 
 /// Adds `force` (> 0) to the `a`–`b` entry of `contacts`, creating it with
@@ -119,8 +178,12 @@ pub trait PhysicsEngine: Send {
     /// Joint torques the actuators applied during the last step, N·m.
     fn torques(&self, robot: usize) -> &[f64];
     /// Contacts between different bodies (robot–robot, robot–ground) with
-    /// force > 0 during the last step. Self-contacts are not reported.
+    /// force > 0 during the last step, among those the contact filter
+    /// selects (all by default). Self-contacts are not reported.
     fn contacts(&self) -> &[ContactForce];
+    /// Reads back and reports only the contacts `filter` selects from the
+    /// next step on (an engine may then skip computing the others' forces).
+    fn set_contact_filter(&mut self, filter: &ContactFilter);
     /// Adds a velocity change to a robot's root (an external push), m/s.
     fn push(&mut self, robot: usize, delta_v: Vector3<f64>);
 }

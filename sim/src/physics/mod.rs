@@ -7,7 +7,7 @@ mod mjcf_scene;
 mod mujoco;
 mod rapier;
 
-pub use engine::{Body, ContactForce, PhysicsEngine, RobotState, WorldVariation};
+pub use engine::{Body, ContactFilter, ContactForce, PhysicsEngine, RobotState, WorldVariation};
 pub use mjcf_scene::{MjcfScene, MujocoConfig, arena_mjcf, scoped};
 #[cfg(feature = "mujoco")]
 pub use mujoco::{MujocoEngine, MujocoError};

@@ -14,14 +14,22 @@
 //!   kinematics on the current state instead (computed only when read);
 //! - torques are MuJoCo's `actuator_force` (clamped to the torque limit by
 //!   `forcerange`), computed from the state at the start of the step;
-//! - contact force per body pair = Σ ‖(normal, tangent₁, tangent₂)‖ of
-//!   `mj_contactForce` over the pair's contacts (the solver's force, the
-//!   counterpart of rapier's total impulse / dt).
+//! - contact force per body pair = Σ of the normal component of
+//!   `mj_contactForce` over the pair's contacts (the solver's normal force,
+//!   recovered from the pyramid edges for pyramidal cones; friction is left
+//!   out, as on rapier, whose force is the solver's normal impulse / dt);
+//! - only the contacts the [`ContactFilter`] selects are read back: each
+//!   contact's geoms are mapped to their robot links through a table built
+//!   at compile time, and `mj_contactForce` runs only for selected pairs
+//!   (the arena selects the pairs its rules use: fists against the
+//!   opponent's targets, non-foot links against the ground).
 //!
 //! Domain-randomised ground friction and COM offsets are written into the
 //! compiled model at each reset, from the values it was compiled with.
 
-use super::engine::{Body, ContactForce, PhysicsEngine, RobotState, WorldVariation, add_contact};
+use super::engine::{
+    Body, ContactFilter, ContactForce, PhysicsEngine, RobotState, WorldVariation, add_contact,
+};
 use super::mjcf_scene::{MujocoConfig, arena_mjcf};
 use crate::robot::{Kinematics, RobotModel, RobotPose};
 use mujoco_rs::prelude::*;
@@ -57,8 +65,9 @@ pub struct MujocoEngine {
     kin: Kinematics,
     dt: f64,
     robots: Vec<RobotAddr>,
-    /// Owner of each body id: `None` = world.
-    body_owner: Vec<Option<(usize, usize)>>,
+    /// What each geom id belongs to: the ground (world) or a robot's link.
+    geom_owner: Vec<Body>,
+    filter: ContactFilter,
     ground_geom: usize,
     base_ipos: Vec<[f64; 3]>,
     torques: Vec<Vec<f64>>,
@@ -123,6 +132,16 @@ impl MujocoEngine {
                 actuator0: r * n,
             });
         }
+        let geom_body = mj.ffi().geom_bodyid;
+        // SAFETY: `geom_bodyid` has `ngeom` entries, each a valid body id.
+        let geom_owner = (0..mj.ffi().ngeom as usize)
+            .map(
+                |g| match body_owner[unsafe { *geom_body.add(g) } as usize] {
+                    None => Body::Ground,
+                    Some((robot, link)) => Body::Link { robot, link },
+                },
+            )
+            .collect();
         let base_ipos = mj.body_ipos().to_vec();
         let ground_geom = mj
             .name_to_id(MjtObjBase::mjOBJ_GEOM, "ground")
@@ -133,7 +152,8 @@ impl MujocoEngine {
             kin: Kinematics::new(model),
             dt,
             robots,
-            body_owner,
+            geom_owner,
+            filter: ContactFilter::all(model.links.len()),
             ground_geom,
             base_ipos,
             torques: vec![vec![0.0; n]; states.len()],
@@ -145,28 +165,20 @@ impl MujocoEngine {
 
     fn update_contacts(&mut self) {
         self.contacts.clear();
-        let m = self.data.model();
-        let geom_body = m.ffi().geom_bodyid;
-        let ncon = self.data.ncon() as usize;
-        for i in 0..ncon {
-            let c = &self.data.contact()[i];
+        for (i, c) in self.data.contact().iter().enumerate() {
             if c.exclude != 0 {
                 continue;
             }
-            // SAFETY: contact geoms are valid geom ids of this model.
-            let body = |g: i32| unsafe { *geom_body.add(g as usize) as usize };
-            let side = |b: usize| match self.body_owner[b] {
-                None => Body::Ground,
-                Some((robot, link)) => Body::Link { robot, link },
-            };
-            let (a, b) = (side(body(c.geom[0])), side(body(c.geom[1])));
-            let f = self.data.contact_force(i);
-            add_contact(
-                &mut self.contacts,
-                a,
-                b,
-                Vector3::new(f[0], f[1], f[2]).norm(),
+            let (a, b) = (
+                self.geom_owner[c.geom[0] as usize],
+                self.geom_owner[c.geom[1] as usize],
             );
+            if !self.filter.wants(a, b) {
+                continue;
+            }
+            // The contact frame's first axis is the normal.
+            let normal = self.data.contact_force(i)[0];
+            add_contact(&mut self.contacts, a, b, normal);
         }
     }
 
@@ -296,6 +308,10 @@ impl PhysicsEngine for MujocoEngine {
         &self.contacts
     }
 
+    fn set_contact_filter(&mut self, filter: &ContactFilter) {
+        self.filter.clone_from(filter);
+    }
+
     fn push(&mut self, robot: usize, delta_v: Vector3<f64>) {
         let a = self.robots[robot].root_v;
         let qvel = self.data.qvel_mut();
@@ -321,5 +337,133 @@ impl std::fmt::Debug for MujocoEngine {
             .field("robots", &self.robots.len())
             .field("dt", &self.dt)
             .finish()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The reported torques are the generalised forces MuJoCo's actuators
+    /// put on each robot's hinge DoFs (`qfrc_actuator`), clamped ones too.
+    #[test]
+    fn torques_are_the_forces_the_actuators_applied() {
+        let model = crate::robot::g1();
+        let (z, q) = model.keyframe("home").expect("home keyframe");
+        let states: Vec<RobotState> = [-0.6, 0.6]
+            .iter()
+            .map(|&x| {
+                RobotState::at_rest(
+                    Vector3::new(x, 0.0, z),
+                    UnitQuaternion::identity(),
+                    q.clone(),
+                )
+            })
+            .collect();
+        let variation = WorldVariation {
+            ground_friction: 0.6,
+            com_offsets: vec![],
+        };
+        let mut e = MujocoEngine::new(&model, &MujocoConfig::default(), 0.005, &states, &variation)
+            .expect("scene compiles");
+        let g = crate::arena::Gains::from_armature(&model, 10.0, 2.0, 3.0);
+        let far: Vec<f64> = q
+            .iter()
+            .enumerate()
+            .map(|(k, v)| v + if k % 2 == 0 { 0.6 } else { -0.6 })
+            .collect();
+        e.set_pd(0, &far, &g.kp, &g.kd);
+        e.set_pd(1, &q, &g.kp, &g.kd);
+        let mut saturated = 0;
+        for _ in 0..20 {
+            e.step();
+            let qfrc = e.data.qfrc_actuator();
+            for r in 0..2 {
+                for (k, j) in model.joints().enumerate() {
+                    let applied = qfrc[e.robots[r].joint_v[k]];
+                    let t = e.torques(r)[k];
+                    assert!(
+                        (t - applied).abs() < 1e-9,
+                        "robot {r} {}: {t} vs {applied}",
+                        j.name
+                    );
+                    assert!(t.abs() <= j.torque_limit + 1e-9);
+                    saturated += (t.abs() > j.torque_limit - 1e-9) as usize;
+                }
+            }
+        }
+        assert!(saturated > 0, "some actuators hit their limit");
+    }
+
+    /// Regression: the reported pair force was Σ ‖(normal, tangent₁,
+    /// tangent₂)‖; it is the normal force, here checked against an
+    /// independent decode of the pyramidal cone (the normal force of a
+    /// contact is the sum of its pyramid-edge forces in `efc_force`), on a
+    /// lying robot shoved sideways so that friction is large.
+    #[test]
+    fn contact_forces_are_the_normal_force_of_the_solver() {
+        let model = crate::robot::g1();
+        let (z, q) = model.keyframe("home").expect("home keyframe");
+        let s = RobotState::at_rest(Vector3::new(0.0, 0.0, z), UnitQuaternion::identity(), q);
+        let variation = WorldVariation {
+            ground_friction: 0.6,
+            com_offsets: vec![],
+        };
+        let mut e = MujocoEngine::new(
+            &model,
+            &MujocoConfig::default(),
+            0.005,
+            &[s.clone()],
+            &variation,
+        )
+        .expect("scene compiles");
+        let zero = vec![0.0; s.joint_pos.len()];
+        e.set_pd(0, &s.joint_pos, &zero, &zero);
+        for _ in 0..600 {
+            e.step();
+        }
+        e.push(0, Vector3::new(2.0, 0.0, 0.0));
+        let (mut normal_total, mut full_total) = (0.0, 0.0);
+        for _ in 0..30 {
+            e.step();
+            let reported: f64 = e
+                .contacts()
+                .iter()
+                .filter(|c| c.a == Body::Ground)
+                .map(|c| c.force)
+                .sum();
+            // SAFETY: read after a step, which filled `efc_force`.
+            let efc = unsafe { e.data.efc_force() };
+            let (mut normal, mut full) = (0.0, 0.0);
+            for (i, c) in e.data.contact().iter().enumerate() {
+                let owners = (
+                    e.geom_owner[c.geom[0] as usize],
+                    e.geom_owner[c.geom[1] as usize],
+                );
+                let on_ground = matches!(
+                    owners,
+                    (Body::Ground, Body::Link { .. }) | (Body::Link { .. }, Body::Ground)
+                );
+                if c.exclude != 0 || !on_ground {
+                    continue;
+                }
+                assert_eq!(c.dim, 3, "condim 3: a pyramid of 4 edges");
+                let adr = c.efc_address as usize;
+                normal += efc[adr..adr + 4].iter().sum::<f64>();
+                let f = e.data.contact_force(i);
+                full += Vector3::new(f[0], f[1], f[2]).norm();
+            }
+            assert!(
+                (reported - normal).abs() <= 1e-9 * normal.max(1.0),
+                "reported {reported} N, normal {normal} N"
+            );
+            normal_total += normal;
+            full_total += full;
+        }
+        assert!(
+            full_total > 1.05 * normal_total,
+            "friction is large here, so |normal + friction| ({full_total}) would differ from \
+             the normal force ({normal_total})"
+        );
     }
 }

@@ -6,9 +6,34 @@
 //! the joint's X axis is the hinge axis. Armature is added as rotor inertia
 //! on the joint DoF; rapier's default 0.1 DoF damping is zeroed. Actuators
 //! are rapier `ForceBased` joint motors: an implicit PD
-//! `τ = kp (q* − q) − kd q̇`, clamped to the torque limit. Rapier does not
-//! report the motor torque, so [`PhysicsEngine::torques`] recomputes it from
-//! the post-step state with the same clamp.
+//! `τ = kp (q* − q) − kd q̇`, clamped to the torque limit.
+//!
+//! Applied torques ([`PhysicsEngine::torques`]). Rapier keeps no motor
+//! impulse of a multibody joint (its internal constraints have no
+//! writeback), so the engine evaluates the motor row the solver built. With
+//! one substep (`solver_iterations = 1`, the default) that row is, for the
+//! joint velocity `v` in the solver, `v + rhs + cfm·λ = 0` with
+//! `rhs = (q₀ − q*)·kp/(dt·kp + kd) − v_t`, `cfm = 1/(dt²·kp + dt·kd)` and
+//! the accumulated impulse `λ` bounded by `±dt·τ_max`; `q₀` is the joint
+//! angle at the start of the step and `v_t` the motor's target velocity (0,
+//! or the velocity that brings a joint beyond a limit back to it, while its
+//! limit row is armed). Solved, its impulse over `dt` is
+//!
+//! `τ = clamp(kp (q* − q₀) − (kd + dt·kp)(v₁ − v_t), ±τ_max)`,
+//!
+//! with `v₁` the joint velocity at the end of the step. The solver's
+//! impulse equals it where PGS has converged on the row (a row is exactly
+//! satisfied right after its own update; the rows and contacts solved after
+//! it move `v₁` on). Measured against the solver's impulse on a floating
+//! robot (`rapier_torque_tests.rs`, one step from rest, no contacts): within
+//! 0.038 N·m of torques up to 9.1 N·m below the limits (0.4 %), 6e-4 N·m
+//! with 25 motors saturated at up to 139 N·m. It is not the PD of
+//! the post-step state, `kp (q* − q₁) − kd v₁`: rapier integrates positions
+//! with the velocity of the biased pass and then runs a stabilisation pass
+//! that changes the velocity again, so `q₁ ≠ q₀ + dt·v₁` and the post-step
+//! PD misses `kp·dt` times that last change. With more substeps the same
+//! formula over the whole step is an approximation (each substep solves its
+//! own row from its own start angle).
 //!
 //! Settings that matter (see `shared/notes/rapier-g1.md`): one solver
 //! iteration (substep) with several internal PGS iterations is the fastest
@@ -20,7 +45,9 @@
 //! [`RapierConfig`] and `bench/README.md`). Self-contacts follow MJCF semantics:
 //! parent/child pairs and the model's listed pairs are excluded.
 
-use super::engine::{Body, ContactForce, PhysicsEngine, RobotState, WorldVariation, add_contact};
+use super::engine::{
+    Body, ContactFilter, ContactForce, PhysicsEngine, RobotState, WorldVariation, add_contact,
+};
 use crate::robot::{Kinematics, RobotModel, RobotPose, Shape};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
@@ -154,6 +181,10 @@ pub struct RapierEngine {
     kp: Vec<Vec<f64>>,
     kd: Vec<Vec<f64>>,
     torques: Vec<Vec<f64>>,
+    /// Per robot and joint, at the start of the step: the angle and the
+    /// motor's target velocity (see the module docs), rad and rad/s.
+    step_start: Vec<Vec<(f64, f64)>>,
+    filter: ContactFilter,
     contacts: Vec<ContactForce>,
 }
 
@@ -179,6 +210,8 @@ impl RapierEngine {
             kp: vec![vec![0.0; n]; states.len()],
             kd: vec![vec![0.0; n]; states.len()],
             torques: vec![vec![0.0; n]; states.len()],
+            step_start: vec![vec![(0.0, 0.0); n]; states.len()],
+            filter: ContactFilter::all(model.links.len()),
             contacts: Vec::new(),
         };
         engine.build(states, variation);
@@ -436,21 +469,52 @@ impl RapierEngine {
         }
     }
 
+    /// Records each joint's angle and motor target velocity as the solver
+    /// will see them (after [`Self::arm_limits`], before the step).
+    fn record_step_start(&mut self) {
+        let dt = self.dt;
+        for (h, start) in self.robots.iter().zip(&mut self.step_start) {
+            let mb = multibody(&self.world.multibody_joints, h);
+            for (&l, out) in h.mb_links.iter().skip(1).zip(start.iter_mut()) {
+                let joint = mb.link(l).expect("link").joint();
+                let q = joint.coords()[3] as f64;
+                let data = &joint.data;
+                let motor = &data.motors[JointAxis::AngX as usize];
+                let mut v_target = motor.target_vel as f64;
+                if data.limit_axes.contains(JointAxesMask::ANG_X) {
+                    let limits = data.limits[JointAxis::AngX as usize];
+                    v_target =
+                        v_target.clamp((limits.min as f64 - q) / dt, (limits.max as f64 - q) / dt);
+                }
+                *out = (q, v_target);
+            }
+        }
+    }
+
+    /// The torque of each motor's solved row (module docs): the implicit PD
+    /// at the step's start angle and end velocity, clamped to the motor's
+    /// torque budget (0 for a motor with zero gains, see [`Self::apply_pd`]).
     fn update_torques(&mut self) {
+        let dt = self.dt;
         for r in 0..self.robots.len() {
-            let mb = multibody(&self.world.multibody_joints, &self.robots[r]);
+            let h = &self.robots[r];
+            let mb = multibody(&self.world.multibody_joints, h);
             let vel = mb.generalized_velocity();
             let out = &mut self.torques[r];
-            for (k, (j, &l)) in self
-                .model
-                .joints()
-                .zip(self.robots[r].mb_links.iter().skip(1))
-                .enumerate()
-            {
-                let q = mb.link(l).expect("link").joint().coords()[3] as f64;
-                let qd = vel[self.robots[r].dofs[k]] as f64;
-                let tau = self.kp[r][k] * (self.targets[r][k] - q) - self.kd[r][k] * qd;
-                out[k] = tau.clamp(-j.torque_limit, j.torque_limit);
+            for (k, &l) in h.mb_links.iter().skip(1).enumerate() {
+                // The motor's own (f32) parameters: those the row was built from.
+                let motor =
+                    &mb.link(l).expect("link").joint().data.motors[JointAxis::AngX as usize];
+                let (target, kp, kd) = (
+                    motor.target_pos as f64,
+                    motor.stiffness as f64,
+                    motor.damping as f64,
+                );
+                let max = motor.max_force as f64;
+                let (q0, v_target) = self.step_start[r][k];
+                let v1 = vel[h.dofs[k]] as f64;
+                let tau = kp * (target - q0) - (kd + dt * kp) * (v1 - v_target);
+                out[k] = tau.clamp(-max, max);
             }
         }
     }
@@ -464,28 +528,31 @@ impl RapierEngine {
             }
             let a = untag(self.world.colliders[pair.collider1].user_data);
             let b = untag(self.world.colliders[pair.collider2].user_data);
-            let force = solver_normal_impulse(pair).length() as f64 * inv_dt;
+            if !self.filter.wants(a, b) {
+                continue;
+            }
+            let force = solver_normal_impulse(pair) as f64 * inv_dt;
             add_contact(&mut self.contacts, a, b, force);
         }
     }
 }
 
-/// The pair's total normal impulse over the points the solver used. Not
-/// `ContactPair::total_impulse`: with contact clustering that sums every
-/// point of a cluster, and points the solver did not select keep the
-/// warm-start impulses carried over from the previous step (a merged G1
-/// sole then reports ~5x its weight).
-fn solver_normal_impulse(pair: &ContactPair) -> Vector {
+/// The pair's normal impulse summed (as scalars, N·s) over the contact
+/// points the solver used: with [`ContactForce`]'s `/ dt`, the summed
+/// normal force. Not `ContactPair::total_impulse`: with contact clustering
+/// that sums every point of a cluster, and points the solver did not select
+/// keep the warm-start impulses carried over from the previous step (a
+/// merged G1 sole then reports ~5x its weight). Nor the length of the
+/// summed normal-impulse vectors, which shrinks where manifolds of one pair
+/// have different normals (a fist against the edge of a torso capsule).
+fn solver_normal_impulse(pair: &ContactPair) -> Real {
     pair.solver_manifolds()
         .iter()
-        .map(|m| {
-            let impulse: Real = m
-                .data
+        .flat_map(|m| {
+            m.data
                 .solver_contacts
                 .iter()
                 .map(|c| m.points[c.contact_indices()[0] as usize].data.impulse)
-                .sum();
-            impulse * m.data.normal
         })
         .sum()
 }
@@ -575,6 +642,7 @@ impl PhysicsEngine for RapierEngine {
 
     fn step(&mut self) {
         self.arm_limits();
+        self.record_step_start();
         self.world.step_with_events(&self.hooks, &());
         self.update_torques();
         self.update_contacts();
@@ -621,6 +689,10 @@ impl PhysicsEngine for RapierEngine {
         &self.contacts
     }
 
+    fn set_contact_filter(&mut self, filter: &ContactFilter) {
+        self.filter.clone_from(filter);
+    }
+
     fn push(&mut self, robot: usize, delta_v: Vector3<f64>) {
         let h = &self.robots[robot];
         let mb = multibody_mut(&mut self.world.multibody_joints, h);
@@ -630,3 +702,7 @@ impl PhysicsEngine for RapierEngine {
         }
     }
 }
+
+#[cfg(test)]
+#[path = "rapier_torque_tests.rs"]
+mod torque_tests;
