@@ -20,8 +20,9 @@
 //! - torque smoothness `TS_τ = E[‖τ_t − τ_{t−1}‖]` over consecutive control
 //!   steps, `τ_t` the joint torques the engine applied, averaged over the
 //!   step's physics steps ([`crate::physics::PhysicsEngine::torques`]:
-//!   MuJoCo's `actuator_force`; on rapier the motor impulse of the solver's
-//!   implicit PD, see the rapier engine's docs);
+//!   MuJoCo's `actuator_force`; on rapier the impulse / dt of the solver's
+//!   implicit-PD motor row, from the step's start angle and end velocity,
+//!   see the rapier engine's docs);
 //! - hits (for `η_hit` and the hit count): a fist–target contact whose
 //!   force, the **normal** force summed over the contact points between the
 //!   fist link and the opponent's target link (N, the largest over the
