@@ -97,13 +97,9 @@ fn one_step(offset: f64) -> Case {
     case
 }
 
-/// Measured (this build): reported 0.038 N·m off, the post-step PD
-/// 0.043 N·m, largest torque 9.1 N·m.
-#[test]
-fn applied_torque_matches_the_solver_impulse_below_the_limits() {
-    let c = one_step(0.02);
-    assert_eq!(c.saturated, 0, "small offsets stay below the torque limits");
-    assert!(c.largest > 1.0, "the motors push: {} N·m", c.largest);
+/// The ground truth holds (nothing but the motors moved the base) and the
+/// reported torques are within 2 % of the largest applied one.
+fn assert_reported_matches_applied(c: &Case) {
     assert!(
         c.base_residual < 1e-2 * c.largest,
         "truth: base {}",
@@ -115,6 +111,16 @@ fn applied_torque_matches_the_solver_impulse_below_the_limits() {
         c.reported_error,
         c.largest
     );
+}
+
+/// Measured (this build): reported 0.038 N·m off, the post-step PD
+/// 0.043 N·m, largest torque 9.1 N·m.
+#[test]
+fn applied_torque_matches_the_solver_impulse_below_the_limits() {
+    let c = one_step(0.02);
+    assert_eq!(c.saturated, 0, "small offsets stay below the torque limits");
+    assert!(c.largest > 1.0, "the motors push: {} N·m", c.largest);
+    assert_reported_matches_applied(&c);
     assert!(
         c.reported_error < c.post_step_error,
         "the post-step PD ({} N·m off) should be the worse estimate ({} N·m)",
@@ -128,15 +134,5 @@ fn applied_torque_matches_the_solver_impulse_below_the_limits() {
 fn applied_torque_matches_the_solver_impulse_at_the_limits() {
     let c = one_step(1.0);
     assert!(c.saturated > 0, "large offsets saturate some motors");
-    assert!(
-        c.base_residual < 1e-2 * c.largest,
-        "truth: base {}",
-        c.base_residual
-    );
-    assert!(
-        c.reported_error < 0.02 * c.largest,
-        "reported torque off the solver's by {} N·m (largest {})",
-        c.reported_error,
-        c.largest
-    );
+    assert_reported_matches_applied(&c);
 }
