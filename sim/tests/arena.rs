@@ -248,12 +248,8 @@ fn metrics_follow_their_definitions_and_freeze_at_the_knockdown(engine: EngineKi
         let q = punch_pose(&a, if k % 10 < 5 { 0.0 } else { 1.0 });
         a.step(&[&q, &[]]).unwrap();
     }
-    for r in 0..2 {
-        assert_eq!(
-            a.metrics(r),
-            at_end[r],
-            "robot {r}: metrics moved after the end"
-        );
+    for (r, m) in at_end.iter().enumerate() {
+        assert_eq!(&a.metrics(r), m, "robot {r}: metrics moved after the end");
     }
     assert_eq!(a.end(), Some(&end));
 }

@@ -413,7 +413,7 @@ mod tests {
             &model,
             &MujocoConfig::default(),
             0.005,
-            &[s.clone()],
+            std::slice::from_ref(&s),
             &variation,
         )
         .expect("scene compiles");
