@@ -286,7 +286,22 @@ fn train_tracker_writes_a_run_folder_resumes_and_evaluates() {
         assert!(run.join(f).is_file(), "{f} missing");
     }
     let replays = std::fs::read_dir(run.join("replays")).unwrap().count();
-    assert_eq!(replays, 16, "one MCAP per built-in clip (mirrors included)");
+    assert_eq!(
+        replays, 12,
+        "one MCAP per training clip (mirrors included, held-out split left out)"
+    );
+    let record: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("clips.json")).unwrap()).unwrap();
+    let trained: Vec<&str> = record["clips"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c.as_str().unwrap())
+        .collect();
+    assert_eq!(trained.len(), 12, "{trained:?}");
+    for held in ["hook", "step_out", "hook_mirror", "step_out_mirror"] {
+        assert!(!trained.contains(&held), "trained on held-out {held}");
+    }
     let png = std::fs::read(run.join("curves.png")).unwrap();
     assert_eq!(&png[..4], b"\x89PNG");
     // Resume: the iteration count goes on and the CSV grows.
@@ -311,14 +326,46 @@ fn train_tracker_writes_a_run_folder_resumes_and_evaluates() {
     let second = json(&args);
     assert!(second["iterations"].as_u64().unwrap() > iterations);
     assert!(rows("train.csv") > before);
-    // Evaluation of the saved run, per clip.
-    let e = json(&["eval", "tracker", run_s, "--motions", "builtin", "--json"]);
+    // Evaluation of the saved run: train and held-out clips, policy and
+    // zero action, on t = 0 plus one random start per clip.
+    let e = json(&[
+        "eval",
+        "tracker",
+        run_s,
+        "--motions",
+        "builtin",
+        "--windows",
+        "1",
+        "--json",
+    ]);
     let clips = e["clips"].as_array().unwrap();
     assert_eq!(clips.len(), 16);
     for c in clips {
-        assert!(c["mpkpe_mm"].as_f64().unwrap().is_finite());
-        assert!(c["fell"].is_boolean() && c["seconds"].is_number());
+        let held = c["set"] == "held_out";
+        assert_eq!(c["trained_on"], !held, "{}", c["clip"]);
+        for who in ["policy", "zero_action"] {
+            assert_eq!(c[who]["windows"], 2, "{who}");
+            for k in [
+                "fall_rate",
+                "completed",
+                "mpkpe_pre_fall_mm",
+                "mpkpe_all_mm",
+            ] {
+                assert!(c[who][k].as_f64().unwrap().is_finite(), "{who}.{k}");
+            }
+        }
     }
+    let sets: Vec<_> = e["sets"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["set"].clone())
+        .collect();
+    assert_eq!(
+        serde_json::Value::from(sets),
+        serde_json::json!(["train", "held_out", null])
+    );
+    assert!(e["leaked"].as_array().unwrap().is_empty());
     assert_eq!(e["env_steps"], second["env_steps"]);
     // A missing run is a clear error, not a panic.
     let (ok, _, err) = striker(&["eval", "tracker", dir.path().join("nope").to_str().unwrap()]);

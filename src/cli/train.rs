@@ -7,7 +7,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use striker_learner::classic::{Classic, train_classic};
 use striker_learner::tasks::tracker::{self, Progress, TrainOptions};
-use striker_sim::motion::MotionLibrary;
+use striker_sim::motion::{BuiltinSplit, MotionLibrary};
 use striker_sim::robot::{RobotModel, g1};
 
 #[derive(Subcommand, Debug)]
@@ -33,7 +33,9 @@ pub enum TrainCmd {
     },
     /// Stage I: PPO tracking motion clips on the G1; writes a run folder.
     Tracker {
-        /// `builtin`, a LAFAN-style G1 CSV, or a folder of them.
+        /// `builtin` (the clips `tracker.train_clips` names: by default the
+        /// training split, without the held-out clips), a LAFAN-style G1
+        /// CSV, or a folder of them.
         #[arg(long, default_value = "builtin")]
         motions: String,
         /// Train and evaluate on clips of this length, each clip followed by
@@ -91,25 +93,38 @@ impl TrainCmd {
 
 #[derive(Subcommand, Debug)]
 pub enum EvalCmd {
-    /// Per-clip MPKPE, fall and episode length of a tracker run's latest checkpoint.
+    /// A tracker run's latest checkpoint beside the zero-action baseline:
+    /// fall rate, completed fraction, MPKPE before the fall and with falls
+    /// counted, per clip and per set (train / held-out / given), on windows
+    /// from t = 0 and from seeded random start times (`[tracker.eval]`).
     Tracker {
         run: PathBuf,
+        /// `builtin`: the training and the held-out split of the built-in
+        /// clips, reported apart; a LAFAN-style G1 CSV or a folder of them:
+        /// "given" clips (with mirrors).
         #[arg(long, default_value = "builtin")]
         motions: String,
         /// Evaluate on clips of this length, each clip followed by the next
-        /// that continues it (`MotionLibrary::chained`), e.g. 10 s sequences
-        /// of the short built-in clips; without it, each clip as it is.
+        /// of its set that continues it (`MotionLibrary::chained`), e.g. 10 s
+        /// sequences of the short built-in clips; without it, each clip as it is.
         #[arg(long)]
         seconds: Option<f64>,
+        /// Random-start windows per clip besides t = 0 (`tracker.eval.random_windows`).
+        #[arg(long)]
+        windows: Option<usize>,
+        /// Longest window, s (`tracker.eval.window_s`).
+        #[arg(long)]
+        window_s: Option<f64>,
         #[arg(long)]
         json: bool,
     },
 }
 
-/// The motion library named on the command line.
-pub fn library(spec: &str, model: &RobotModel) -> Result<MotionLibrary> {
+/// The motion library named on the command line; `builtin` is the part
+/// `split` of the built-in set.
+pub fn library(spec: &str, model: &RobotModel, split: BuiltinSplit) -> Result<MotionLibrary> {
     if spec == "builtin" {
-        return Ok(MotionLibrary::builtin(model));
+        return Ok(MotionLibrary::builtin_split(model, split));
     }
     let lib = MotionLibrary::load(Path::new(spec), model)?;
     Ok(lib.with_mirrors(model))
@@ -169,10 +184,6 @@ pub fn run(cmd: TrainCmd, config: Config, g: &super::Globals) -> Result<()> {
             json,
         } => {
             let model = g1();
-            let mut lib = library(&motions, &model)?;
-            if let Some(s) = clip_seconds {
-                lib = lib.chained(s)?;
-            }
             let run_dir = out.unwrap_or_else(|| PathBuf::from(format!("runs/tracker-{seed}")));
             std::fs::create_dir_all(&run_dir)
                 .with_context(|| format!("creating {}", run_dir.display()))?;
@@ -185,6 +196,10 @@ pub fn run(cmd: TrainCmd, config: Config, g: &super::Globals) -> Result<()> {
                     .with_context(|| format!("writing {}", cfg_path.display()))?;
                 config
             };
+            let mut lib = library(&motions, &model, config.tracker.train_clips)?;
+            if let Some(s) = clip_seconds {
+                lib = lib.chained(s)?;
+            }
             let opts = TrainOptions {
                 run_dir,
                 minutes,
@@ -281,34 +296,54 @@ pub fn eval(cmd: EvalCmd, config: Config, overrides: &[String]) -> Result<()> {
         run,
         motions,
         seconds,
+        windows,
+        window_s,
         json,
     } = cmd;
     let model = g1();
-    let mut lib = library(&motions, &model)?;
-    let mut config = config;
-    if let Some(s) = seconds {
-        lib = lib.chained(s)?;
-        config.tracker.max_episode_s = config.tracker.max_episode_s.max(s);
-    }
     let cfg_path = run.join("config.toml");
-    if cfg_path.is_file() {
-        let max_s = config.tracker.max_episode_s;
-        config = crate::config::load(Some(&cfg_path), overrides)?;
-        config.tracker.max_episode_s = config.tracker.max_episode_s.max(max_s);
+    let mut config = if cfg_path.is_file() {
+        crate::config::load(Some(&cfg_path), overrides)?
+    } else {
+        config
+    };
+    if let Some(n) = windows {
+        config.tracker.eval.random_windows = n;
     }
-    let e = tracker::evaluate_run(&model, lib, &tracker_config(&config), &config.ppo, &run)?;
+    if let Some(s) = window_s {
+        config.tracker.eval.window_s = s;
+    }
+    config.tracker.validate()?;
+    let mut sets = if motions == "builtin" {
+        vec![
+            (
+                tracker::ClipSet::Train,
+                MotionLibrary::builtin_split(&model, BuiltinSplit::Train),
+            ),
+            (
+                tracker::ClipSet::HeldOut,
+                MotionLibrary::builtin_split(&model, BuiltinSplit::HeldOut),
+            ),
+        ]
+    } else {
+        vec![(
+            tracker::ClipSet::Given,
+            library(&motions, &model, BuiltinSplit::All)?,
+        )]
+    };
+    if let Some(s) = seconds {
+        for (_, lib) in &mut sets {
+            *lib = lib.chained(s)?;
+        }
+    }
+    let e = tracker::evaluate_run(&model, &sets, &tracker_config(&config), &config.ppo, &run)?;
     if json {
         return super::print_json(&e);
     }
-    for c in &e.clips {
-        println!(
-            "{:24} MPKPE {:7.1} mm  fell {:5}  {:5.2} s",
-            c.clip, c.mpkpe_mm, c.fell, c.seconds
-        );
-    }
+    print!("{}", e.report.table());
     println!(
-        "mean MPKPE {:.1} mm, fall rate {:.2}, mean episode {:.2} s (checkpoint at {} steps)",
-        e.mean_mpkpe_mm, e.fall_rate, e.mean_episode_s, e.env_steps
+        "checkpoint at iteration {}, {} env steps",
+        e.iteration, e.env_steps
     );
     Ok(())
 }

@@ -15,6 +15,10 @@
 //! lowest collider point (`link_min_z`) at z = 0. The robot faces +x and
 //! stands orthodox (left foot and left hand lead); `_mirror` clips are the
 //! southpaw versions.
+//!
+//! **Held-out split.** [`HELD_OUT_CLIPS`] (`hook`, `step_out`) and their
+//! mirrors are never trained on by default ([`BuiltinSplit`],
+//! [`MotionLibrary::builtin_split`]); evaluation reports them apart.
 
 use super::clip::{CONTROL_FPS, MotionClip};
 use super::error::MotionError;
@@ -26,6 +30,7 @@ use super::library::MotionLibrary;
 use super::mirror::MIRROR_SUFFIX;
 use crate::robot::{Kinematics, RobotModel, RobotPose, link_min_z};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
 
 /// Names of the two feet links, left then right.
 pub const FOOT_LINKS: [&str; 2] = ["left_ankle_roll_link", "right_ankle_roll_link"];
@@ -48,6 +53,47 @@ pub fn builtin_names() -> Vec<String> {
     base.clone()
         .chain(base.map(|n| format!("{n}{MIRROR_SUFFIX}")))
         .collect()
+}
+
+/// The held-out split of the built-in library: orthodox clips that
+/// `striker train tracker` never trains on (by default), together with
+/// their `_mirror` versions, so that no mirrored copy of a held-out clip
+/// leaks into training. One punch (`hook`: the lead-hand hook; jab, cross
+/// and uppercut stay in training) and one footwork clip (`step_out`:
+/// `step_in` stays), so the held-out set asks for the same skills on
+/// motions the policy has not seen. The other 6 clips and their mirrors
+/// (12 of 16) are the training split.
+pub const HELD_OUT_CLIPS: [&str; 2] = ["hook", "step_out"];
+
+/// Which part of the built-in library ([`MotionLibrary::builtin_split`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BuiltinSplit {
+    /// Every clip but [`HELD_OUT_CLIPS`] and their mirrors (12 clips).
+    Train,
+    /// [`HELD_OUT_CLIPS`] and their mirrors (4 clips).
+    HeldOut,
+    /// All 16 clips.
+    All,
+}
+
+impl BuiltinSplit {
+    /// Whether the split holds the built-in clip `name` (a name from
+    /// [`builtin_names`]; `_mirror` clips go with their originals).
+    pub fn contains(self, name: &str) -> bool {
+        let held_out = is_held_out(name);
+        match self {
+            BuiltinSplit::Train => !held_out,
+            BuiltinSplit::HeldOut => held_out,
+            BuiltinSplit::All => true,
+        }
+    }
+}
+
+/// Whether `name` is a held-out built-in clip or the mirror of one.
+pub fn is_held_out(name: &str) -> bool {
+    let base = name.strip_suffix(MIRROR_SUFFIX).unwrap_or(name);
+    HELD_OUT_CLIPS.contains(&base)
 }
 
 /// The 8 orthodox clips (no mirrors). Panics if the model is not a G1

@@ -2,7 +2,7 @@
 //! files, a directory of them, a cache file, or the built-in boxing set;
 //! and [`inspect`], the per-clip summary the CLI prints.
 
-use super::builtin::builtin_library;
+use super::builtin::{BuiltinSplit, builtin_library};
 use super::cache::{CACHE_MAGIC, read_cache};
 use super::clip::{MotionClip, SEAM_LIMIT_RAD};
 use super::csv::load_lafan_csv;
@@ -28,6 +28,15 @@ impl MotionLibrary {
     /// in the order of [`super::builtin_names`].
     pub fn builtin(model: &RobotModel) -> MotionLibrary {
         builtin_library(model).with_mirrors(model)
+    }
+
+    /// The part `split` of [`Self::builtin`], in the same order: the
+    /// training split (12 clips), the held-out split
+    /// ([`super::HELD_OUT_CLIPS`] and their mirrors, 4 clips) or all 16.
+    pub fn builtin_split(model: &RobotModel, split: BuiltinSplit) -> MotionLibrary {
+        let mut lib = Self::builtin(model);
+        lib.clips.retain(|c| split.contains(&c.name));
+        lib
     }
 
     /// Loads a `.csv` file, a directory of `.csv` files (sorted by name,
@@ -85,7 +94,6 @@ impl MotionLibrary {
         self
     }
 
-    /// A clip by name.
     /// Evaluation clips of `seconds` each, one per clip of the library:
     /// clip i, then each time the next clip in library order (wrapping)
     /// whose first pose meets the last one within [`SEAM_LIMIT_RAD`] (so
@@ -121,6 +129,7 @@ impl MotionLibrary {
         Ok(MotionLibrary { clips: out })
     }
 
+    /// A clip by name.
     pub fn get(&self, name: &str) -> Option<&MotionClip> {
         self.clips.iter().find(|c| c.name == name)
     }

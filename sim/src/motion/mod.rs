@@ -9,7 +9,8 @@
 //! - the built-in boxing set ([`MotionLibrary::builtin`]: guard, jab,
 //!   cross, hook, uppercut, slip, step_in, step_out, generated from
 //!   keyframes with leg IK keeping the feet planted, plus `_mirror`
-//!   southpaw versions);
+//!   southpaw versions; [`HELD_OUT_CLIPS`] and their mirrors are the
+//!   held-out split, [`MotionLibrary::builtin_split`]);
 //! - a binary cache ([`write_cache`] / [`read_cache`], magic `STKMOT`).
 //!
 //! Mirroring ([`MotionClip::mirrored`], [`MirrorTable`]) reflects across
@@ -35,7 +36,10 @@ mod keys;
 mod library;
 mod mirror;
 
-pub use builtin::{BuiltinClip, FOOT_LINKS, builtin_clip, builtin_names, guard_stance};
+pub use builtin::{
+    BuiltinClip, BuiltinSplit, FOOT_LINKS, HELD_OUT_CLIPS, builtin_clip, builtin_names,
+    guard_stance, is_held_out,
+};
 pub use cache::{CACHE_MAGIC, CACHE_VERSION, decode_cache, encode_cache, read_cache, write_cache};
 pub use clip::{CONTROL_FPS, MotionClip, MotionFrame, SEAM_LIMIT_RAD, fix_quaternion_signs};
 pub use csv::{

@@ -4,6 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 use striker_sim::arena::{ArenaConfig, RandomizationConfig};
+use striker_sim::motion::BuiltinSplit;
 
 /// The motion-tracking task (Stage I).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -42,6 +43,14 @@ pub struct TrackerConfig {
     /// Links whose positions and orientations the body reward terms
     /// compare, by name. Default empty: every link of the model.
     pub body_links: Vec<String>,
+    /// Which built-in clips `striker train tracker --motions builtin`
+    /// trains on: "train" (the training split: every clip but
+    /// `striker_sim::motion::HELD_OUT_CLIPS` and their mirrors), "all", or
+    /// "held_out". Default "train", so that `striker eval tracker` has
+    /// clips the policy never saw.
+    pub train_clips: BuiltinSplit,
+    /// `striker eval tracker`'s windows ([`EvalConfig`]).
+    pub eval: EvalConfig,
     /// Reward weights and kernel widths.
     pub reward: RewardConfig,
     /// Early-termination thresholds.
@@ -73,6 +82,8 @@ impl Default for TrackerConfig {
             start_margin_s: 1.0,
             randomize: true,
             body_links: Vec::new(),
+            train_clips: BuiltinSplit::Train,
+            eval: EvalConfig::default(),
             reward: RewardConfig::default(),
             termination: TerminationConfig::default(),
             arena: ArenaConfig {
@@ -83,6 +94,42 @@ impl Default for TrackerConfig {
                 },
                 ..ArenaConfig::default()
             },
+        }
+    }
+}
+
+/// How [`super::evaluate_windows`] (`striker eval tracker`) samples and
+/// scores its windows. Randomisation is always off.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EvalConfig {
+    /// Windows per clip from random start times, besides the one from
+    /// t = 0. Default 4.
+    pub random_windows: usize,
+    /// Longest window, s: a window ends after this, or at the clip's end.
+    /// Default 5.
+    pub window_s: f64,
+    /// Random start times are uniform in `[0, max(0, duration −
+    /// start_margin_s)]`, so a window is at least this long (or the whole
+    /// clip), s. Default 0.5.
+    pub start_margin_s: f64,
+    /// Seed of the start times (per clip, mixed with the clip's name, so a
+    /// clip gets the same windows in any library). Default 0.
+    pub seed: u64,
+    /// MPKPE with falls counted: every step of a window after its fall
+    /// counts at `max(fall_penalty_mm, MPKPE at the fall)`, mm. Default
+    /// 500 (a fallen G1's links are ~0.5 m below their reference).
+    pub fall_penalty_mm: f64,
+}
+
+impl Default for EvalConfig {
+    fn default() -> Self {
+        EvalConfig {
+            random_windows: 4,
+            window_s: 5.0,
+            start_margin_s: 0.5,
+            seed: 0,
+            fall_penalty_mm: 500.0,
         }
     }
 }
@@ -259,6 +306,24 @@ impl TrackerConfig {
             return err(
                 "tracker.start_margin_s",
                 &self.start_margin_s,
+                "must be >= 0",
+            );
+        }
+        let e = &self.eval;
+        if !(e.window_s > 0.0 && e.window_s.is_finite()) {
+            return err("tracker.eval.window_s", &e.window_s, "must be > 0");
+        }
+        if !(e.start_margin_s >= 0.0 && e.start_margin_s.is_finite()) {
+            return err(
+                "tracker.eval.start_margin_s",
+                &e.start_margin_s,
+                "must be >= 0",
+            );
+        }
+        if !(e.fall_penalty_mm >= 0.0 && e.fall_penalty_mm.is_finite()) {
+            return err(
+                "tracker.eval.fall_penalty_mm",
+                &e.fall_penalty_mm,
                 "must be >= 0",
             );
         }

@@ -63,7 +63,17 @@
 //! end. Both may be set on the same step.
 //!
 //! **Randomisation**: on by default (`randomize`, the arena's ranges);
-//! [`evaluate`] turns it off and runs every clip from its start.
+//! evaluation turns it off.
+//!
+//! **Evaluation.** During training, [`evaluate`] runs every training clip
+//! from its start (a progress signal). [`evaluate_run`] (`striker eval
+//! tracker`) is the honest one: [`evaluate_sets`] on the training and the
+//! held-out split of the built-in library (`striker_sim::motion::HELD_OUT_CLIPS`
+//! and their mirrors, never trained on by default: `train_clips`) or on
+//! given clips, windows from t = 0 and from seeded random start times, fall
+//! rate, completed fraction, MPKPE before the fall and with falls counted,
+//! each beside the zero-action baseline ([`EvalFigures`] has the
+//! definitions).
 //!
 //! ```no_run
 //! use striker_learner::envs::Env;
@@ -86,13 +96,18 @@ mod reward;
 mod train;
 
 pub use config::{
-    ActionOffset, KernelTerm, RewardConfig, TerminationConfig, TrackerConfig, TrackerConfigError,
+    ActionOffset, EvalConfig, KernelTerm, RewardConfig, TerminationConfig, TrackerConfig,
+    TrackerConfigError,
 };
 pub use env::{TrackerEnv, TrackerError};
-pub use eval::{ClipEval, EvalStep, evaluate};
+pub use eval::{
+    ClipEval, ClipReport, ClipSet, ClipWindows, EvalFigures, EvalReport, EvalStep, SetReport,
+    WindowEval, evaluate, evaluate_sets, evaluate_windows, window_starts,
+};
 pub use reward::{RewardTerms, Termination};
 pub use train::{
-    EvalSummary, JobError, Progress, TrainOptions, TrainSummary, evaluate_run, plot, train,
+    EvalSummary, JobError, Progress, RunEval, TRAINED_CLIPS_FILE, TrainOptions, TrainSummary,
+    evaluate_run, plot, read_trained_clips, train,
 };
 
 #[cfg(doc)]

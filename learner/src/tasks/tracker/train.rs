@@ -4,6 +4,7 @@
 //! | file | content |
 //! |---|---|
 //! | `config.toml` | the effective configuration of the run (written by the caller) |
+//! | `clips.json` | [`TRAINED_CLIPS_FILE`]: the names of the clips the run trains on, `{"clips": [...]}` |
 //! | `train.csv` | one row per PPO iteration ([`IterationLog`] fields + reward terms) |
 //! | `eval.csv` | one row per evaluation: env steps, mean MPKPE (mm), fall rate, mean episode length (s) |
 //! | `eval_{iteration}.json` | per-clip [`ClipEval`]s of each evaluation |
@@ -12,10 +13,15 @@
 //! | `replays/{clip}.mcap` | the final evaluation rollouts, robot and reference, for Foxglove |
 //!
 //! Evaluation (every `eval_every` iterations and at the end) runs every
-//! clip of the library from its start, randomisation off, with the
-//! policy's mean action.
+//! clip of the training library from its start, randomisation off, with
+//! the policy's mean action: a progress signal, not the result.
+//! [`evaluate_run`] is the honest evaluation ([`evaluate_sets`]: held-out
+//! clips, random start times, falls counted, the zero-action baseline).
 
-use super::{ClipEval, EvalStep, TrackerConfig, TrackerEnv, TrackerError, evaluate};
+use super::{
+    ClipEval, ClipSet, EvalReport, EvalStep, TrackerConfig, TrackerEnv, TrackerError, evaluate,
+    evaluate_sets,
+};
 use crate::envs::Env;
 use crate::plot::{Series, curves_png};
 use crate::ppo::{AcWorkspace, ActorCritic, IterationLog, PpoConfig, TrainError, Trainer, VecEnv};
@@ -50,6 +56,38 @@ pub struct EvalSummary {
     pub fall_rate: f64,
     pub mean_episode_s: f64,
     pub clips: Vec<ClipEval>,
+}
+
+/// The file of a run folder that names the clips the run trains on.
+pub const TRAINED_CLIPS_FILE: &str = "clips.json";
+
+#[derive(Serialize, serde::Deserialize)]
+struct TrainedClips {
+    clips: Vec<String>,
+}
+
+/// The clips a run trained on, from its [`TRAINED_CLIPS_FILE`] (`None` if
+/// the run has none: runs from before the record).
+pub fn read_trained_clips(run_dir: &Path) -> Result<Option<Vec<String>>, JobError> {
+    let p = run_dir.join(TRAINED_CLIPS_FILE);
+    if !p.is_file() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(&p).map_err(io(&p))?;
+    let t: TrainedClips = serde_json::from_str(&text).map_err(|e| JobError::Io {
+        path: p.clone(),
+        source: std::io::Error::new(std::io::ErrorKind::InvalidData, e),
+    })?;
+    Ok(Some(t.clips))
+}
+
+/// [`evaluate_run`]'s result: which checkpoint, and the report.
+#[derive(Clone, Debug, Serialize)]
+pub struct RunEval {
+    pub iteration: usize,
+    pub env_steps: u64,
+    #[serde(flatten)]
+    pub report: EvalReport,
 }
 
 /// The job's report.
@@ -113,6 +151,12 @@ pub fn train(
     let library = Arc::new(library);
     let ck_dir = opts.run_dir.join("checkpoints");
     std::fs::create_dir_all(&ck_dir).map_err(io(&ck_dir))?;
+    let record = opts.run_dir.join(TRAINED_CLIPS_FILE);
+    let names = TrainedClips {
+        clips: library.clips.iter().map(|c| c.name.clone()).collect(),
+    };
+    let text = serde_json::to_string_pretty(&names).expect("names serialise");
+    std::fs::write(&record, text).map_err(io(&record))?;
     let envs = (0..ppo.num_envs)
         .map(|i| {
             let seed = opts.seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
@@ -204,30 +248,29 @@ pub fn train(
     })
 }
 
-/// Evaluates a saved run's latest checkpoint on `library`.
+/// Evaluates a saved run's latest checkpoint and the zero action on the
+/// labelled libraries ([`evaluate_sets`]), marking the clips its
+/// [`TRAINED_CLIPS_FILE`] names.
 pub fn evaluate_run(
     model: &RobotModel,
-    library: MotionLibrary,
+    sets: &[(ClipSet, MotionLibrary)],
     tracker: &TrackerConfig,
     ppo: &PpoConfig,
     run_dir: &Path,
-) -> Result<EvalSummary, JobError> {
+) -> Result<RunEval, JobError> {
     let latest = run_dir.join("checkpoints").join("latest.safetensors");
     if !latest.is_file() {
         return Err(JobError::NoCheckpoint(run_dir.to_path_buf()));
     }
     let ck = Checkpoint::load(&latest)?;
+    let first = sets
+        .iter()
+        .find_map(|(_, l)| l.clips.first())
+        .cloned()
+        .ok_or(TrackerError::EmptyLibrary)?;
     let probe = TrackerEnv::new(
         model,
-        MotionLibrary {
-            clips: vec![
-                library
-                    .clips
-                    .first()
-                    .cloned()
-                    .ok_or(TrackerError::EmptyLibrary)?,
-            ],
-        },
+        MotionLibrary { clips: vec![first] },
         tracker.clone(),
         0,
     )?;
@@ -239,15 +282,15 @@ pub fn evaluate_run(
             .and_then(|v| v.parse::<f64>().ok())
             .unwrap_or(0.0)
     };
-    run_eval(
-        model,
-        Arc::new(library),
-        tracker,
-        &ac,
-        meta("run.iteration") as usize,
-        meta("run.env_steps") as u64,
-        None,
-    )
+    let trained = read_trained_clips(run_dir)?;
+    let mut ws = AcWorkspace::default();
+    let mut policy = |o: &[f32], a: &mut [f32]| ac.act_deterministic(&mut ws, o, a);
+    let report = evaluate_sets(model, sets, tracker, &mut policy, trained.as_deref())?;
+    Ok(RunEval {
+        iteration: meta("run.iteration") as usize,
+        env_steps: meta("run.env_steps") as u64,
+        report,
+    })
 }
 
 fn run_eval(
