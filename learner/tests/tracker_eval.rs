@@ -271,15 +271,30 @@ fn the_report_puts_the_zero_action_beside_the_policy_per_clip_and_set() {
     let table = r.table();
     for want in [
         "zero action",
-        "held_out",
-        "hook (TRAINED)",
-        "slip_mirror (untrained)",
         "(3 clips)",
         "max(500 mm, MPKPE at the fall)",
-        "WARNING",
+        "WARNING: the run trained on held-out/given clips: hook",
     ] {
         assert!(table.contains(want), "{want} in\n{table}");
     }
+    let line = |start: &str| {
+        table
+            .lines()
+            .find(|l| l.starts_with(start))
+            .unwrap_or_else(|| panic!("no row {start} in\n{table}"))
+            .split_whitespace()
+            .take(4)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(line("held_out hook "), ["held_out", "hook", "yes", "2"]);
+    assert_eq!(
+        line("train    slip_mirror "),
+        ["train", "slip_mirror", "no", "2"]
+    );
+    assert_eq!(
+        line("held_out (1 clips)")[..3],
+        ["held_out", "(1", "clips)"]
+    );
     let json = serde_json::to_value(&r).unwrap();
     assert!(json["clips"][0]["zero_action"]["mpkpe_all_mm"].is_number());
     assert_eq!(json["sets"][1]["set"], "held_out");

@@ -499,51 +499,50 @@ impl EvalReport {
     /// with the definitions.
     pub fn table(&self) -> String {
         let mut t = String::new();
-        let head = "fall  done  MPKPE pre-fall  all";
+        let block = format!(
+            "{:>5} {:>5} {:>9} {:>9}",
+            "fall", "done", "pre-fall", "all-steps"
+        );
+        let over = format!(
+            "{:8} {:24} {:>7} {:>4} | {:^31} | {:^31}",
+            "", "", "", "", "policy", "zero action"
+        );
+        let _ = writeln!(t, "{}", over.trim_end());
         let _ = writeln!(
             t,
-            "{:8} {:20} {:>4} | policy: {head} | zero action: {head}",
-            "set", "clip", "win"
+            "{:8} {:24} {:>7} {:>4} | {block} | {block}",
+            "set", "clip", "trained", "win"
         );
-        let row =
-            |t: &mut String, set: &str, clip: &str, n: usize, p: &EvalFigures, z: &EvalFigures| {
-                let f = |e: &EvalFigures| {
-                    format!(
-                        "{:4.2}  {:4.2}  {:14.1}  {:5.1}",
-                        e.fall_rate, e.completed, e.mpkpe_pre_fall_mm, e.mpkpe_all_mm
-                    )
-                };
-                let _ = writeln!(
-                    t,
-                    "{set:8} {clip:20} {n:>4} |         {} |              {}",
-                    f(p),
-                    f(z)
-                );
+        let row = |t: &mut String, cells: [&str; 3], n: usize, p: &EvalFigures, z: &EvalFigures| {
+            let f = |e: &EvalFigures| {
+                format!(
+                    "{:5.2} {:5.2} {:9.1} {:9.1}",
+                    e.fall_rate, e.completed, e.mpkpe_pre_fall_mm, e.mpkpe_all_mm
+                )
             };
-        for c in &self.clips {
-            let name = match c.trained_on {
-                Some(true) if c.set != ClipSet::Train => format!("{} (TRAINED)", c.clip),
-                Some(false) if c.set == ClipSet::Train => format!("{} (untrained)", c.clip),
-                _ => c.clip.clone(),
-            };
-            row(
-                &mut t,
-                c.set.name(),
-                &name,
-                c.policy.windows,
-                &c.policy,
-                &c.zero_action,
+            let [set, clip, trained] = cells;
+            let _ = writeln!(
+                t,
+                "{set:8} {clip:24} {trained:>7} {n:>4} | {} | {}",
+                f(p),
+                f(z)
             );
+        };
+        for c in &self.clips {
+            let trained = match c.trained_on {
+                Some(true) => "yes",
+                Some(false) => "no",
+                None => "?",
+            };
+            let cells = [c.set.name(), c.clip.as_str(), trained];
+            row(&mut t, cells, c.policy.windows, &c.policy, &c.zero_action);
         }
         for s in &self.sets {
-            let (set, clip) = match s.set {
-                Some(set) => (set.name(), format!("({} clips)", s.clips)),
-                None => ("all", format!("({} clips)", s.clips)),
-            };
+            let set = s.set.map_or("all", ClipSet::name);
+            let clips = format!("({} clips)", s.clips);
             row(
                 &mut t,
-                set,
-                &clip,
+                [set, &clips, ""],
                 s.policy.windows,
                 &s.policy,
                 &s.zero_action,
@@ -562,12 +561,13 @@ impl EvalReport {
                  each up to {} s or to the clip's end; randomisation off",
                 e.random_windows, e.start_margin_s, e.seed, e.window_s
             ),
-            "fall: windows that terminated early (any rule); done: mean fraction of the window run"
+            "fall: windows that terminated early (any rule); done: mean fraction of the window \
+             run; trained: the run's clips.json names the clip (?: no record)"
                 .to_string(),
             format!(
-                "MPKPE (world frame, mm) pre-fall: over the steps before the fall only; all: over \
-                 every step of the windows, each step after a fall counted at max({} mm, MPKPE at \
-                 the fall)",
+                "MPKPE (world frame, mm) pre-fall: over the steps before the fall only; all-steps: \
+                 over every step of the windows, each step after a fall counted at max({} mm, MPKPE \
+                 at the fall)",
                 e.fall_penalty_mm
             ),
             format!("zero action: {zero}"),
