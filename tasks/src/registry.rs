@@ -29,7 +29,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::Arc;
 use striker_sim::arena::EngineKind;
-use striker_sim::motion::MotionLibrary;
+use striker_sim::motion::{BuiltinSplit, MotionLibrary};
 use striker_sim::robot::RobotModel;
 
 /// What environments to build: a task, its version, the physics engine and
@@ -287,15 +287,17 @@ fn builtin() -> String {
     "builtin".into()
 }
 
-/// The motion library a `motions` source names: `builtin`, or a CSV file
-/// or folder (with their mirrors), optionally chained to `clip_seconds`.
+/// The motion library a `motions` source names: the part `split` of the
+/// built-in set (`builtin`), or a CSV file or folder (with their mirrors);
+/// optionally chained to `clip_seconds`.
 pub fn load_library(
     source: &str,
+    split: BuiltinSplit,
     clip_seconds: Option<f64>,
     model: &RobotModel,
 ) -> Result<MotionLibrary, striker_sim::motion::MotionError> {
     let lib = if source == "builtin" {
-        MotionLibrary::builtin(model)
+        MotionLibrary::builtin_split(model, split)
     } else {
         MotionLibrary::load(Path::new(source), model)?.with_mirrors(model)
     };
@@ -363,7 +365,7 @@ impl TrackerTask {
         c.tracker
             .validate()
             .map_err(|e| Self::config_error("tracker", e))?;
-        let lib = load_library(&c.motions, c.clip_seconds, model)
+        let lib = load_library(&c.motions, c.tracker.train_clips, c.clip_seconds, model)
             .map_err(|e| Self::config_error("motions", e))?;
         let digest = library_digest(&lib);
         match &c.motions_digest {
