@@ -286,7 +286,7 @@ pub fn evaluate_run(
     };
     let trained = read_trained_clips(run_dir)?;
     let mut ws = AcWorkspace::default();
-    let mut policy = |o: &[f32], a: &mut [f32]| ac.act_deterministic(&mut ws, o, a);
+    let mut policy = |o: &[f32], a: &mut [f32]| ac.policy.act_deterministic(&mut ws, o, a);
     let report = evaluate_sets(model, sets, tracker, &mut policy, trained.as_deref())?;
     Ok(RunEval {
         iteration: meta("run.iteration") as usize,

@@ -4,7 +4,7 @@ use crate::config::Config;
 use anyhow::{Context, Result};
 use clap::Subcommand;
 use indicatif::{ProgressBar, ProgressStyle};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use striker_learner::classic::{preset, train_classic};
 use striker_learner::tracker::{self, Progress, TrainOptions};
 use striker_sim::motion::{BuiltinSplit, MotionLibrary};
@@ -124,7 +124,9 @@ pub enum EvalCmd {
 /// The motion library named on the command line; `builtin` is the part
 /// `split` of the built-in set.
 pub fn library(spec: &str, model: &RobotModel, split: BuiltinSplit) -> Result<MotionLibrary> {
-    Ok(striker_tasks::registry::load_library(spec, split, None, model)?)
+    Ok(striker_tasks::registry::load_library(
+        spec, split, None, model,
+    )?)
 }
 
 fn bar(len: u64, unit: &str) -> ProgressBar {
@@ -311,17 +313,17 @@ pub fn eval(cmd: EvalCmd, config: Config, overrides: &[String]) -> Result<()> {
     let mut sets = if motions == "builtin" {
         vec![
             (
-                tracker::ClipSet::Train,
+                striker_tasks::tracker::ClipSet::Train,
                 MotionLibrary::builtin_split(&model, BuiltinSplit::Train),
             ),
             (
-                tracker::ClipSet::HeldOut,
+                striker_tasks::tracker::ClipSet::HeldOut,
                 MotionLibrary::builtin_split(&model, BuiltinSplit::HeldOut),
             ),
         ]
     } else {
         vec![(
-            tracker::ClipSet::Given,
+            striker_tasks::tracker::ClipSet::Given,
             library(&motions, &model, BuiltinSplit::All)?,
         )]
     };

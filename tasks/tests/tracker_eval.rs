@@ -4,12 +4,12 @@
 //! counted, and the zero-action baseline beside the policy.
 
 use std::sync::OnceLock;
-use striker_tasks::Env;
-use striker_tasks::tracker::*;
 use striker_sim::motion::{
     BuiltinSplit, HELD_OUT_CLIPS, MIRROR_SUFFIX, MotionLibrary, builtin_names, is_held_out,
 };
 use striker_sim::robot::{RobotModel, g1};
+use striker_tasks::Env;
+use striker_tasks::tracker::*;
 
 fn model() -> &'static RobotModel {
     static M: OnceLock<RobotModel> = OnceLock::new();
