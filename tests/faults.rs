@@ -107,6 +107,11 @@ impl Setup {
             "--json",
             "--set",
             "learner.drain_s=20",
+            // Every run of the many restarts stays in the report (the
+            // default holds the current run and 3 superseded ones per actor
+            // id, summing older ones into `retired`).
+            "--set",
+            "learner.max_runs_per_actor=1000",
         ];
         args.extend_from_slice(extra);
         spawn_command(self.dir.path(), name, &mut striker(&args))
@@ -181,8 +186,9 @@ fn assert_identity(report: &Value) {
         u64_of(acc, "applied")
             + u64_of(acc, "pending")
             + u64_of(acc, "rejected")
-            + u64_of(acc, "in_transit"),
-        "Σ sent = applied + pending + rejected + in transit: {acc}"
+            + u64_of(acc, "unaccounted")
+            - u64_of(acc, "unannounced"),
+        "Σ sent = applied + pending + rejected + unaccounted - unannounced: {acc}"
     );
 }
 
@@ -308,7 +314,7 @@ fn assert_killed_runs(report: &Value, seen: &[Vec<String>]) {
         }
         let live = &runs[last];
         assert_eq!(
-            (&live["superseded"], &live["finished"], &live["in_transit"]),
+            (&live["superseded"], &live["finished"], &live["unaccounted"]),
             (&Value::Bool(false), &Value::Bool(true), &Value::from(0)),
             "the last run of actor {id}: {live}"
         );

@@ -2,10 +2,12 @@
 //! `striker actor` processes train CartPole to a mean return ≥ 475, once
 //! through iceoryx2 shared memory and once through Zenoh on loopback; the
 //! learner's report.json shows every chunk accounted (`sent == applied +
-//! rejected`: nothing in transit after the drain, and chunks still waiting
-//! for a batch at the stop are rejected as `unused`), each actor's
-//! own count matching the learner's; and `striker train cartpole --actors
-//! 2` does the same all-in-one.
+//! rejected`, `sent` being the actors' own final counts: nothing
+//! unaccounted after the drain, and chunks still waiting for a batch at the
+//! stop are rejected as `unused`), each actor's own count matching the
+//! learner's, and the learner's own deterministic evaluation of the final
+//! policy at least CartPole's "solved" line; and `striker train cartpole
+//! --actors 2` does the same all-in-one.
 //!
 //! Every wait is bounded (tests/common); the guards kill the children
 //! whatever happens.
@@ -52,12 +54,36 @@ fn check_report(r: &Value) {
     );
     let a = &r["accounting"];
     let n = |k: &str| a[k].as_u64().unwrap();
-    assert_eq!(n("in_transit"), 0);
+    assert_eq!(n("unaccounted"), 0);
+    assert_eq!(
+        n("unannounced"),
+        0,
+        "the actors' final counts cover every chunk"
+    );
     assert_eq!(n("pending"), 0, "the stop rejects what waits as unused");
     assert_eq!(n("sent"), n("applied") + n("rejected"), "{a}");
+    // The training mean above is recomputed from the chunks; the learner's
+    // own deterministic evaluation must show a policy that balances: an
+    // untrained one (the trivial baseline) lasts ~20 steps, the cap is 500.
     assert_eq!(r["final_eval"]["episodes"], 100);
-    assert!(r["final_eval"]["mean_return"].is_number());
+    let eval = r["final_eval"]["mean_return"].as_f64().unwrap();
+    assert!(
+        eval >= EVAL_MIN,
+        "final evaluation {eval} < {EVAL_MIN}: {}",
+        r["final_eval"]
+    );
+    let e = &a["episodes"];
+    assert!(e["verified"].as_u64().unwrap() >= 100, "{e}");
+    assert_eq!(
+        e["mismatched_chunks"], 0,
+        "honest actors' claims match: {e}"
+    );
 }
+
+/// The least mean return of the final deterministic evaluation: CartPole's
+/// classic "solved" line (195). A policy that just reached a training mean
+/// of 475 has evaluated from ~350 to 500 here (tests/faults.rs).
+const EVAL_MIN: f64 = 195.0;
 
 fn print_summary(label: &str, r: &Value, wall: f64) {
     let a = &r["accounting"];

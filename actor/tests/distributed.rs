@@ -90,7 +90,7 @@ fn distributed_cartpole_inproc() {
         r.stop, r.updates, r.env_steps, wall, r.mean_return
     );
     println!(
-        "lag min/mean/max {}/{:.2}/{}; sent {} = applied {} + pending {} + rejected {} + in transit {}; reasons {:?}",
+        "lag min/mean/max {}/{:.2}/{}; sent {} = applied {} + pending {} + rejected {} + unaccounted {}; reasons {:?}",
         r.lag.min,
         r.lag.mean,
         r.lag.max,
@@ -98,7 +98,7 @@ fn distributed_cartpole_inproc() {
         acc.applied,
         acc.pending,
         acc.rejected,
-        acc.in_transit,
+        acc.unaccounted,
         acc.reasons
     );
     for a in &reports {
@@ -110,9 +110,15 @@ fn distributed_cartpole_inproc() {
     assert!(done, "the learner did not stop in time");
     assert_eq!(r.stop, StopReason::TargetReturn, "{:?}", r.curve.last());
     assert!(r.mean_return >= 475.0);
+    // The learner's own deterministic evaluation, not only the verified
+    // training returns: at least CartPole's "solved" line (an untrained
+    // policy lasts ~20 steps).
+    let eval = r.final_eval.as_ref().expect("eval_episodes = 100");
+    assert!(eval.mean_return >= 195.0, "{eval:?}");
+    assert_eq!(acc.episodes.mismatched_chunks, 0, "{:?}", acc.episodes);
     acc.check().unwrap();
     assert!(r.drained, "every actor said goodbye and all chunks arrived");
-    assert_eq!(acc.in_transit, 0);
+    assert_eq!((acc.unaccounted, acc.unannounced), (0, 0));
     for a in &reports {
         assert!(a.said_goodbye);
         let line = acc.runs.iter().find(|l| l.run_id == a.run_id).unwrap();
@@ -214,7 +220,10 @@ fn tracker_on_the_arena_through_the_services() {
     let acc = &r.accounting;
     acc.check().unwrap();
     assert!(acc.applied >= 4, "{acc:?}");
-    assert_eq!(acc.sent, acc.applied + acc.rejected + acc.in_transit);
+    assert_eq!(
+        acc.sent + acc.unannounced,
+        acc.applied + acc.rejected + acc.unaccounted
+    );
     for a in &reports {
         assert!(a.chunks_sent >= 1, "actor {} sent nothing", a.actor_id);
     }

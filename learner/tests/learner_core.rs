@@ -93,17 +93,34 @@ fn two_actors_fill_a_batch_and_the_update_publishes_version_1() {
         }
         let r = core.update().unwrap().unwrap();
         assert_eq!((r.lag.min, r.lag.max, r.lag.mean), (0, 1, 0.5), "{task}");
+        // Before the actors' counts, the chunks are unannounced.
+        assert_eq!(core.accounting().unannounced, 4);
+        for w in &ws {
+            core.heartbeat(&goodbye(w, w.next_seq), None).unwrap();
+        }
         let acc = core.accounting();
         acc.check().unwrap();
         assert_eq!(
             (acc.sent, acc.applied, acc.rejected, acc.pending),
             (4, 4, 0, 0)
         );
+        assert_eq!((acc.unaccounted, acc.unannounced), (0, 0));
     }
 }
 
 fn chunk(w: &mut RolloutWorker) -> TrajectoryChunk {
     w.collect_chunk().unwrap().clone()
+}
+
+/// The final heartbeat of `w`'s run, counting `sent` chunks.
+fn goodbye(w: &RolloutWorker, sent: u64) -> Heartbeat {
+    Heartbeat {
+        actor_id: w.actor_id,
+        run_id: w.run_id,
+        chunks_sent: sent,
+        last: true,
+        ..Heartbeat::default()
+    }
 }
 
 #[test]
@@ -139,7 +156,7 @@ fn every_rejected_chunk_is_counted_with_its_reason() {
     chunk(&mut ws[0]);
     chunk(&mut ws[0]);
     core.offer(chunk(&mut ws[0]), None).unwrap();
-    assert_eq!(core.counters().rejected.lost, 2);
+    assert_eq!(core.counters().lost, 2);
     // Actor 1's chunk makes 12 pending envs: the batch takes the first 8
     // (actor 0's two chunks), update to v1; with lag 0 allowed, actor 1's
     // v0 chunk left waiting is now stale.
@@ -161,25 +178,33 @@ fn every_rejected_chunk_is_counted_with_its_reason() {
     ws[1].set_policy(&snap).unwrap();
     core.offer(chunk(&mut ws[1]), None).unwrap();
     assert_eq!(core.pending_chunks(), 1);
-    core.hello(&Hello {
+    let hello = Hello {
         actor_id: 1,
         run_id: 999,
         envs: 4,
+        task: "pendulum".into(),
         ..Hello::default()
-    });
+    };
+    // Another task's hello changes nothing.
+    assert!(core.hello(&hello, Some(1)).is_err());
+    assert_eq!(core.pending_chunks(), 1);
+    let hello = Hello {
+        task: "cartpole".into(),
+        ..hello
+    };
+    // Nor does one from another actor's key.
+    assert!(core.hello(&hello, Some(0)).is_err());
+    core.hello(&hello, Some(1)).unwrap();
     assert_eq!(core.pending_chunks(), 0);
     assert_eq!(
         reason(&mut core, chunk(&mut ws[1]), None),
         RejectReason::StaleRun
     );
-    // The old run's last heartbeat says it sent one more than arrived.
-    core.heartbeat(&Heartbeat {
-        actor_id: 1,
-        run_id: ws[1].run_id,
-        chunks_sent: ws[1].next_seq + 1,
-        last: true,
-        ..Heartbeat::default()
-    });
+    // The old run's last heartbeat says it sent one more than arrived;
+    // actor 0's says 8 (seqs 0..=7, two of them skipped).
+    core.heartbeat(&goodbye(&ws[1], ws[1].next_seq + 1), None)
+        .unwrap();
+    core.heartbeat(&goodbye(&ws[0], 8), Some(0)).unwrap();
 
     let rej = &core.counters().rejected;
     for (r, n) in [
@@ -188,7 +213,6 @@ fn every_rejected_chunk_is_counted_with_its_reason() {
         (RejectReason::WrongShape, 2),
         (RejectReason::NonFinite, 1),
         (RejectReason::FutureVersion, 1),
-        (RejectReason::Lost, 2),
         (RejectReason::Stale, 2),
         (RejectReason::StaleRun, 2),
         (RejectReason::Malformed, 1),
@@ -196,14 +220,21 @@ fn every_rejected_chunk_is_counted_with_its_reason() {
         assert_eq!(rej.get(r), n, "{r:?}: {rej:?}");
     }
     let acc = core.accounting();
-    acc.check().unwrap();
+    acc.check_consistent().unwrap();
     let old_run = acc.runs.iter().find(|r| r.run_id == ws[1].run_id).unwrap();
     assert!(old_run.superseded && old_run.finished);
-    assert_eq!(old_run.in_transit, 1);
+    assert_eq!(old_run.unaccounted, 1);
     assert_eq!((acc.received, acc.applied, acc.pending), (13, 2, 0));
-    // Σ sent: actor 0 seqs 0..=7; actor 1's old run 0..=3 plus 1 in transit.
+    // Σ sent, by the actors' counts: actor 0 seqs 0..=7; actor 1's old run
+    // 0..=3 plus one that never arrived. Charged to runs: actor 0's two
+    // wrong shapes, NaN and future version; the old run's 2 stale and 2
+    // stale_run.
     assert_eq!(acc.sent, 8 + 5);
-    assert_eq!(acc.rejected, 6 + 4);
+    assert_eq!(acc.rejected, 4 + 4);
+    // Unaccounted: actor 0's two skipped seqs and the old run's last.
+    assert_eq!((acc.lost, acc.unaccounted, acc.unannounced), (2, 3, 0));
+    let e = acc.check().unwrap_err();
+    assert!(e.contains("3 chunks"), "{e}");
 }
 
 /// One round: both actors collect a chunk, the core takes both and
@@ -301,8 +332,8 @@ fn a_straggler_of_an_unseen_older_run_does_not_supersede_the_live_run() {
     assert!(straggler.superseded);
     // Seqs 0..=2 of the straggler never arrived: lost; seq 3 rejected.
     assert_eq!(
-        (straggler.sent, straggler.lost, straggler.rejected),
-        (4, 3, 4)
+        (straggler.next_seq, straggler.lost, straggler.rejected),
+        (4, 3, 1)
     );
     // A genuine restart (seq 0) does supersede.
     let mut fresh = chunk(&mut ws[0]);

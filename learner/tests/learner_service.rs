@@ -128,9 +128,12 @@ fn bad_messages_are_counted_and_training_goes_on() {
         "{q:?}"
     );
     assert_eq!(acc.applied, 2);
-    // Σ sent: run 10: 2, run 11: 1 (its second chunk came from the wrong
-    // key and belongs to no run), run 20: 2.
-    assert_eq!(acc.sent, 5);
+    // Σ sent, by the actors' own counts: only run 20 sent one (2); runs 10
+    // and 11 sent no heartbeat, so their 3 chunks taken in order (run 11's
+    // second came from the wrong key and belongs to no run) are
+    // unannounced, and nothing is unaccounted.
+    assert_eq!((acc.sent, acc.unannounced, acc.unaccounted), (2, 3, 0));
+    assert_eq!(r.forged_control, 0);
     assert_eq!(r.version, 1);
 }
 

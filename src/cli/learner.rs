@@ -164,7 +164,7 @@ pub fn finish(
         );
     }
     println!(
-        "lag min/mean/max {}/{:.2}/{}; chunks sent {} = applied {} + pending {} + rejected {} + in transit {} ({})",
+        "lag min/mean/max {}/{:.2}/{}; chunks sent (the actors' counts) {} = applied {} + pending {} + rejected {} + unaccounted {} - unannounced {} ({})",
         r.lag.min,
         r.lag.mean,
         r.lag.max,
@@ -172,7 +172,8 @@ pub fn finish(
         a.applied,
         a.pending,
         a.rejected,
-        a.in_transit,
+        a.unaccounted,
+        a.unannounced,
         match &r.identity_error {
             None => "identity holds".to_string(),
             Some(e) => format!("IDENTITY FAILS: {e}"),

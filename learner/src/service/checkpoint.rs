@@ -10,8 +10,8 @@
 //! | `learner.run_id` | learner run id (hex; a resumed learner keeps it) |
 //! | `learner.rng` | the shuffle RNG: ChaCha8 seed (hex), stream, word position |
 //! | `learner.counters` | [`Counters`] as JSON |
-//! | `learner.runs` | every [`RunState`] as JSON |
-//! | `learner.recent` | the last 100 episodes as `[f64 bits, length]` pairs |
+//! | `learner.runs` | the held [`RunState`]s as JSON (at most `max_actors · max_runs_per_actor`; runs let go are summed in the counters' `retired`) |
+//! | `learner.recent` | the last 100 verified episodes as `[f64 bits, length]` pairs |
 //! | `learner.config` | the [`LearnerServiceConfig`] it ran with (for reference) |
 //!
 //! Floats go through their bit patterns, so a resumed learner continues
@@ -77,7 +77,7 @@ impl LearnerCore {
         };
         ck.set_metadata("learner.rng", json(&rng));
         ck.set_metadata("learner.counters", json(&self.counters));
-        ck.set_metadata("learner.runs", json(&self.runs));
+        ck.set_metadata("learner.runs", json(&self.runs()));
         let recent: Vec<(u64, usize)> =
             self.recent.iter().map(|&(r, l)| (r.to_bits(), l)).collect();
         ck.set_metadata("learner.recent", json(&recent));
@@ -125,13 +125,13 @@ impl LearnerCore {
         core.rng.set_word_pos(word_pos);
         core.version = version;
         core.counters = parse::<Counters>(ck, "learner.counters")?;
-        core.runs = parse::<Vec<RunState>>(ck, "learner.runs")?;
+        let runs = parse::<Vec<RunState>>(ck, "learner.runs")?;
         let recent: Vec<(u64, usize)> = parse(ck, "learner.recent")?;
         core.recent = recent
             .into_iter()
             .map(|(r, l)| (f64::from_bits(r), l))
             .collect::<VecDeque<_>>();
-        for r in &mut core.runs {
+        for mut r in runs {
             // Runs may have restarted while no learner listened (their
             // Hellos lost): the next run id seen of an actor supersedes.
             r.fresh = false;
@@ -140,6 +140,8 @@ impl LearnerCore {
                 core.counters.rejected.add(RejectReason::Unsaved, r.pending);
                 r.pending = 0;
             }
+            core.next_order = core.next_order.max(r.order.saturating_add(1));
+            core.actors.entry(r.actor_id).or_default().push(r);
         }
         Ok(core)
     }

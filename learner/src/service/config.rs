@@ -94,8 +94,9 @@ pub struct LearnerServiceConfig {
     pub checkpoint_every: u64,
     /// Stop after this many updates (0: no limit). Default 0.
     pub max_updates: u64,
-    /// Stop once the mean return of the last 100 episodes reaches this
-    /// (needs 100 finished episodes). Default none.
+    /// Stop once the mean return of the last 100 verified episodes
+    /// reaches this (needs 100; returns the learner recomputed from the
+    /// chunks' rewards and done flags, not what actors claim). Default none.
     pub target_return: Option<f64>,
     /// Seeds the networks' initialisation and the minibatch shuffles.
     /// Default 0.
@@ -113,6 +114,29 @@ pub struct LearnerServiceConfig {
     /// over this many fresh episodes ([`crate::ppo::evaluate`]; 0: skip).
     /// Default 100.
     pub eval_episodes: usize,
+    /// A chunk whose seq is this many or more past its run's next expected
+    /// seq (for a run not yet held: past 0) is rejected `out_of_window`,
+    /// and a heartbeat whose `chunks_sent` is that far ahead is refused;
+    /// a smaller jump counts the skipped seqs `lost`. Default 65536.
+    pub seq_window: u64,
+    /// Runs held per actor id: the current run and the most recent
+    /// superseded ones (older ones are folded into the accounting's
+    /// `retired` sums). At least 2. Default 4.
+    pub max_runs_per_actor: usize,
+    /// Actor ids held; a hello or chunk of a new actor id beyond this is
+    /// refused (`table_full`) until idle runs expire. Default 1024.
+    pub max_actors: usize,
+    /// A run with no accepted message for this many seconds is let go
+    /// (folded into `retired`; its waiting chunks rejected `expired`).
+    /// Default 60.
+    pub run_idle_s: f64,
+    /// Environments one chunk may hold. With `ppo.steps_per_env` and the
+    /// policy's widths it sets the decoder's limits (the largest chunk
+    /// message the learner decodes). Default 256.
+    pub max_chunk_envs: u32,
+    /// Updates kept in memory for the report's `curve` (the last ones;
+    /// every update is in `updates.jsonl`). Default 1000.
+    pub curve_in_memory: usize,
 }
 
 impl Default for LearnerServiceConfig {
@@ -130,6 +154,12 @@ impl Default for LearnerServiceConfig {
             resume: false,
             drain_s: 2.0,
             eval_episodes: 100,
+            seq_window: 1 << 16,
+            max_runs_per_actor: 4,
+            max_actors: 1024,
+            run_idle_s: 60.0,
+            max_chunk_envs: 256,
+            curve_in_memory: 1000,
         }
     }
 }
@@ -166,6 +196,38 @@ impl LearnerServiceConfig {
                 key: "drain_s",
                 value: self.drain_s.to_string(),
                 reason: "must be a finite number >= 0",
+            });
+        }
+        let ranges: [(&'static str, u64, u64, &'static str); 4] = [
+            ("seq_window", self.seq_window, 1, "must be >= 1"),
+            (
+                "max_runs_per_actor",
+                self.max_runs_per_actor as u64,
+                2,
+                "must be >= 2 (the current run and one superseded)",
+            ),
+            ("max_actors", self.max_actors as u64, 1, "must be >= 1"),
+            (
+                "max_chunk_envs",
+                self.max_chunk_envs as u64,
+                1,
+                "must be >= 1",
+            ),
+        ];
+        for (key, value, min, reason) in ranges {
+            if value < min {
+                return Err(LearnerConfigError::Range {
+                    key,
+                    value: value.to_string(),
+                    reason,
+                });
+            }
+        }
+        if !(self.run_idle_s > 0.0 && self.run_idle_s.is_finite()) {
+            return Err(LearnerConfigError::Range {
+                key: "run_idle_s",
+                value: self.run_idle_s.to_string(),
+                reason: "must be a finite number > 0",
             });
         }
         if self.target_return.is_some_and(|t| !t.is_finite()) {

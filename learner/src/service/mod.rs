@@ -18,16 +18,23 @@ pub mod batch;
 mod checkpoint;
 mod config;
 mod core;
+mod returns;
 mod run;
 mod shutdown;
 pub mod snapshot;
 mod status;
 mod worker;
 
-pub use accounting::{Accounting, Counters, RejectCounts, RejectReason, RunAccounting, RunState};
+pub use accounting::{
+    Accounting, ControlCounts, Counters, EpisodeCounts, Partial, RejectCounts, RejectReason,
+    RunAccounting, RunState, RunTotals,
+};
 pub use checkpoint::ResumeError;
 pub use config::{LearnerConfigError, LearnerServiceConfig, ServiceTask, UnknownTask};
-pub use core::{Accepted, CoreError, LagStats, LearnerCore, Reject, UpdateReport};
+pub use core::{
+    Accepted, ControlReject, CoreError, EXPIRE_SWEEP_S, LagStats, LearnerCore, MAX_HELLO_STRING,
+    Reject, UpdateReport,
+};
 pub use run::{LearnerReport, ServiceError, StopReason, run};
 pub use shutdown::Shutdown;
 pub use snapshot::{PolicyArch, SnapshotError, apply_snapshot, policy_from_snapshot, snapshot_of};

@@ -12,14 +12,21 @@
 //!   `checkpoint_every` → stop on shutdown, `max_updates` or `target_return` → drain
 //! ```
 //!
+//! The ingest threads decode with the limits the core derives from the
+//! task's exact shapes ([`LearnerCore::decode_limits`]): a message larger
+//! than the largest chunk this learner takes is refused (`malformed`)
+//! from its header, before anything is allocated. The core's clock is the
+//! service's uptime, set before every message (idle runs expire).
 //! The version-0 snapshot (or the resumed checkpoint's) is published
 //! before the ingest threads start. After stopping, the loop keeps
 //! accounting arriving messages (without training) for up to `drain_s`,
-//! until every actor run that is not superseded has sent its last heartbeat
-//! and all of its chunks; chunks still waiting for a batch are then
-//! rejected as `unused` (so `sent == applied + rejected` once nothing is in
-//! transit), and the final policy is evaluated
-//! deterministically over `eval_episodes` fresh episodes.
+//! until every held actor run that is not superseded has sent its last
+//! heartbeat and every chunk it counted has been accounted; chunks still
+//! waiting for a batch are then rejected as `unused` (so `sent == applied +
+//! rejected` once nothing is unaccounted), and the final policy is
+//! evaluated deterministically over `eval_episodes` fresh episodes: the
+//! learner's own measure of the result, next to the verified training
+//! returns (`mean_return`, `target_return`).
 //!
 //! The [`LearnerReport`] serialises to the JSON the `striker learner`
 //! command writes as `report.json` (its top-level keys):
@@ -27,16 +34,24 @@
 //! ```text
 //! stop_reason      "shutdown" | "max_updates" | "target_return"
 //! task, learner_run_id, resumed, start_version, version, updates, env_steps, wall_s
-//! mean_return      last 100 training episodes when training stopped
+//! mean_return      last 100 verified training episodes when training stopped
 //! lag              {min, mean, max} over this process's updates
 //! rejects          {malformed, wrong_shape, actor_mismatch, stale_run, stale, future_version,
-//!                   duplicate, lost, non_finite, unsaved, unused}
-//! accounting       {runs: [{actor_id, run_id, superseded, finished, sent, applied, pending,
-//!                   rejected, lost, in_transit, duplicates}], sent, received, applied,
-//!                   pending, rejected, in_transit, reasons}
-//! identity_holds   Accounting::check passed; identity_error says why not
+//!                   duplicate, out_of_window, table_full, non_finite, expired, unsaved, unused}
+//! accounting       {runs: [{actor_id, run_id, superseded, finished, sent, next_seq, applied,
+//!                   pending, rejected, lost, unaccounted, unannounced, duplicates}],
+//!                   retired {runs, sent, applied, rejected, lost, unaccounted, unannounced},
+//!                   sent, received, applied, pending, rejected, lost, unaccounted, unannounced,
+//!                   reasons, control {hellos, heartbeats, actor_mismatch, wrong_task, invalid,
+//!                   unknown_run, out_of_window, table_full},
+//!                   episodes {verified, unverifiable, claimed, mismatched_chunks}}
+//! identity_holds   Accounting::check passed (consistent, nothing unaccounted);
+//!                  identity_error says why not
 //! final_eval       {episodes, mean_return, std_return, min_return, mean_length} or null
-//! drained, checkpoints, publish_errors, forged_control, curve [...], status {...}
+//! drained, checkpoints, publish_errors, forged_control,
+//! curve [...]      the last `curve_in_memory` updates (all are in updates.jsonl),
+//! curve_dropped    updates of this process not in `curve`
+//! status {...}
 //! ```
 
 use super::accounting::{Accounting, RejectCounts};
@@ -47,7 +62,7 @@ use super::shutdown::Shutdown;
 use super::status::{ActorStatus, Phase, StatusBoard, StatusReport};
 use crate::ppo::{EvalReport, TrainError, evaluate};
 use serde::Serialize;
-use std::collections::HashMap;
+use std::collections::VecDeque;
 use std::io::Write;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -56,7 +71,7 @@ use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, sync_channel};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 use striker_nn::{Checkpoint, CheckpointError};
-use striker_proto::codec::{Encode, Message, decode};
+use striker_proto::codec::{DecodeLimits, Encode, Message, decode_with};
 use striker_proto::transport::{Channel, Publisher, Subscriber, Transport, TransportError};
 use striker_proto::{Heartbeat, Hello, PolicySnapshot, TrajectoryChunk};
 
@@ -122,21 +137,25 @@ pub struct LearnerReport {
     /// Samples used in updates.
     pub env_steps: u64,
     pub wall_s: f64,
-    /// Mean return of the last 100 episodes when training stopped (chunks
-    /// accepted while draining do not change it).
+    /// Mean return of the last 100 verified episodes when training
+    /// stopped (chunks accepted while draining do not change it).
     pub mean_return: f64,
     /// Lag over every update of this process: min, mean of the batch
     /// means, max.
     pub lag: LagStats,
-    /// Every update of this process (timing fields filled in).
+    /// The last `curve_in_memory` updates of this process (timing fields
+    /// filled in); every one is a line of `updates.jsonl`.
     pub curve: Vec<UpdateReport>,
+    /// Updates of this process left out of `curve`.
+    pub curve_dropped: u64,
     pub checkpoints: u64,
     /// Policy snapshots that could not be published (each retried once on
     /// a reopened publisher first).
     pub publish_errors: u64,
-    /// Hellos/heartbeats whose actor id disagreed with the transport's.
+    /// Hellos/heartbeats whose actor id disagreed with the transport's
+    /// (`accounting.control.actor_mismatch`).
     pub forged_control: u64,
-    /// The drain ended with every run finished and nothing in transit.
+    /// The drain ended with every live run finished and nothing unaccounted.
     pub drained: bool,
     /// Rejections by reason (the same as `accounting.reasons`).
     pub rejects: RejectCounts,
@@ -183,6 +202,7 @@ impl Ingest {
 fn spawn_ingest(
     transports: &[Arc<dyn Transport>],
     tx: SyncSender<Item>,
+    limits: &DecodeLimits,
 ) -> Result<Ingest, ServiceError> {
     let stop = Shutdown::new();
     let depth = Arc::new(AtomicUsize::new(0));
@@ -193,10 +213,11 @@ fn spawn_ingest(
                 .subscriber(channel)
                 .map_err(|source| ServiceError::Transport { index, source })?;
             let (t, tx, stop, depth) = (t.clone(), tx.clone(), stop.clone(), depth.clone());
+            let limits = limits.clone();
             threads.push(
                 std::thread::Builder::new()
                     .name(format!("ingest-{index}-{channel:?}"))
-                    .spawn(move || ingest(t, channel, sub, tx, stop, depth))
+                    .spawn(move || ingest(t, channel, sub, tx, stop, depth, limits))
                     .expect("spawn an ingest thread"),
             );
         }
@@ -208,8 +229,8 @@ fn spawn_ingest(
     })
 }
 
-/// Receives, decodes and queues until `stop` (or the queue's receiver is
-/// gone); a failing subscriber is reopened after a pause.
+/// Receives, decodes under `limits` and queues until `stop` (or the
+/// queue's receiver is gone); a failing subscriber is reopened after a pause.
 fn ingest(
     transport: Arc<dyn Transport>,
     channel: Channel,
@@ -217,11 +238,12 @@ fn ingest(
     tx: SyncSender<Item>,
     stop: Shutdown,
     depth: Arc<AtomicUsize>,
+    limits: DecodeLimits,
 ) {
     while !stop.is_triggered() {
         let mut item = None;
         let got = sub.recv(RECV_POLL, &mut |r| {
-            item = Some(match decode(r.bytes) {
+            item = Some(match decode_with(r.bytes, &limits) {
                 Ok(Message::Chunk(c)) if channel == Channel::Trajectory => {
                     Item::Chunk(c, r.from_actor)
                 }
@@ -304,15 +326,18 @@ struct Service {
     config: LearnerServiceConfig,
     core: LearnerCore,
     policy: PolicyOut,
-    last_seen: HashMap<(u32, u64), Instant>,
-    forged_control: u64,
     status: StatusBoard,
     depth: Arc<AtomicUsize>,
     phase: Phase,
     last_lag: LagStats,
     samples_per_s: f64,
-    curve: Vec<UpdateReport>,
+    /// The last `curve_in_memory` updates.
+    curve: VecDeque<UpdateReport>,
+    curve_dropped: u64,
+    /// Over every update of this process: min, max, Σ batch means, count.
+    lag_all: (u64, u64, f64, u64),
     checkpoints: u64,
+    started: Instant,
     log_path: PathBuf,
     log_file: std::fs::File,
     last_status: Instant,
@@ -325,29 +350,17 @@ fn io_err(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> ServiceError
 }
 
 impl Service {
+    /// Rejections and refusals are counted by the core.
     fn handle(&mut self, item: Item) {
-        let now = Instant::now();
         match item {
             Item::Chunk(c, from) => {
-                self.last_seen.insert((c.actor_id, c.run_id), now);
-                // Rejections are counted by the core.
                 let _ = self.core.offer(c, from);
             }
             Item::Hello(h, from) => {
-                if from.is_some_and(|f| f != h.actor_id) {
-                    self.forged_control += 1;
-                } else {
-                    self.last_seen.insert((h.actor_id, h.run_id), now);
-                    self.core.hello(&h);
-                }
+                let _ = self.core.hello(&h, from);
             }
             Item::Heartbeat(h, from) => {
-                if from.is_some_and(|f| f != h.actor_id) {
-                    self.forged_control += 1;
-                } else {
-                    self.last_seen.insert((h.actor_id, h.run_id), now);
-                    self.core.heartbeat(&h);
-                }
+                let _ = self.core.heartbeat(&h, from);
             }
             Item::Malformed => self.core.count_malformed(),
         }
@@ -356,6 +369,7 @@ impl Service {
     /// Takes one queued message if one comes within `timeout`; false when
     /// every ingest thread is gone.
     fn receive(&mut self, rx: &Receiver<Item>, timeout: Duration) -> bool {
+        self.core.set_clock(self.started.elapsed().as_secs_f64());
         match rx.recv_timeout(timeout) {
             Ok(item) => {
                 self.depth.fetch_sub(1, Ordering::Relaxed);
@@ -395,6 +409,14 @@ impl Service {
         report.log.steps_per_s = report.samples as f64 / interval.max(1e-9);
         self.samples_per_s = report.log.steps_per_s;
         self.last_lag = report.lag;
+        let (lo, hi, sum, n) = &mut self.lag_all;
+        (*lo, *hi) = if *n == 0 {
+            (report.lag.min, report.lag.max)
+        } else {
+            ((*lo).min(report.lag.min), (*hi).max(report.lag.max))
+        };
+        *sum += report.lag.mean;
+        *n += 1;
         self.policy.publish(&self.core.snapshot());
         let line = serde_json::to_string(&report).expect("plain data serialises");
         writeln!(self.log_file, "{line}").map_err(io_err(&self.log_path))?;
@@ -403,12 +425,20 @@ impl Service {
         if every > 0 && updates.is_multiple_of(every) {
             self.checkpoint()?;
         }
-        self.curve.push(report);
+        if self.curve.len() >= self.config.curve_in_memory {
+            self.curve_dropped += self.curve.pop_front().is_some() as u64;
+        }
+        if self.config.curve_in_memory > 0 {
+            self.curve.push_back(report);
+        } else {
+            self.curve_dropped += 1;
+        }
         self.publish_status();
         let c = &self.config;
         if c.max_updates > 0 && updates >= c.max_updates {
             return Ok(Some(StopReason::MaxUpdates));
         }
+        // Verified returns only (recomputed by the core from the chunks).
         let (mean, _) = self.core.recent_means();
         let full = self.core.recent_episodes() >= crate::ppo::RECENT_EPISODES;
         if full && c.target_return.is_some_and(|t| mean >= t) {
@@ -456,22 +486,25 @@ impl Service {
             counters: self.core.counters().clone(),
             queue_depth: self.depth.load(Ordering::Relaxed),
             samples_per_s: self.samples_per_s,
+            actors_held: self.core.actors_held(),
+            runs_held: self.core.runs_held(),
             actors: self
                 .core
                 .runs()
-                .iter()
-                .map(|r| ActorStatus::new(r, self.last_seen.get(&(r.actor_id, r.run_id)).copied()))
+                .into_iter()
+                .map(|r| ActorStatus::new(r, self.core.clock_s()))
                 .collect(),
         });
     }
 
-    /// Every run that is not superseded said `last` and all of its chunks arrived.
+    /// Every held run that is not superseded said `last` and every chunk
+    /// it counted is accounted.
     fn drained(&self) -> bool {
         self.core
             .runs()
             .iter()
             .filter(|r| !r.superseded)
-            .all(|r| r.finished && r.in_transit() == 0)
+            .all(|r| r.finished && r.unaccounted() == 0)
     }
 
     /// The final policy's deterministic returns on fresh episodes (seeded
@@ -495,11 +528,12 @@ impl Service {
             final_eval,
             wall_s,
         } = end;
-        let curve = self.curve;
+        let curve: Vec<UpdateReport> = self.curve.into();
+        let (min, max, sum, n) = self.lag_all;
         let lag = LagStats {
-            min: curve.iter().map(|r| r.lag.min).min().unwrap_or(0),
-            max: curve.iter().map(|r| r.lag.max).max().unwrap_or(0),
-            mean: curve.iter().map(|r| r.lag.mean).sum::<f64>() / curve.len().max(1) as f64,
+            min,
+            max,
+            mean: sum / n.max(1) as f64,
         };
         self.core.reject_unused();
         let accounting = self.core.accounting();
@@ -517,9 +551,10 @@ impl Service {
             mean_return,
             lag,
             curve,
+            curve_dropped: self.curve_dropped,
             checkpoints: self.checkpoints,
             publish_errors: self.policy.errors,
-            forged_control: self.forged_control,
+            forged_control: accounting.control.actor_mismatch,
             drained,
             rejects: accounting.reasons.clone(),
             identity_holds: identity.is_ok(),
@@ -573,20 +608,21 @@ pub fn run(
     let mut policy = PolicyOut::open(&transports)?;
     policy.publish(&core.snapshot());
     let (tx, rx) = sync_channel(config.queue_capacity);
-    let ingest = spawn_ingest(&transports, tx)?;
+    let ingest = spawn_ingest(&transports, tx, &core.decode_limits())?;
     let mut svc = Service {
         config,
         core,
         policy,
-        last_seen: HashMap::new(),
-        forged_control: 0,
         status: status.clone(),
         depth: ingest.depth.clone(),
         phase: Phase::Training,
         last_lag: LagStats::default(),
         samples_per_s: 0.0,
-        curve: Vec::new(),
+        curve: VecDeque::new(),
+        curve_dropped: 0,
+        lag_all: (0, 0, 0.0, 0),
         checkpoints: 0,
+        started: start,
         log_path,
         log_file,
         last_status: Instant::now(),
@@ -601,7 +637,7 @@ pub fn run(
         }
     };
     if svc.config.checkpoint_every > 0
-        && !svc.curve.is_empty()
+        && svc.lag_all.3 > 0
         && let Err(e) = svc.checkpoint()
     {
         ingest.stop(rx);

@@ -36,17 +36,22 @@ pub struct ActorStatus {
     pub envs: u32,
     pub steps_per_s: f32,
     pub policy_version: u64,
+    /// What the actor says it sent (its heartbeats' count).
     pub chunks_sent: u64,
+    /// Chunks of the run taken in order (applied, pending or rejected).
     pub chunks_received: u64,
+    /// Sent and not (yet) accounted.
+    pub unaccounted: u64,
     pub applied: u64,
     pub rss_bytes: u64,
-    /// Seconds since any message of this run (`None`: not seen by this
-    /// learner process, e.g. restored from a checkpoint).
-    pub last_seen_s: Option<f64>,
+    /// Seconds since the run's last accepted message (a run restored from
+    /// a checkpoint counts as seen when it was loaded).
+    pub last_seen_s: f64,
 }
 
 impl ActorStatus {
-    pub(super) fn new(r: &RunState, last_seen: Option<Instant>) -> Self {
+    /// `clock_s`: the core's clock now.
+    pub(super) fn new(r: &RunState, clock_s: f64) -> Self {
         ActorStatus {
             actor_id: r.actor_id,
             run_id: format!("{:016x}", r.run_id),
@@ -57,10 +62,11 @@ impl ActorStatus {
             steps_per_s: r.steps_per_s,
             policy_version: r.policy_version,
             chunks_sent: r.chunks_sent,
-            chunks_received: r.next_seq,
+            chunks_received: r.accounted(),
+            unaccounted: r.unaccounted(),
             applied: r.applied,
             rss_bytes: r.rss_bytes,
-            last_seen_s: last_seen.map(|t| t.elapsed().as_secs_f64()),
+            last_seen_s: (clock_s - r.last_seen_s).max(0.0),
         }
     }
 }
@@ -72,7 +78,8 @@ pub struct StatusReport {
     /// Hex.
     pub learner_run_id: String,
     pub policy_version: u64,
-    /// Mean return of the last 100 episodes (NaN serialises as null).
+    /// Mean return of the last 100 verified episodes (recomputed by the
+    /// learner from the chunks; `None` before the first).
     pub mean_return: Option<f64>,
     pub episodes_in_window: usize,
     /// Lag of the last update's batch.
@@ -82,6 +89,11 @@ pub struct StatusReport {
     pub queue_depth: usize,
     /// Samples applied per second over the last update interval.
     pub samples_per_s: f64,
+    /// Actor ids and runs held (bounded by `max_actors`,
+    /// `max_runs_per_actor`); runs let go are in `counters.retired`.
+    pub actors_held: usize,
+    pub runs_held: usize,
+    /// The held runs.
     pub actors: Vec<ActorStatus>,
 }
 

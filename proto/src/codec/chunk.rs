@@ -9,7 +9,7 @@ use crate::messages::{MessageKind, TrajectoryChunk};
 
 /// The fixed part of a chunk's body (message offsets 16..80).
 #[repr(C)]
-#[derive(Pod, Zeroable, Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Pod, Zeroable, Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ChunkHeader {
     pub actor_id: u32,
     /// `T`, at least 1.
@@ -106,6 +106,13 @@ pub(crate) fn counts(h: &ChunkHeader) -> Option<[u64; 13]> {
         n,
         h.num_episodes as u64,
     ])
+}
+
+/// Body bytes (after the 16-byte message header) of a chunk of this
+/// header; `None` on 64-bit overflow. A receiver that knows the shapes it
+/// takes derives its [`super::DecodeLimits::max_message_bytes`] from this.
+pub fn chunk_body_len(h: &ChunkHeader) -> Option<u64> {
+    body_len(h)
 }
 
 /// Body bytes of a chunk of this header; `None` on 64-bit overflow.

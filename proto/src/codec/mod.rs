@@ -85,7 +85,7 @@ mod policy;
 mod view;
 mod wire;
 
-pub use chunk::{CHUNK_HEADER_LEN, ChunkHeader, EpisodeRecord};
+pub use chunk::{CHUNK_HEADER_LEN, ChunkHeader, EpisodeRecord, chunk_body_len};
 pub use chunk_decode::{decode_chunk, decode_chunk_with};
 pub use control::{
     HeartbeatBody, HelloHeader, decode_heartbeat, decode_heartbeat_with, decode_hello,
