@@ -10,7 +10,8 @@ use std::cell::Cell;
 use std::sync::Arc;
 use std::time::Duration;
 use striker_learner::service::{
-    LearnerCore, LearnerServiceConfig, RejectReason, RolloutWorker, ServiceTask, StopReason,
+    LearnerCore, LearnerServiceConfig, RETIRED_LINES, RejectReason, RolloutWorker, ServiceTask,
+    StopReason,
 };
 use striker_proto::codec::{
     ChunkHeader, DecodeErrorKind, Encode, Message, chunk_body_len, decode, decode_with, view_chunk,
@@ -231,6 +232,13 @@ fn a_hundred_thousand_fake_runs_stay_bounded_while_real_actors_train() {
     let acc = core.accounting();
     acc.check_consistent().unwrap();
     assert!(acc.retired.runs > 0, "superseded fakes were let go");
+    // Their lines wait for the service's runs.jsonl, at most RETIRED_LINES.
+    let lines = core.take_retired();
+    assert_eq!(
+        lines.len() as u64,
+        acc.retired.runs.min(RETIRED_LINES as u64)
+    );
+    assert!(core.take_retired().is_empty());
     // The fakes go quiet; the real actors keep talking and training: once
     // run_idle_s has passed, only the real runs are held.
     for s in 1..=12 {

@@ -40,7 +40,7 @@
 //! `ppo.num_envs` environments; the update runs over all of their
 //! `T·ΣN` samples (the minibatch count stays `ppo.minibatches`).
 
-use super::accounting::{Accounting, Counters, RejectReason, RunState};
+use super::accounting::{Accounting, Counters, RejectReason, RunAccounting, RunState};
 use super::batch::batch_returns;
 use super::config::{LearnerConfigError, LearnerServiceConfig};
 use super::returns::{claims_differ, follow};
@@ -62,6 +62,11 @@ pub const MAX_HELLO_STRING: u32 = 1024;
 
 /// How often (in the core's clock) idle runs are looked for.
 pub const EXPIRE_SWEEP_S: f64 = 1.0;
+
+/// Accounting lines of let-go runs kept for [`LearnerCore::take_retired`]
+/// (the service takes them after every message); beyond this the oldest
+/// are only in the `retired` sums.
+pub const RETIRED_LINES: usize = 4096;
 
 /// A chunk that was not accepted, and why.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -171,6 +176,8 @@ pub struct LearnerCore {
     pub(super) counters: Counters,
     /// The last 100 verified episodes (return, length).
     pub(super) recent: VecDeque<(f64, usize)>,
+    /// Lines of runs let go, not yet taken (at most [`RETIRED_LINES`]).
+    retired_lines: VecDeque<RunAccounting>,
     clock_s: f64,
     last_sweep_s: f64,
     ro: Rollout,
@@ -198,6 +205,7 @@ impl LearnerCore {
             pending: VecDeque::new(),
             counters: Counters::default(),
             recent: VecDeque::new(),
+            retired_lines: VecDeque::new(),
             clock_s: 0.0,
             last_sweep_s: 0.0,
             ro: Rollout::default(),
@@ -355,10 +363,20 @@ impl LearnerCore {
             let r = runs.remove(i);
             debug_assert_eq!(r.pending, 0, "a run is let go with nothing pending");
             r.retire_into(&mut self.counters.retired);
+            if self.retired_lines.len() == RETIRED_LINES {
+                self.retired_lines.pop_front();
+            }
+            self.retired_lines.push_back(r.line());
         }
         if runs.is_empty() {
             self.actors.remove(&actor_id);
         }
+    }
+
+    /// The accounting lines of runs let go since the last call (the
+    /// service appends them to `runs.jsonl` in the run folder).
+    pub fn take_retired(&mut self) -> Vec<RunAccounting> {
+        self.retired_lines.drain(..).collect()
     }
 
     /// Counts bytes that did not decode as a message.

@@ -33,7 +33,7 @@ pub use checkpoint::ResumeError;
 pub use config::{LearnerConfigError, LearnerServiceConfig, ServiceTask, UnknownTask};
 pub use core::{
     Accepted, ControlReject, CoreError, EXPIRE_SWEEP_S, LagStats, LearnerCore, MAX_HELLO_STRING,
-    Reject, UpdateReport,
+    RETIRED_LINES, Reject, UpdateReport,
 };
 pub use run::{LearnerReport, ServiceError, StopReason, run};
 pub use shutdown::Shutdown;

@@ -49,6 +49,7 @@
 //!                  identity_error says why not
 //! final_eval       {episodes, mean_return, std_return, min_return, mean_length} or null
 //! drained, checkpoints, publish_errors, forged_control,
+//! (runs let go during the run: one accounting line each in run_dir/runs.jsonl)
 //! curve [...]      the last `curve_in_memory` updates (all are in updates.jsonl),
 //! curve_dropped    updates of this process not in `curve`
 //! status {...}
@@ -340,6 +341,9 @@ struct Service {
     started: Instant,
     log_path: PathBuf,
     log_file: std::fs::File,
+    /// `runs.jsonl`: one accounting line per run let go.
+    runs_path: PathBuf,
+    runs_file: std::fs::File,
     last_status: Instant,
     last_update: Instant,
 }
@@ -368,9 +372,9 @@ impl Service {
 
     /// Takes one queued message if one comes within `timeout`; false when
     /// every ingest thread is gone.
-    fn receive(&mut self, rx: &Receiver<Item>, timeout: Duration) -> bool {
+    fn receive(&mut self, rx: &Receiver<Item>, timeout: Duration) -> Result<bool, ServiceError> {
         self.core.set_clock(self.started.elapsed().as_secs_f64());
-        match rx.recv_timeout(timeout) {
+        let alive = match rx.recv_timeout(timeout) {
             Ok(item) => {
                 self.depth.fetch_sub(1, Ordering::Relaxed);
                 self.handle(item);
@@ -378,7 +382,12 @@ impl Service {
             }
             Err(RecvTimeoutError::Timeout) => true,
             Err(RecvTimeoutError::Disconnected) => false,
+        };
+        for line in self.core.take_retired() {
+            let text = serde_json::to_string(&line).expect("plain data serialises");
+            writeln!(self.runs_file, "{text}").map_err(io_err(&self.runs_path))?;
         }
+        Ok(alive)
     }
 
     /// Collect → update → publish → log → checkpoint, until a stop condition.
@@ -388,7 +397,7 @@ impl Service {
         shutdown: &Shutdown,
     ) -> Result<StopReason, ServiceError> {
         loop {
-            if shutdown.is_triggered() || !self.receive(rx, RECV_POLL) {
+            if shutdown.is_triggered() || !self.receive(rx, RECV_POLL)? {
                 return Ok(StopReason::Shutdown);
             }
             while self.core.ready() {
@@ -455,16 +464,16 @@ impl Service {
     }
 
     /// Accounts arriving messages without training for up to `drain_s`.
-    fn drain(&mut self, rx: &Receiver<Item>) -> bool {
+    fn drain(&mut self, rx: &Receiver<Item>) -> Result<bool, ServiceError> {
         let deadline = Instant::now() + Duration::from_secs_f64(self.config.drain_s);
         while !self.drained() {
             let left = deadline.saturating_duration_since(Instant::now());
-            if left.is_zero() || !self.receive(rx, RECV_POLL.min(left)) {
+            if left.is_zero() || !self.receive(rx, RECV_POLL.min(left))? {
                 break;
             }
             self.maybe_status();
         }
-        self.drained()
+        Ok(self.drained())
     }
 
     fn maybe_status(&mut self) {
@@ -599,6 +608,12 @@ pub fn run(
         .append(true)
         .open(&log_path)
         .map_err(io_err(&log_path))?;
+    let runs_path = config.run_dir.join("runs.jsonl");
+    let runs_file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&runs_path)
+        .map_err(io_err(&runs_path))?;
     let core = if config.resume {
         LearnerCore::load(config.clone(), &Checkpoint::load(&ck_path)?)?
     } else {
@@ -625,6 +640,8 @@ pub fn run(
         started: start,
         log_path,
         log_file,
+        runs_path,
+        runs_file,
         last_status: Instant::now(),
         last_update: Instant::now(),
     };
@@ -648,6 +665,7 @@ pub fn run(
     svc.publish_status();
     let drained = svc.drain(&rx);
     ingest.stop(rx);
+    let drained = drained?;
     svc.phase = Phase::Evaluating;
     svc.publish_status();
     let final_eval = svc.final_eval();
