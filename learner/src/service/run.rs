@@ -575,6 +575,20 @@ impl Service {
     }
 }
 
+/// `run_dir/name`, opened for appending JSON lines.
+fn open_log(
+    config: &LearnerServiceConfig,
+    name: &str,
+) -> Result<(PathBuf, std::fs::File), ServiceError> {
+    let path = config.run_dir.join(name);
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&path)
+        .map_err(io_err(&path))?;
+    Ok((path, file))
+}
+
 /// How a run ended, for [`Service::report`].
 struct End {
     stop: StopReason,
@@ -602,18 +616,8 @@ pub fn run(
     let ck_path = config.checkpoint_path();
     let ck_dir = ck_path.parent().expect("checkpoints/ in run_dir");
     std::fs::create_dir_all(ck_dir).map_err(io_err(ck_dir))?;
-    let log_path = config.run_dir.join("updates.jsonl");
-    let log_file = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(&log_path)
-        .map_err(io_err(&log_path))?;
-    let runs_path = config.run_dir.join("runs.jsonl");
-    let runs_file = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(&runs_path)
-        .map_err(io_err(&runs_path))?;
+    let (log_path, log_file) = open_log(&config, "updates.jsonl")?;
+    let (runs_path, runs_file) = open_log(&config, "runs.jsonl")?;
     let core = if config.resume {
         LearnerCore::load(config.clone(), &Checkpoint::load(&ck_path)?)?
     } else {
