@@ -18,7 +18,8 @@
 //! from its header, before anything is allocated. The core's clock is the
 //! service's uptime, set before every message (idle runs expire).
 //! The version-0 snapshot (or the resumed checkpoint's) is published
-//! before the ingest threads start. After stopping, the loop keeps
+//! once the ingest subscribers are open (an actor's first chunk, sent once
+//! it has a policy, finds the learner listening). After stopping, the loop keeps
 //! accounting arriving messages (without training) for up to `drain_s`,
 //! until every held actor run that is not superseded has sent its last
 //! heartbeat and every chunk it counted has been accounted; chunks still
@@ -625,9 +626,11 @@ pub fn run(
     };
     let start_version = core.version();
     let mut policy = PolicyOut::open(&transports)?;
-    policy.publish(&core.snapshot());
+    // Subscribers first: an actor starts collecting once it has a policy,
+    // and the chunks it counts as sent must find the learner listening.
     let (tx, rx) = sync_channel(config.queue_capacity);
     let ingest = spawn_ingest(&transports, tx, &core.decode_limits())?;
+    policy.publish(&core.snapshot());
     let mut svc = Service {
         config,
         core,
