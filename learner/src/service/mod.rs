@@ -17,12 +17,19 @@ pub mod batch;
 mod checkpoint;
 mod config;
 mod core;
+mod returns;
 mod run;
 mod status;
 
-pub use accounting::{Accounting, Counters, RejectCounts, RejectReason, RunAccounting, RunState};
+pub use accounting::{
+    Accounting, ControlCounts, Counters, EpisodeCounts, Partial, RejectCounts, RejectReason,
+    RunAccounting, RunState, RunTotals,
+};
 pub use checkpoint::ResumeError;
 pub use config::{LearnerConfigError, LearnerServiceConfig, task_preset};
-pub use core::{Accepted, CoreError, LagStats, LearnerCore, Reject, UpdateReport};
+pub use core::{
+    Accepted, ControlReject, CoreError, EXPIRE_SWEEP_S, LagStats, LearnerCore, MAX_HELLO_STRING,
+    RETIRED_LINES, Reject, UpdateReport,
+};
 pub use run::{LearnerReport, ServiceError, StopReason, run};
 pub use status::{ActorStatus, Phase, StatusBoard, StatusReport};
