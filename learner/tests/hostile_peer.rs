@@ -11,8 +11,7 @@ use std::sync::Arc;
 use std::time::Duration;
 use striker_actor::RolloutWorker;
 use striker_learner::service::{
-    LearnerCore, LearnerServiceConfig, RETIRED_LINES, RejectReason, task_preset,
-    StopReason,
+    LearnerCore, LearnerServiceConfig, RETIRED_LINES, RejectReason, StopReason, task_preset,
 };
 use striker_proto::codec::{
     ChunkHeader, DecodeErrorKind, Encode, Message, chunk_body_len, decode, decode_with, view_chunk,
@@ -203,6 +202,7 @@ fn a_hundred_thousand_fake_runs_stay_bounded_while_real_actors_train() {
                 envs: 4,
                 threads: 1,
                 task: "cartpole".into(),
+                task_hash: 0,
                 hostname: "x".repeat(200),
                 software: String::new(),
             };

@@ -54,7 +54,10 @@ fn duel_has_two_seats_with_their_own_spaces_and_known_zero_sum_rewards() {
             break;
         }
     }
-    assert!(caught, "a pursuer closing 0.35 per step catches within 8 steps");
+    assert!(
+        caught,
+        "a pursuer closing 0.35 per step catches within 8 steps"
+    );
 }
 
 #[test]
@@ -99,7 +102,10 @@ fn vec_env_makes_one_lane_per_seat_and_resets_whole_envs() {
         v.step(&[1.0, 1.0], &mut obs, &mut out);
         episodes += out.episodes.len();
     }
-    assert_eq!(episodes, 2, "each standing pursuer's episode ends at the limit");
+    assert_eq!(
+        episodes, 2,
+        "each standing pursuer's episode ends at the limit"
+    );
     assert!(out.truncated.iter().all(|&t| t));
 }
 
@@ -147,17 +153,34 @@ fn specs_are_complete_hashed_and_checked() {
     let cp = r.spec("cartpole", &none, EngineKind::Rapier).unwrap();
     let back = TaskSpec::from_toml(&cp.to_toml()).unwrap();
     assert_eq!((back.hash(), &back), (cp.hash(), &cp));
-    assert_ne!(cp.hash(), r.spec("pendulum", &none, EngineKind::Rapier).unwrap().hash());
+    assert_ne!(
+        cp.hash(),
+        r.spec("pendulum", &none, EngineKind::Rapier)
+            .unwrap()
+            .hash()
+    );
     // Unknown names and settings a task does not have are refused by name.
-    let e = r.spec("chess", &none, EngineKind::Rapier).unwrap_err().to_string();
+    let e = r
+        .spec("chess", &none, EngineKind::Rapier)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("chess") && e.contains("cartpole"), "{e}");
     let mut extra = toml::Table::new();
     extra.insert("gravity".into(), 3.0.into());
-    let e = r.spec("cartpole", &extra, EngineKind::Rapier).unwrap_err().to_string();
+    let e = r
+        .spec("cartpole", &extra, EngineKind::Rapier)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("gravity"), "{e}");
     // A version the build does not have.
-    let old = TaskSpec { version: 0, ..cp.clone() };
-    assert!(matches!(r.build(&old), Err(TaskError::Version { found: 0, .. })));
+    let old = TaskSpec {
+        version: 0,
+        ..cp.clone()
+    };
+    assert!(matches!(
+        r.build(&old),
+        Err(TaskError::Version { found: 0, .. })
+    ));
     // The tracker: defaults filled in, the engine and settings in the hash.
     let t = r.spec("tracker", &none, EngineKind::Rapier).unwrap();
     assert_eq!(t.engine, "rapier");
@@ -165,13 +188,24 @@ fn specs_are_complete_hashed_and_checked() {
     let tm = r.spec("tracker", &none, EngineKind::Mujoco).unwrap();
     assert_ne!(t.hash(), tm.hash(), "the engine is part of the spec");
     let mut partial = toml::Table::new();
-    partial.insert("tracker".into(), toml::from_str::<toml::Table>("action_scale = 0.5").unwrap().into());
+    partial.insert(
+        "tracker".into(),
+        toml::from_str::<toml::Table>("action_scale = 0.5")
+            .unwrap()
+            .into(),
+    );
     let ts = r.spec("tracker", &partial, EngineKind::Rapier).unwrap();
     assert_ne!(t.hash(), ts.hash(), "a setting is part of the spec");
-    assert_eq!(r.spec("tracker", &t.config, EngineKind::Rapier).unwrap(), t, "a spec is canonical");
+    assert_eq!(
+        r.spec("tracker", &t.config, EngineKind::Rapier).unwrap(),
+        t,
+        "a spec is canonical"
+    );
     // Clips that differ from the digest are refused.
     let mut forged = t.clone();
-    forged.config.insert("motions_digest".into(), "0000000000000000".into());
+    forged
+        .config
+        .insert("motions_digest".into(), "0000000000000000".into());
     let e = r.build(&forged).err().unwrap().to_string();
     assert!(e.contains("motions_digest"), "{e}");
     let env = r.build(&t).unwrap().env(0, 0);
@@ -211,8 +245,13 @@ fn a_new_task_is_added_by_implementing_the_trait_and_registering_it() {
     }
     let mut r = TaskRegistry::builtin();
     r.register(Box::new(Duels)).unwrap();
-    assert!(matches!(r.register(Box::new(Duels)), Err(TaskError::Duplicate(_))));
-    let spec = r.spec("red_vs_standing", &toml::Table::new(), EngineKind::Rapier).unwrap();
+    assert!(matches!(
+        r.register(Box::new(Duels)),
+        Err(TaskError::Duplicate(_))
+    ));
+    let spec = r
+        .spec("red_vs_standing", &toml::Table::new(), EngineKind::Rapier)
+        .unwrap();
     let mut env = r.build(&spec).unwrap().env(1, 0);
     let mut obs = [0.0; 3];
     env.reset(&mut obs);

@@ -328,7 +328,7 @@ impl LearnerCore {
     pub fn decode_limits(&self) -> DecodeLimits {
         let a = &self.arch;
         let (obs, act) = (a.obs_dim as u32, a.action_space.dim() as u32);
-        let dist = self.ac.actor.dist_width() as u32;
+        let dist = self.ac.policy.actor.dist_width() as u32;
         let steps = u32::try_from(self.config.ppo.steps_per_env).unwrap_or(u32::MAX);
         let envs = self.config.max_chunk_envs;
         let largest = ChunkHeader {
