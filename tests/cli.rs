@@ -471,3 +471,24 @@ fn bench_transport_json_has_every_row_with_finite_figures() {
     let (ok, _, err) = striker(&["bench", "transport", "--sizes", "12Q"]);
     assert!(!ok && err.contains("12Q"), "{err}");
 }
+
+/// `striker … | head`: a reader that goes away is not an error; the
+/// process exits 0 without a panic message or backtrace.
+#[test]
+fn a_closed_stdout_pipe_exits_quietly() {
+    for args in [&["config"][..], &["robot", "info", "--json"][..]] {
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader); // every write now fails with EPIPE
+        let out = Command::new(env!("CARGO_BIN_EXE_striker"))
+            .args(args)
+            .stdout(writer)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{args:?}: {:?} {err}", out.status);
+        assert!(
+            !err.contains("panicked") && err.is_empty(),
+            "{args:?}: {err}"
+        );
+    }
+}

@@ -231,3 +231,37 @@ fn tracker_on_the_arena_through_the_services() {
         assert!(u.log.policy_loss.is_finite() && u.log.value_loss.is_finite());
     }
 }
+
+/// An actor that insists on another task (or another spec of the same
+/// task) than the learner publishes refuses to train and says why; one
+/// without a task of its own builds the learner's and trains.
+#[test]
+fn an_actor_insisting_on_another_task_spec_refuses_to_train() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = LearnerServiceConfig {
+        ppo: task_preset("cartpole").unwrap(),
+        task: "cartpole".into(),
+        max_updates: 1,
+        eval_episodes: 0,
+        run_dir: dir.path().to_path_buf(),
+        ..LearnerServiceConfig::default()
+    };
+    let t = transport();
+    let (learner, learner_stop, _board) = start_learner(config, &t, START);
+    for task in ["pendulum", "duel"] {
+        let c = ActorConfig {
+            task: task.into(),
+            ..actor(0, 2)
+        };
+        let err = striker_actor::run(c, t.clone(), &Shutdown::new()).unwrap_err();
+        let msg = err.to_string();
+        assert!(
+            matches!(err, striker_actor::ActorError::TaskMismatch { .. })
+                && msg.contains("`cartpole`")
+                && msg.contains(&format!("`{task}`")),
+            "{msg}"
+        );
+    }
+    learner_stop.trigger();
+    learner.join().unwrap();
+}

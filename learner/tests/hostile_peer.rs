@@ -202,7 +202,7 @@ fn a_hundred_thousand_fake_runs_stay_bounded_while_real_actors_train() {
                 envs: 4,
                 threads: 1,
                 task: "cartpole".into(),
-                task_hash: 0,
+                task_hash: core.spec().hash(),
                 hostname: "x".repeat(200),
                 software: String::new(),
             };

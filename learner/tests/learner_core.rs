@@ -186,8 +186,17 @@ fn every_rejected_chunk_is_counted_with_its_reason() {
     // Another task's hello changes nothing.
     assert!(core.hello(&hello, Some(1)).is_err());
     assert_eq!(core.pending_chunks(), 1);
+    // Nor does one of this task with another spec (config, engine, version).
     let hello = Hello {
         task: "cartpole".into(),
+        task_hash: core.spec().hash() ^ 1,
+        ..hello
+    };
+    let e = core.hello(&hello, Some(1)).unwrap_err().to_string();
+    assert!(e.contains(&format!("{:016x}", core.spec().hash())), "{e}");
+    assert_eq!(core.pending_chunks(), 1);
+    let hello = Hello {
+        task_hash: core.spec().hash(),
         ..hello
     };
     // Nor does one from another actor's key.

@@ -10,8 +10,6 @@
 //!   decoders that validate every size, float and flag;
 //! - [`transport`]: the channels that carry encoded messages;
 //! - [`Shutdown`]: the explicit stop signal of the services built on them;
-//! - `bench` (features `iceoryx2` and `zenoh`): chunk hand-off latency and
-//!   throughput over each transport against a memcpy bound.
 //!
 //! The codec builds without the default `iceoryx2`/`zenoh` features.
 //!
@@ -35,8 +33,6 @@
 //! # Ok::<(), striker_proto::codec::DecodeError>(())
 //! ```
 
-#[cfg(all(feature = "iceoryx2", feature = "zenoh"))]
-pub mod bench;
 pub mod codec;
 pub mod messages;
 mod shutdown;

@@ -291,11 +291,11 @@ fn non_zero_padding_is_refused() {
 #[test]
 fn strings_must_be_utf8_and_within_limits() {
     let mut b = common::hello().encode_to_vec();
-    b[50] = 0xFF; // "ca\xFFtpole"
+    b[58] = 0xFF; // "ca\xFFtpole"
     let err = decode_hello(&b).unwrap_err();
     assert_eq!(
         (err.kind, err.field, err.offset),
-        (K::BadUtf8 { valid_up_to: 2 }, "task", 50)
+        (K::BadUtf8 { valid_up_to: 2 }, "task", 58)
     );
     let mut b = common::hello().encode_to_vec();
     put_u32(&mut b, 40, 60_000); // hostname claims 60 000 bytes of ~90

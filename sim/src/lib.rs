@@ -14,7 +14,6 @@
 //! - [`motion`]: [`motion::MotionClip`]s at 50 Hz from LAFAN-style CSVs,
 //!   the built-in boxing clips, mirroring and a binary cache.
 //! - [`record`]: MCAP recordings for Foxglove and their summaries.
-//! - [`jobs`]: the standing check and the arena benchmark.
 //!
 //! ```
 //! use striker_sim::robot::{g1, Kinematics, RobotPose};
@@ -27,7 +26,6 @@
 //! ```
 
 pub mod arena;
-pub mod jobs;
 pub mod metrics;
 pub mod motion;
 pub mod obs;

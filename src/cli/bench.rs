@@ -1,14 +1,14 @@
 //! `striker bench ppo`: throughput of the learner's PPO update.
 //! `striker bench transport`: chunk hand-off latency and throughput over
-//! iceoryx2 and Zenoh against a memcpy bound (`striker_proto::bench`).
+//! iceoryx2 and Zenoh against a memcpy bound (`crate::bench`).
 
+use crate::bench::{
+    BenchTransport, Placement, TransportBenchConfig, parse_size, run_child, run_transport_bench,
+};
 use anyhow::{Context, Result};
 use clap::Subcommand;
 use std::process::Command;
 use striker_learner::ppo::{UpdateBenchConfig, bench_update};
-use striker_proto::bench::{
-    BenchTransport, Placement, TransportBenchConfig, parse_size, run_child, run_transport_bench,
-};
 
 #[derive(Subcommand, Debug)]
 pub enum BenchCmd {

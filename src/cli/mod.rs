@@ -191,7 +191,7 @@ fn demo(
         }
         None => None,
     };
-    let report = striker_sim::jobs::demo(&model, config.arena, &library, seconds, seed, recorder)?;
+    let report = crate::jobs::demo(&model, config.arena, &library, seconds, seed, recorder)?;
     if json {
         return print_json(&report);
     }

@@ -96,7 +96,7 @@ pub fn run(cmd: MotionCmd, config: Config) -> Result<()> {
                 }],
                 config.record,
             )?;
-            let frames = striker_sim::jobs::play(&model, c, rec)?;
+            let frames = crate::jobs::play(&model, c, rec)?;
             println!(
                 "{}: {frames} frames ({:.2} s) written to {}",
                 c.name,

@@ -1,10 +1,10 @@
 //! `striker sim stand|bench|mjcf`.
 
 use crate::config::Config;
+use crate::jobs;
 use anyhow::{Context, Result};
 use clap::Subcommand;
 use striker_sim::arena::ArenaConfig;
-use striker_sim::jobs;
 use striker_sim::robot::g1;
 
 #[derive(Subcommand, Debug)]

@@ -84,12 +84,16 @@ pub struct Reject {
 pub enum ControlReject {
     #[error("actor {claimed}: the transport says it came from actor {from}")]
     ActorMismatch { claimed: u32, from: u32 },
-    #[error("actor {actor_id} run {run_id:016x}: task `{task}`, the learner trains `{want}`")]
+    #[error(
+        "actor {actor_id} run {run_id:016x}: task `{task}` (spec {hash:016x}), the learner trains `{want}` (spec {want_hash:016x})"
+    )]
     WrongTask {
         actor_id: u32,
         run_id: u64,
         task: String,
+        hash: u64,
         want: String,
+        want_hash: u64,
     },
     #[error("actor {actor_id} run {run_id:016x}: {what}")]
     Invalid {
@@ -520,13 +524,16 @@ impl LearnerCore {
                 from,
             });
         }
-        if h.task != self.config.task {
+        let want_hash = self.spec.hash();
+        if h.task != self.config.task || h.task_hash != want_hash {
             c.wrong_task += 1;
             return Err(ControlReject::WrongTask {
                 actor_id,
                 run_id,
                 task: h.task.clone(),
+                hash: h.task_hash,
                 want: self.config.task.clone(),
+                want_hash,
             });
         }
         let long = [

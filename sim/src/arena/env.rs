@@ -486,10 +486,7 @@ pub fn new_engine(
 }
 
 /// Validates the config and returns the spawn keyframe's root height and joints.
-pub(crate) fn spawn_pose(
-    model: &RobotModel,
-    config: &ArenaConfig,
-) -> Result<(f64, Vec<f64>), ArenaError> {
+pub fn spawn_pose(model: &RobotModel, config: &ArenaConfig) -> Result<(f64, Vec<f64>), ArenaError> {
     config.validate()?;
     model
         .keyframe(&config.spawn_keyframe)

@@ -12,8 +12,8 @@ mod randomize;
 
 pub use bout::{BoutEnd, BoutResult, BoutRules, EndReason, Hit, StepFrame};
 pub use config::{ArenaConfig, BoutConfig, ConfigError, EngineKind, PdConfig, RandomizationConfig};
-pub(crate) use env::spawn_pose;
 pub use env::{
-    Arena, ArenaError, Controller, Gains, StepInfo, StepTimings, new_engine, spawn_states,
+    Arena, ArenaError, Controller, Gains, StepInfo, StepTimings, new_engine, spawn_pose,
+    spawn_states,
 };
 pub use randomize::Randomizer;

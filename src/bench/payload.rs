@@ -10,8 +10,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::codec::{CHUNK_HEADER_LEN, Encode, HEADER_LEN};
-use crate::messages::TrajectoryChunk;
+use striker_proto::codec::{CHUNK_HEADER_LEN, Encode, HEADER_LEN};
+use striker_proto::messages::TrajectoryChunk;
 
 /// Environments per bench chunk.
 pub const BENCH_ENVS: usize = 8;
@@ -212,7 +212,7 @@ impl Tagged {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::codec::view_chunk;
+    use striker_proto::codec::view_chunk;
 
     #[test]
     fn shapes_fill_their_target_to_within_eight_bytes() {

@@ -2,9 +2,7 @@
 //! (the `striker` binary's tests run it across processes): tiny settings,
 //! every row present and every figure finite and positive, every
 //! transported chunk validated. No speed is asserted.
-#![cfg(all(feature = "iceoryx2", feature = "zenoh"))]
-
-use striker_proto::bench::{BenchTransport, Placement, TransportBenchConfig, run_transport_bench};
+use super::{BenchTransport, Placement, TransportBenchConfig, run_transport_bench};
 
 #[test]
 fn threads_bench_gives_every_row_with_finite_figures() {

@@ -1,4 +1,4 @@
-//! The transport benchmark: how fast a [`crate::TrajectoryChunk`] gets
+//! The transport benchmark: how fast a [`striker_proto::TrajectoryChunk`] gets
 //! from an actor to the learner, per payload size, over iceoryx2 shared
 //! memory and Zenoh on loopback, next to the copy every hand-off makes
 //! (features `iceoryx2` and `zenoh`).
@@ -9,7 +9,7 @@
 //! | row | latency | throughput |
 //! |---|---|---|
 //! | `memcpy` (in-process) | one copy of the encoded chunk into a preallocated buffer | copies/s of the same loop |
-//! | `encode+view` (in-process) | encode into a preallocated buffer, then [`crate::codec::view_chunk`] | iterations/s |
+//! | `encode+view` (in-process) | encode into a preallocated buffer, then [`striker_proto::codec::view_chunk`] | iterations/s |
 //! | `iceoryx2`, `zenoh` (threads or processes) | one-way = ping-pong round trip / 2, both ways a chunk of the size on a reliable channel | chunks/s streamed actor → learner, each validated by the learner |
 //!
 //! The transports' two ends are a learner end (trajectory subscriber,
@@ -48,10 +48,10 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
-use crate::transport::TransportError;
 pub use payload::ChunkShape;
 pub use peers::{ChildLauncher, run_child};
 pub use stats::LatencyStats;
+use striker_proto::transport::TransportError;
 
 /// A transport the bench measures.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -586,3 +586,6 @@ mod tests {
         );
     }
 }
+
+#[cfg(test)]
+mod threads_test;

@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 use super::payload::ChunkShape;
 use super::stats::{AlignedBuf, LatencyStats};
 use super::{BenchError, Throughput};
-use crate::codec::{Encode, view_chunk};
+use striker_proto::codec::{Encode, view_chunk};
 
 /// One bound at one size: per-iteration durations and the rate of the loop.
 pub(crate) struct BoundFigures {

@@ -16,8 +16,8 @@ use serde::{Deserialize, Serialize};
 
 use super::pingpong::{Counts, Learner, Plan, SizeFigures, run_actor};
 use super::{BenchError, BenchTransport, Placement};
-use crate::transport::zenoh::{ZenohConfig, ZenohTransport};
-use crate::transport::{Iceoryx2Config, Iceoryx2Transport, Transport, TransportError};
+use striker_proto::transport::zenoh::{ZenohConfig, ZenohTransport};
+use striker_proto::transport::{Iceoryx2Config, Iceoryx2Transport, Transport, TransportError};
 
 /// Builds the command that runs the actor end in a child process: given
 /// the spec's JSON, a command whose program calls [`run_child`] with it

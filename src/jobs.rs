@@ -1,10 +1,10 @@
 //! Small jobs behind the `striker sim` commands, returning serialisable
 //! reports: a standing check and the single-thread arena benchmark.
 
-use crate::arena::{Arena, ArenaConfig, ArenaError, Controller, StepTimings};
-use crate::robot::RobotModel;
 use serde::Serialize;
 use std::time::Instant;
+use striker_sim::arena::{Arena, ArenaConfig, ArenaError, Controller, StepTimings};
+use striker_sim::robot::RobotModel;
 
 /// Pelvis heights once per simulated second under the standing controller.
 #[derive(Clone, Debug, Serialize)]
@@ -22,7 +22,7 @@ pub struct StandReport {
 
 /// FNV-1a over the bit patterns of robot states.
 pub fn state_digest<'a>(
-    states: impl IntoIterator<Item = &'a crate::physics::RobotState>,
+    states: impl IntoIterator<Item = &'a striker_sim::physics::RobotState>,
 ) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for s in states {
@@ -45,16 +45,16 @@ pub fn state_digest<'a>(
 /// their spawn states (keyframe `spawn`) with the standing controller's
 /// gains, so that the file alone reproduces `sim stand` / `sim bench`.
 pub fn arena_mjcf(model: &RobotModel, config: &ArenaConfig) -> Result<String, ArenaError> {
-    let (z, q) = crate::arena::spawn_pose(model, config)?;
-    let states = crate::arena::spawn_states(config, z, &q);
+    let (z, q) = striker_sim::arena::spawn_pose(model, config)?;
+    let states = striker_sim::arena::spawn_states(config, z, &q);
     let p = &config.pd;
-    let g = crate::arena::Gains::from_armature(
+    let g = striker_sim::arena::Gains::from_armature(
         model,
         p.natural_frequency_hz,
         p.damping_ratio,
         p.standing_frequency_factor,
     );
-    let scene = crate::physics::arena_mjcf(
+    let scene = striker_sim::physics::arena_mjcf(
         model,
         &config.mujoco,
         config.physics_dt,
@@ -84,7 +84,7 @@ pub fn stand(
             ended |= arena
                 .step(&none)?
                 .end
-                .is_some_and(|e| e.reason != crate::arena::EndReason::Timeout);
+                .is_some_and(|e| e.reason != striker_sim::arena::EndReason::Timeout);
         }
         for (r, h) in heights.iter_mut().enumerate() {
             h.push(arena.state(r).root_pos.z);
@@ -186,7 +186,7 @@ pub enum JobError {
     #[error(transparent)]
     Arena(#[from] ArenaError),
     #[error(transparent)]
-    Record(#[from] crate::record::RecordError),
+    Record(#[from] striker_sim::record::RecordError),
     #[error("motion library has no clip `{0}`")]
     MissingClip(String),
     #[error("robot model has no joint `{0}`")]
@@ -199,11 +199,11 @@ pub struct DemoReport {
     pub seconds: f64,
     pub control_steps: u64,
     /// How the bout ended (`None` if it was still running at `seconds`).
-    pub end: Option<crate::arena::BoutEnd>,
+    pub end: Option<striker_sim::arena::BoutEnd>,
     /// Result per robot: "win", "loss", "draw", or "running".
     pub results: Vec<String>,
-    pub metrics: Vec<crate::metrics::BoutMetrics>,
-    pub hits: Vec<crate::arena::Hit>,
+    pub metrics: Vec<striker_sim::metrics::BoutMetrics>,
+    pub hits: Vec<striker_sim::arena::Hit>,
 }
 
 /// Clip sequences of the demo: robot 0 orthodox, robot 1 the mirrored
@@ -224,8 +224,8 @@ pub const DEMO_DISTANCE: f64 = 0.7;
 pub const DEMO_ANKLE_GAIN: f64 = 2.0;
 
 /// Base pitch and roll from the projected gravity (base frame), rad.
-fn tilt(state: &crate::physics::RobotState) -> (f64, f64) {
-    let g = crate::metrics::projected_gravity(&state.root_quat);
+fn tilt(state: &striker_sim::physics::RobotState) -> (f64, f64) {
+    let g = striker_sim::metrics::projected_gravity(&state.root_quat);
     (g.x.atan2(-g.z), (-g.y).atan2(-g.z))
 }
 
@@ -235,10 +235,10 @@ fn tilt(state: &crate::physics::RobotState) -> (f64, f64) {
 pub fn demo(
     model: &RobotModel,
     config: ArenaConfig,
-    library: &crate::motion::MotionLibrary,
+    library: &striker_sim::motion::MotionLibrary,
     seconds: f64,
     seed: u64,
-    mut recorder: Option<crate::record::Recorder>,
+    mut recorder: Option<striker_sim::record::Recorder>,
 ) -> Result<DemoReport, JobError> {
     let mut arena = Arena::new(
         model,
@@ -254,18 +254,18 @@ pub fn demo(
             .get(name)
             .ok_or_else(|| JobError::MissingClip(name.to_string()))
     };
-    let seqs: Vec<Vec<&crate::motion::MotionClip>> = vec![
+    let seqs: Vec<Vec<&striker_sim::motion::MotionClip>> = vec![
         DEMO_SEQUENCES[0]
             .iter()
             .map(|n| clip(n))
             .collect::<Result<_, _>>()?,
         DEMO_SEQUENCES[1]
             .iter()
-            .map(|n| clip(&crate::motion::mirror_name(n)))
+            .map(|n| clip(&striker_sim::motion::mirror_name(n)))
             .collect::<Result<_, _>>()?,
     ];
     // Start both robots in their first clip's stance at their spawn spots.
-    let mut states: Vec<crate::physics::RobotState> =
+    let mut states: Vec<striker_sim::physics::RobotState> =
         (0..2).map(|r| arena.state(r).clone()).collect();
     for (r, s) in states.iter_mut().enumerate() {
         let f = &seqs[r][0].frames[0];
@@ -372,10 +372,10 @@ pub fn demo(
 /// Kinematic playback of a clip into a recording (FK per frame).
 pub fn play(
     model: &RobotModel,
-    clip: &crate::motion::MotionClip,
-    mut recorder: crate::record::Recorder,
+    clip: &striker_sim::motion::MotionClip,
+    mut recorder: striker_sim::record::Recorder,
 ) -> Result<usize, JobError> {
-    let kin = crate::robot::Kinematics::new(model);
+    let kin = striker_sim::robot::Kinematics::new(model);
     let mut links = Vec::new();
     for i in 0..clip.frames.len() {
         kin.forward_into(&clip.pose(i), &mut links);

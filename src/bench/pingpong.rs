@@ -8,7 +8,7 @@
 //!   buffer) and runs the schedule: hello, then per size a ping-pong
 //!   latency phase and a streaming phase, then stop.
 //!
-//! Every message either way is a real [`crate::TrajectoryChunk`]; its
+//! Every message either way is a real [`striker_proto::TrajectoryChunk`]; its
 //! `policy_version` field carries the op (hello, ping, stream, stream end,
 //! stop), its `actor_id` the size's
 //! index, its `seq` the round trip's number. A ping is answered by a chunk
@@ -30,8 +30,8 @@ use serde::{Deserialize, Serialize};
 use super::payload::{ChunkShape, Op, Tagged};
 use super::stats::{AlignedBuf, LatencyStats};
 use super::{BenchError, Throughput};
-use crate::codec::{VIEW_ALIGN, view_chunk};
-use crate::transport::{Channel, Publisher, Subscriber, Transport, TransportError};
+use striker_proto::codec::{VIEW_ALIGN, view_chunk};
+use striker_proto::transport::{Channel, Publisher, Subscriber, Transport, TransportError};
 
 /// Longest single wait of a receive loop between checks of the deadline
 /// and of the peer being alive.
