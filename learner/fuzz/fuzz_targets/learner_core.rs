@@ -213,21 +213,44 @@ fn check(core: &LearnerCore, chunks: u64, control: u64, step: usize) {
     }
     assert_eq!(acc.received, chunks, "chunk messages counted");
     let c = &acc.control;
-    assert_eq!(c.hellos + c.heartbeats + c.refused(), control, "control messages counted");
-    assert!(core.actors_held() <= ACTORS, "{} actor ids held", core.actors_held());
+    assert_eq!(
+        c.hellos + c.heartbeats + c.refused(),
+        control,
+        "control messages counted"
+    );
+    assert!(
+        core.actors_held() <= ACTORS,
+        "{} actor ids held",
+        core.actors_held()
+    );
     let mut per_actor: HashMap<u32, usize> = HashMap::new();
     for r in core.runs() {
         *per_actor.entry(r.actor_id).or_default() += 1;
         assert!(r.next_seq >= r.lost);
-        assert!(r.partials.len() <= 3, "partials of {} envs", r.partials.len());
+        assert!(
+            r.partials.len() <= 3,
+            "partials of {} envs",
+            r.partials.len()
+        );
     }
-    assert!(per_actor.values().all(|&n| n <= RUNS_PER_ACTOR), "{per_actor:?}");
+    assert!(
+        per_actor.values().all(|&n| n <= RUNS_PER_ACTOR),
+        "{per_actor:?}"
+    );
     assert_eq!(core.runs_held(), per_actor.values().sum::<usize>());
-    assert!(core.pending_chunks() < core.config().ppo.num_envs, "{} pending", core.pending_chunks());
+    assert!(
+        core.pending_chunks() < core.config().ppo.num_envs,
+        "{} pending",
+        core.pending_chunks()
+    );
     assert!(acc.lost < chunks.max(1) * WINDOW, "lost {}", acc.lost);
     assert!(core.recent_episodes() <= 100);
     let (mean, len) = core.recent_means();
-    assert_eq!(mean.is_nan(), core.recent_episodes() == 0, "mean return {mean}");
+    assert_eq!(
+        mean.is_nan(),
+        core.recent_episodes() == 0,
+        "mean return {mean}"
+    );
     assert!(core.recent_episodes() == 0 || (mean.is_finite() && len >= 1.0));
 }
 
@@ -236,7 +259,12 @@ fuzz_target!(|ops: Vec<Op>| {
     let (mut chunks, mut control, mut clock) = (0u64, 0u64, 0.0f64);
     for (step, op) in ops.iter().enumerate() {
         match op {
-            Op::Hello { actor, run, wrong_task, forged } => {
+            Op::Hello {
+                actor,
+                run,
+                wrong_task,
+                forged,
+            } => {
                 control += 1;
                 let h = Hello {
                     actor_id: actor.id(),
@@ -249,7 +277,13 @@ fuzz_target!(|ops: Vec<Op>| {
                 };
                 let _ = core.hello(&h, from(h.actor_id, *forged));
             }
-            Op::Heartbeat { actor, run, sent, last, forged } => {
+            Op::Heartbeat {
+                actor,
+                run,
+                sent,
+                last,
+                forged,
+            } => {
                 control += 1;
                 let (actor_id, run_id) = (actor.id(), run.id());
                 let next = core.run(actor_id, run_id).map_or(0, |r| r.next_seq);
@@ -272,7 +306,9 @@ fuzz_target!(|ops: Vec<Op>| {
                 if let Ok(a) = core.offer(ch, vouched)
                     && a.ready
                 {
-                    core.update().expect("an update over checked chunks").expect("ready");
+                    core.update()
+                        .expect("an update over checked chunks")
+                        .expect("ready");
                 }
             }
             Op::Malformed => {
