@@ -171,7 +171,15 @@ fn assert_identity(report: &Value) {
         "identity: {}",
         report["identity_error"]
     );
+    assert_sums(report);
+}
+
+/// The sums of the report's accounting, recomputed from its runs (held
+/// and retired): what the actors say they sent is applied, pending,
+/// rejected or unaccounted, less what arrived beyond their last count.
+fn assert_sums(report: &Value) {
     let acc = &report["accounting"];
+    let retired = |key: &str| u64_of(&acc["retired"], key);
     let sum = |key: &str| {
         acc["runs"]
             .as_array()
@@ -179,8 +187,10 @@ fn assert_identity(report: &Value) {
             .iter()
             .map(|r| u64_of(r, key))
             .sum::<u64>()
+            + retired(key)
     };
     assert_eq!(sum("sent"), u64_of(acc, "sent"));
+    assert_eq!(sum("unaccounted"), u64_of(acc, "unaccounted"));
     assert_eq!(
         u64_of(acc, "sent"),
         u64_of(acc, "applied")
@@ -310,7 +320,19 @@ fn assert_killed_runs(report: &Value, seen: &[Vec<String>]) {
         for r in killed {
             let run = &runs[r];
             assert_eq!(run["superseded"], true, "killed run {r}: {run}");
-            assert!(u64_of(run, "sent") > 0, "killed run {r} had sent: {run}");
+            // A killed run never said goodbye: its `sent` is its last
+            // heartbeat's count (0 if it died within a heartbeat period),
+            // what arrived beyond that is `unannounced`.
+            assert_eq!(run["finished"], false, "killed run {r}: {run}");
+            assert_eq!(
+                u64_of(run, "sent") + u64_of(run, "unannounced"),
+                u64_of(run, "next_seq") - u64_of(run, "lost") + u64_of(run, "unaccounted"),
+                "killed run {r}: {run}"
+            );
+            assert!(
+                u64_of(run, "next_seq") > 0,
+                "killed run {r} sent nothing: {run}"
+            );
         }
         let live = &runs[last];
         assert_eq!(
@@ -378,6 +400,8 @@ fn train_supervisor_restarts_killed_actors() {
             "--run-dir",
             s.run.path.to_str().unwrap(),
             "--json",
+            "--set",
+            "learner.max_runs_per_actor=1000",
         ]),
     );
     let train_pid = train.pid();
@@ -503,7 +527,18 @@ fn kill_learner_and_resume() {
         "updates count across the resume"
     );
     assert_reached_target(&report);
-    assert_identity(&report);
+    // Chunks the actors published while no learner listened never arrive:
+    // then the identity cannot hold, and the report says exactly why
+    // (skipped seqs, nothing else unaccounted).
+    let acc = &report["accounting"];
+    let lost = u64_of(acc, "lost");
+    assert_eq!(u64_of(acc, "unaccounted"), lost, "{acc}");
+    assert_eq!(report["identity_holds"], lost == 0, "{acc}");
+    if lost > 0 {
+        let err = report["identity_error"].as_str().unwrap();
+        assert!(err.contains("skipped seqs"), "{err}");
+    }
+    assert_sums(&report);
     // The actors' runs continued: one run per actor id across both learners.
     for id in 0..2 {
         assert_eq!(runs_of(&report, id).len(), 1, "actor {id}");
