@@ -492,3 +492,36 @@ fn a_closed_stdout_pipe_exits_quietly() {
         );
     }
 }
+
+/// The distributed tracker's spec is the user's: `[tracker]` (with
+/// `--set`), `--motions`, `--clip-seconds` and `--engine` all reach the
+/// task config the learner publishes.
+#[test]
+fn the_learner_publishes_the_tracker_settings_it_was_given() {
+    let (ok, out, err) = striker(&[
+        "--engine",
+        "mujoco",
+        "--set",
+        "tracker.action_scale=0.3",
+        "learner",
+        "--task",
+        "tracker",
+        "--motions",
+        "builtin",
+        "--clip-seconds",
+        "4",
+        "--dry-run",
+    ]);
+    assert!(ok, "{err}");
+    let v: toml::Value = toml::from_str(&out).unwrap();
+    let l = &v["learner"];
+    assert_eq!(l["engine"].as_str(), Some("mujoco"));
+    let t = &l["task_config"];
+    assert_eq!(t["motions"].as_str(), Some("builtin"));
+    assert_eq!(t["clip_seconds"].as_float(), Some(4.0));
+    assert_eq!(t["tracker"]["action_scale"].as_float(), Some(0.3));
+    assert_eq!(t["tracker"]["arena"]["engine"].as_str(), Some("mujoco"));
+    // Another task has no clips.
+    let (ok, _, err) = striker(&["learner", "--task", "cartpole", "--motions", "x", "--dry-run"]);
+    assert!(!ok && err.contains("tracker settings"), "{err}");
+}
