@@ -522,6 +522,13 @@ fn the_learner_publishes_the_tracker_settings_it_was_given() {
     assert_eq!(t["tracker"]["action_scale"].as_float(), Some(0.3));
     assert_eq!(t["tracker"]["arena"]["engine"].as_str(), Some("mujoco"));
     // Another task has no clips.
-    let (ok, _, err) = striker(&["learner", "--task", "cartpole", "--motions", "x", "--dry-run"]);
+    let (ok, _, err) = striker(&[
+        "learner",
+        "--task",
+        "cartpole",
+        "--motions",
+        "x",
+        "--dry-run",
+    ]);
     assert!(!ok && err.contains("tracker settings"), "{err}");
 }
