@@ -161,7 +161,7 @@ pub fn train(
     std::fs::write(&record, text).map_err(io(&record))?;
     let envs = (0..ppo.num_envs)
         .map(|i| {
-            let seed = opts.seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
+            let seed = striker_tasks::registry::env_seed(opts.seed, i);
             TrackerEnv::new(model, library.clone(), tracker.clone(), seed)
                 .map(|e| Box::new(e) as Box<dyn Env>)
         })

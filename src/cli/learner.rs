@@ -108,14 +108,12 @@ pub fn run(args: LearnerArgs, mut config: Config, seed: Option<u64>) -> Result<(
         lc.seed = s;
     }
     // The task's spec: `[tracker]` on `[arena]`, the engine of `--engine`.
+    let tracker = toml::Value::try_from(config.tracker_config())?;
+    let lc = &mut config.learner;
     lc.engine = config.arena.engine;
     if lc.task == "tracker" {
         let tc = &mut lc.task_config;
-        if !tc.contains_key("tracker") {
-            let mut t = config.tracker.clone();
-            t.arena = config.arena.clone();
-            tc.insert("tracker".into(), toml::Value::try_from(t)?);
-        }
+        tc.entry("tracker").or_insert(tracker);
         if let Some(m) = &args.motions {
             tc.insert("motions".into(), m.clone().into());
         }

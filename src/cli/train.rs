@@ -140,10 +140,6 @@ fn bar(len: u64, unit: &str) -> ProgressBar {
     pb
 }
 
-fn tracker_config(config: &Config) -> striker_tasks::tracker::TrackerConfig {
-    config.tracker_config()
-}
-
 pub fn run(cmd: TrainCmd, config: Config, g: &super::Globals) -> Result<()> {
     let seed = g.seed.unwrap_or(0);
     let task = cmd.distributed_task();
@@ -208,7 +204,7 @@ pub fn run(cmd: TrainCmd, config: Config, g: &super::Globals) -> Result<()> {
             let summary = tracker::train(
                 &model,
                 lib,
-                &tracker_config(&config),
+                &config.tracker_config(),
                 &config.ppo,
                 &opts,
                 |p| match p {
@@ -332,7 +328,7 @@ pub fn eval(cmd: EvalCmd, config: Config, overrides: &[String]) -> Result<()> {
             *lib = lib.chained(s)?;
         }
     }
-    let e = tracker::evaluate_run(&model, &sets, &tracker_config(&config), &config.ppo, &run)?;
+    let e = tracker::evaluate_run(&model, &sets, &config.tracker_config(), &config.ppo, &run)?;
     if json {
         return super::print_json(&e);
     }

@@ -96,6 +96,12 @@ pub fn fnv1a(bytes: &[u8]) -> u64 {
     h
 }
 
+/// The seed of env `index` of a run seeded `seed`, as every built-in task
+/// (and `striker train`) seeds its envs.
+pub fn env_seed(seed: u64, index: usize) -> u64 {
+    seed.wrapping_mul(1_000_003).wrapping_add(index as u64)
+}
+
 /// Builds the environments of one spec.
 pub trait EnvMaker: Send + Sync {
     /// The environment with global index `index` of a run seeded `seed`.
@@ -258,9 +264,7 @@ impl Task for DuelTask {
 
 impl EnvMaker for DuelTask {
     fn env(&self, seed: u64, index: usize) -> Box<dyn Env> {
-        Box::new(Duel::new(
-            seed.wrapping_mul(1_000_003).wrapping_add(index as u64),
-        ))
+        Box::new(Duel::new(env_seed(seed, index)))
     }
 }
 
@@ -435,8 +439,7 @@ impl Task for TrackerTask {
 
 impl EnvMaker for TrackerMaker {
     fn env(&self, seed: u64, index: usize) -> Box<dyn Env> {
-        // As `striker train tracker` seeds its envs.
-        let seed = seed.wrapping_mul(1_000_003).wrapping_add(index as u64);
+        let seed = env_seed(seed, index);
         let env = TrackerEnv::new(&self.model, self.library.clone(), self.config.clone(), seed)
             .expect("the spec was built with these settings");
         Box::new(env)

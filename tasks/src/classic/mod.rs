@@ -45,7 +45,7 @@ impl Classic {
 
     /// The environment for env index `i` of a run seeded `seed`.
     pub fn env(self, seed: u64, i: usize) -> Box<dyn Env> {
-        let s = seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
+        let s = crate::registry::env_seed(seed, i);
         match self {
             Classic::CartPole => Box::new(CartPole::new(s)),
             Classic::Pendulum => Box::new(Pendulum::new(s)),

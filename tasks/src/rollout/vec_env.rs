@@ -41,6 +41,8 @@ struct Slot {
     ret: Vec<f64>,
     len: usize,
     steps: Vec<Step>,
+    /// The episode that ended on the last step: (return per seat, length).
+    ended: Option<(Vec<f64>, usize)>,
 }
 
 /// Lockstep vector of environments, one lane per seat.
@@ -52,9 +54,6 @@ pub struct VecEnv {
     action_width: usize,
     space: ActionSpace,
 }
-
-/// Per env: its lanes' episode ends (lane within the env, return, length, terminated).
-type Ended = Vec<(usize, f64, usize, bool)>;
 
 impl VecEnv {
     /// Wraps `envs`: all with the same number of seats, and every seat of
@@ -85,6 +84,7 @@ impl VecEnv {
                     ret: vec![0.0; seats],
                     len: 0,
                     steps: vec![Step::default(); seats],
+                    ended: None,
                 })
                 .collect(),
             threads: threads.max(1),
@@ -143,13 +143,8 @@ impl VecEnv {
         out.terminated.resize(n, false);
         out.truncated.resize(n, false);
         out.final_obs.resize(n * self.obs_dim, 0.0);
-        let mut ended: Vec<Ended> = vec![Vec::new(); self.slots.len()];
         let per = self.slots.len().div_ceil(self.threads);
-        let work = |slots: &mut [Slot],
-                    acts: &[f32],
-                    obs: &mut [f32],
-                    fin: &mut [f32],
-                    res: &mut [Ended]| {
+        let work = |slots: &mut [Slot], acts: &[f32], obs: &mut [f32], fin: &mut [f32]| {
             for (k, slot) in slots.iter_mut().enumerate() {
                 let o = &mut obs[k * d..(k + 1) * d];
                 slot.env.step(&acts[k * a..(k + 1) * a], o, &mut slot.steps);
@@ -163,12 +158,10 @@ impl VecEnv {
                 for (ret, st) in slot.ret.iter_mut().zip(&slot.steps) {
                     *ret += st.reward as f64;
                 }
-                res[k].clear();
+                slot.ended = None;
                 if done {
                     fin[k * d..(k + 1) * d].copy_from_slice(o);
-                    for (seat, st) in slot.steps.iter().enumerate() {
-                        res[k].push((seat, slot.ret[seat], slot.len, st.terminated));
-                    }
+                    slot.ended = Some((slot.ret.clone(), slot.len));
                     slot.env.reset(o);
                     slot.ret.fill(0.0);
                     slot.len = 0;
@@ -176,13 +169,7 @@ impl VecEnv {
             }
         };
         if self.threads == 1 || self.slots.len() == 1 {
-            work(
-                &mut self.slots,
-                actions,
-                obs,
-                &mut out.final_obs,
-                &mut ended,
-            );
+            work(&mut self.slots, actions, obs, &mut out.final_obs);
         } else {
             std::thread::scope(|scope| {
                 let chunks = self
@@ -190,10 +177,9 @@ impl VecEnv {
                     .chunks_mut(per)
                     .zip(actions.chunks(per * a))
                     .zip(obs.chunks_mut(per * d))
-                    .zip(out.final_obs.chunks_mut(per * d))
-                    .zip(ended.chunks_mut(per));
-                for ((((slots, acts), o), fin), res) in chunks {
-                    scope.spawn(move || work(slots, acts, o, fin, res));
+                    .zip(out.final_obs.chunks_mut(per * d));
+                for (((slots, acts), o), fin) in chunks {
+                    scope.spawn(move || work(slots, acts, o, fin));
                 }
             });
         }
@@ -205,13 +191,15 @@ impl VecEnv {
                 out.terminated[i] = st.terminated;
                 out.truncated[i] = st.truncated && !st.terminated;
             }
-            for &(seat, ret, len, terminated) in &ended[e] {
-                out.episodes.push(Episode {
-                    env: e * s + seat,
-                    ret,
-                    len,
-                    terminated,
-                });
+            if let Some((ret, len)) = &slot.ended {
+                for (seat, st) in slot.steps.iter().enumerate() {
+                    out.episodes.push(Episode {
+                        env: e * s + seat,
+                        ret: ret[seat],
+                        len: *len,
+                        terminated: st.terminated,
+                    });
+                }
             }
         }
     }
