@@ -277,7 +277,7 @@ pub fn evaluate_run(
         0,
     )?;
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
-    let mut ac = ActorCritic::new(ppo, probe.obs_dim(), &probe.action_space(), &mut rng);
+    let mut ac = ActorCritic::new(ppo, &probe.seats()[0], &mut rng);
     ac.load(&ck)?;
     let meta = |k: &str| {
         ck.metadata(k)
@@ -388,7 +388,7 @@ fn csv_file(
     Ok(w)
 }
 
-const TERM_NAMES: [&str; 10] = striker_tasks::tracker::RewardTerms::NAMES;
+const TERM_NAMES: &[&str] = &striker_tasks::tracker::RewardTerms::NAMES;
 
 fn train_header() -> String {
     let mut h = String::from(

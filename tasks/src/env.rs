@@ -60,18 +60,41 @@ pub struct Seat {
     pub name: String,
     /// Length of this seat's observation.
     pub obs_dim: usize,
+    /// How much of the observation a policy may act on: the first
+    /// `actor_obs_dim` values. The rest (`obs_dim − actor_obs_dim`) is
+    /// privileged information for training only (an asymmetric critic
+    /// reads all `obs_dim`). Equal to `obs_dim` unless the env says
+    /// otherwise ([`Seat::with_actor_obs_dim`]).
+    pub actor_obs_dim: usize,
     /// This seat's valid actions.
     pub action_space: ActionSpace,
 }
 
 impl Seat {
-    /// A seat named `name`.
+    /// A seat named `name`; the policy sees the whole observation.
     pub fn new(name: &str, obs_dim: usize, action_space: ActionSpace) -> Self {
         Seat {
             name: name.to_string(),
             obs_dim,
+            actor_obs_dim: obs_dim,
             action_space,
         }
+    }
+
+    /// The same seat whose policy acts on the first `dim` observation
+    /// values only (the rest is privileged).
+    ///
+    /// # Panics
+    /// If `dim` is 0 or above `obs_dim`.
+    pub fn with_actor_obs_dim(mut self, dim: usize) -> Self {
+        assert!(
+            dim > 0 && dim <= self.obs_dim,
+            "seat `{}`: actor observation size {dim} outside 1..={}",
+            self.name,
+            self.obs_dim
+        );
+        self.actor_obs_dim = dim;
+        self
     }
 }
 

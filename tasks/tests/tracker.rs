@@ -93,7 +93,10 @@ fn observation_layout_and_reference_window_follow_the_clip() {
         },
         0,
     );
-    assert_eq!(e.obs_dim(), 207);
+    let links = model().links.len();
+    assert_eq!(e.actor_obs_dim(), 207);
+    assert_eq!(e.seats()[0].actor_obs_dim, 207);
+    assert_eq!(e.obs_dim(), 207 + 4 + 3 * links, "policy part + privileged part");
     assert_eq!(e.action_space().dim(), 29);
     let names: Vec<_> = e
         .obs_layout()
@@ -105,7 +108,15 @@ fn observation_layout_and_reference_window_follow_the_clip() {
     assert_eq!(names[5], ("ref0_joint_pos", 93, 29));
     assert_eq!(names[6], ("ref0_root_pos", 122, 3));
     assert_eq!(names[7], ("ref0_root_rot", 125, 6));
-    assert_eq!(names.last(), Some(&("ref2_root_rot", 93 + 2 * 38 + 32, 6)));
+    assert_eq!(names[13], ("ref2_root_rot", 93 + 2 * 38 + 32, 6));
+    assert_eq!(
+        names[14..],
+        [
+            ("priv_base_lin_vel", 207, 3),
+            ("priv_root_height", 210, 1),
+            ("priv_body_pos_error", 211, 3 * links)
+        ]
+    );
     let jab = e
         .library()
         .clips
@@ -113,7 +124,7 @@ fn observation_layout_and_reference_window_follow_the_clip() {
         .position(|c| c.name == "jab")
         .unwrap();
     let clip = e.library().clips[jab].clone();
-    let mut obs = vec![0.0; 207];
+    let mut obs = vec![0.0; e.obs_dim()];
     let t0 = 0.37;
     e.reset_to_clip(jab, t0, &mut obs);
     let dt = e.control_dt();
@@ -128,10 +139,18 @@ fn observation_layout_and_reference_window_follow_the_clip() {
         e.arena().observe(0, &prev, &mut want);
         write_reference(e.state(), e.default_joint_pos(), &frames, &mut want);
         assert_eq!(
-            bits(&obs),
+            bits(&obs[..207]),
             bits(&want),
             "step {n}: obs = proprio + clip.sample(t + 2k·dt)"
         );
+        let st = e.state();
+        let v = st.root_quat.inverse() * st.root_lin_vel;
+        let want_priv: Vec<f32> = v.iter().chain([&st.root_pos.z]).map(|&x| x as f32).collect();
+        assert_eq!(bits(&obs[207..211]), bits(&want_priv), "step {n}: privileged root");
+        if n == 0 {
+            // Reference state initialisation: every link where the reference's is.
+            assert!(obs[211..].iter().all(|x| x.abs() < 1e-6), "{:?}", &obs[211..]);
+        }
         // The reference the reward compares with is the clip at t.
         assert_eq!(e.reference_frame(), &clip.sample(t), "step {n}");
         replay(&obs, &mut action, 0.25);
@@ -203,13 +222,13 @@ fn reward_terms_are_at_their_maxima_at_the_start_of_an_rsi_episode() {
     for clip in 0..e.library().clips.len() {
         e.reset_to_clip(clip, 0.5, &mut obs);
         let t = e.last_reward_terms();
-        let kernels = &t.values()[..7];
+        let kernels = &t.values()[..9];
         assert!(
             kernels.iter().all(|k| *k > 0.999),
             "{}: {t:?}",
             e.clip_name()
         );
-        assert_eq!(t.values()[7..], [0.0, 0.0, 0.0], "{}: {t:?}", e.clip_name());
+        assert_eq!(t.values()[9..], [0.0, 0.0, 0.0], "{}: {t:?}", e.clip_name());
         assert!(
             e.mpkpe_mm()[0] < 1.0,
             "{}: {:?}",
@@ -523,4 +542,79 @@ fn with_the_reference_offset_a_zero_action_replays_the_clip() {
             "{zero:?} vs {replayed:?}"
         );
     }
+}
+
+#[test]
+fn observation_noise_is_bounded_per_field_and_spares_actions_references_and_the_critic() {
+    let config = TrackerConfig {
+        action_offset: ActionOffset::Default,
+        ..TrackerConfig::default()
+    };
+    assert!(config.randomize && config.obs_noise.enabled);
+    let mut e = env(config.clone(), 4);
+    let mut obs = vec![0.0; e.obs_dim()];
+    let clip = e.library().clips[0].clone();
+    let (t0, dt) = (0.5, e.control_dt());
+    e.reset_to_clip(0, t0, &mut obs);
+    let mut action = vec![0.0; 29];
+    let mut moved = vec![false; e.actor_obs_dim()];
+    for n in 0..3 {
+        let t = t0 + n as f64 * dt;
+        let frames: Vec<_> = (1..=3).map(|k| clip.sample(t + k as f64 * dt).pose()).collect();
+        let prev: Vec<f64> = obs[64..93].iter().map(|v| f64::from(*v)).collect();
+        let mut clean = Vec::new();
+        e.arena().observe(0, &prev, &mut clean);
+        write_reference(e.state(), e.default_joint_pos(), &frames, &mut clean);
+        for f in e.obs_layout().fields.iter().filter(|f| f.offset < 207) {
+            let w = config.obs_noise.width_of(&f.name);
+            for i in f.offset..f.offset + f.len {
+                let d = (obs[i] - clean[i]).abs();
+                assert!(d <= w * 1.0001, "step {n} {}[{}]: |noise| {d} > {w}", f.name, i - f.offset);
+                moved[i] |= d > 0.0;
+            }
+        }
+        let st = e.state();
+        let v = st.root_quat.inverse() * st.root_lin_vel;
+        assert_eq!(obs[207..210], [v.x as f32, v.y as f32, v.z as f32], "privileged: no noise");
+        replay(&obs, &mut action, 0.25);
+        e.step_one(&action, &mut obs);
+    }
+    for f in e.obs_layout().fields.iter().filter(|f| f.offset < 207) {
+        let any = moved[f.offset..f.offset + f.len].iter().any(|&m| m);
+        assert_eq!(any, config.obs_noise.width_of(&f.name) > 0.0, "{} noised", f.name);
+    }
+}
+
+#[test]
+fn adaptive_sampling_draws_starts_where_episodes_failed() {
+    let chains = builtin().chained(10.0).unwrap();
+    let mut e = TrackerEnv::new(model(), chains, TrackerConfig::default(), 9).unwrap();
+    let mut obs = vec![0.0; e.obs_dim()];
+    let clip = (0..e.library().clips.len())
+        .find(|&c| e.library().clips[c].duration() > 3.5)
+        .expect("a clip of more than 3.5 s");
+    let (probs, bins) = e.start_distribution().expect("on by default");
+    let bin = bins.iter().position(|b| b.0 == clip && b.1 == 2.0).unwrap();
+    let uniform = probs[bin];
+    // Episodes started at 2.05 s into the clip with wild actions fail
+    // within the bin [2, 3) s.
+    for i in 0..40 {
+        e.reset_to_clip(clip, 2.05, &mut obs);
+        let wild: Vec<f32> = (0..29).map(|j| if (i + j) % 2 == 0 { 60.0 } else { -60.0 }).collect();
+        let ended = (0..45).any(|_| e.step_one(&wild, &mut obs).terminated);
+        assert!(ended, "wild actions terminate within 0.9 s");
+        e.reset(&mut obs);
+    }
+    let (probs, _) = e.start_distribution().unwrap();
+    assert!(probs[bin] > 10.0 * uniform, "{} vs {uniform}", probs[bin]);
+    // Resets without steps record nothing; their starts follow the table.
+    let hits = (0..300)
+        .filter(|_| {
+            e.reset(&mut obs);
+            e.clip_index() == clip && (2.0..3.0).contains(&e.start_time())
+        })
+        .count();
+    let want = probs[bin] * 300.0;
+    assert!((hits as f64 - want).abs() < 4.0 * want.sqrt() + 5.0, "{hits} starts in the bin, want ~{want}");
+    assert_eq!(e.start_distribution().unwrap().0, probs, "resets without an episode change nothing");
 }

@@ -164,7 +164,8 @@ fn run(b: &UpdateBenchConfig, ppo: &PpoConfig) -> Result<UpdateBench, TrainError
         low: vec![-1.0; b.act_dim],
         high: vec![1.0; b.act_dim],
     };
-    let mut ac = ActorCritic::new(ppo, b.obs_dim, &space, &mut rng);
+    let seat = striker_tasks::Seat::new("bench", b.obs_dim, space);
+    let mut ac = ActorCritic::new(ppo, &seat, &mut rng);
     let mut ws = AcWorkspace::default();
     let ro = synthetic_rollout(&mut ac, &mut ws, b, &mut rng);
 

@@ -10,7 +10,7 @@ use striker_tasks::policy::NetSpec;
 pub enum Schedule {
     /// rsl_rl's adaptive schedule: after each minibatch, lr ÷ 1.5 if
     /// KL > 2·desired_kl, lr × 1.5 if KL < desired_kl / 2 (within
-    /// [1e-5, 1e-2]).
+    /// [`PpoConfig::lr_min`, `PpoConfig::lr_max`]).
     Adaptive,
     /// The learning rate stays at `learning_rate`.
     Fixed,
@@ -48,6 +48,10 @@ pub struct PpoConfig {
     pub schedule: Schedule,
     /// Target KL of the adaptive schedule. Default 0.01.
     pub desired_kl: f32,
+    /// Floor of the adaptive schedule. Default 1e-5 (rsl_rl).
+    pub lr_min: f64,
+    /// Ceiling of the adaptive schedule. Default 1e-2 (rsl_rl).
+    pub lr_max: f64,
     /// Global gradient-norm clip (actor and critic together). Default 1.0.
     pub max_grad_norm: f32,
     /// Normalise advantages over the rollout. Default true.
@@ -81,6 +85,8 @@ impl Default for PpoConfig {
             learning_rate: 1e-3,
             schedule: Schedule::Adaptive,
             desired_kl: 0.01,
+            lr_min: 1e-5,
+            lr_max: 1e-2,
             max_grad_norm: 1.0,
             normalize_advantages: true,
             normalize_observations: true,
@@ -155,6 +161,13 @@ impl PpoConfig {
         }
         if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
             return err("ppo.learning_rate", &self.learning_rate, "must be > 0");
+        }
+        if !(self.lr_min > 0.0 && self.lr_min <= self.lr_max && self.lr_max.is_finite()) {
+            return err(
+                "ppo.lr_min",
+                &self.lr_min,
+                "must be > 0 and <= ppo.lr_max (finite)",
+            );
         }
         if !(self.desired_kl > 0.0) {
             return err("ppo.desired_kl", &self.desired_kl, "must be > 0");

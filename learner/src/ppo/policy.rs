@@ -9,7 +9,7 @@
 use super::config::PpoConfig;
 use rand::Rng;
 use striker_nn::{Adam, AdamConfig, Checkpoint, CheckpointError};
-use striker_tasks::ActionSpace;
+use striker_tasks::Seat;
 use striker_tasks::policy::Policy;
 
 /// The policy and its optimisers.
@@ -21,14 +21,9 @@ pub struct ActorCritic {
 }
 
 impl ActorCritic {
-    /// Fresh networks for `obs_dim` observations and `space` actions.
-    pub fn new<R: Rng + ?Sized>(
-        config: &PpoConfig,
-        obs_dim: usize,
-        space: &ActionSpace,
-        rng: &mut R,
-    ) -> Self {
-        let policy = Policy::new(&config.net(), obs_dim, space, rng);
+    /// Fresh networks for `seat` ([`Policy::new`]).
+    pub fn new<R: Rng + ?Sized>(config: &PpoConfig, seat: &Seat, rng: &mut R) -> Self {
+        let policy = Policy::new(&config.net(), seat, rng);
         let adam = AdamConfig::adam().with_lr(config.learning_rate);
         ActorCritic {
             actor_opt: Adam::new(adam, policy.actor.params()),

@@ -86,7 +86,7 @@ impl Trainer {
             "VecEnv lanes vs ppo.num_envs"
         );
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let ac = ActorCritic::new(&config, env.obs_dim(), env.action_space(), &mut rng);
+        let ac = ActorCritic::new(&config, env.seat(), &mut rng);
         Ok(Trainer {
             config,
             ac,

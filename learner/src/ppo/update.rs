@@ -74,9 +74,9 @@ pub fn ppo_update(
                 let mean_kl = mean(&kl);
                 let mut lr = ac.actor_opt.lr();
                 if mean_kl > 2.0 * c.desired_kl as f64 {
-                    lr = (lr / 1.5).max(1e-5);
+                    lr = (lr / 1.5).max(c.lr_min);
                 } else if mean_kl < c.desired_kl as f64 / 2.0 && mean_kl > 0.0 {
-                    lr = (lr * 1.5).min(1e-2);
+                    lr = (lr * 1.5).min(c.lr_max);
                 }
                 ac.actor_opt.set_lr(lr);
                 ac.critic_opt.set_lr(lr);

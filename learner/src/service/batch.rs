@@ -123,7 +123,7 @@ mod tests {
             let envs = (0..8).map(|i| task.env(3, i)).collect();
             let mut rng = ChaCha8Rng::seed_from_u64(2);
             let env = VecEnv::new(envs, 1);
-            let ac = ActorCritic::new(&ppo, env.obs_dim(), env.action_space(), &mut rng);
+            let ac = ActorCritic::new(&ppo, env.seat(), &mut rng);
             let mut col = Collector::new(env, rng);
             let (mut ro, mut seg) = (Rollout::default(), Segment::default());
             col.collect(&ac.policy, 230, ppo.gamma, &mut ro, &mut seg)

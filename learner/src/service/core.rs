@@ -209,13 +209,12 @@ impl LearnerCore {
         let env = envs.env(config.seed, 0);
         let arch = PolicyArch::new(
             &config.task,
-            env.obs_dim(),
-            env.action_space(),
+            &env.seats()[0],
             &config.ppo.net(),
             config.ppo.steps_per_env,
         );
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-        let ac = ActorCritic::new(&config.ppo, arch.obs_dim, &arch.action_space, &mut rng);
+        let ac = ActorCritic::new(&config.ppo, &arch.seat(), &mut rng);
         Ok(LearnerCore {
             config,
             arch,

@@ -7,7 +7,7 @@
 //! its optimiser states beside them.
 
 use super::distribution::{Actor, ActorWorkspace};
-use crate::env::ActionSpace;
+use crate::env::{ActionSpace, Seat};
 use faer::{Mat, MatRef};
 use rand::Rng;
 use striker_nn::{
@@ -71,21 +71,19 @@ fn activation(name: &str) -> Activation {
 }
 
 impl Policy {
-    /// Fresh networks for `obs_dim` observations and `space` actions; the
-    /// actor is drawn from `rng` first, then the critic.
-    pub fn new<R: Rng + ?Sized>(
-        net: &NetSpec,
-        obs_dim: usize,
-        space: &ActionSpace,
-        rng: &mut R,
-    ) -> Self {
+    /// Fresh networks for `seat`: the actor reads its first
+    /// `actor_obs_dim` observations, the critic all `obs_dim` (asymmetric
+    /// when the seat has privileged observations). The actor is drawn from
+    /// `rng` first, then the critic.
+    pub fn new<R: Rng + ?Sized>(net: &NetSpec, seat: &Seat, rng: &mut R) -> Self {
+        let (obs_dim, space) = (seat.obs_dim, &seat.action_space);
         let act = activation(&net.activation);
         let out = match space {
             ActionSpace::Discrete(n) => *n,
             ActionSpace::Box { low, .. } => low.len(),
         };
         // rsl_rl / cleanrl: orthogonal init, small output gain for the actor.
-        let mlp = MlpBuilder::new(obs_dim)
+        let mlp = MlpBuilder::new(seat.actor_obs_dim)
             .name("actor")
             .hidden(&net.actor_hidden)
             .activation(act)
@@ -116,8 +114,20 @@ impl Policy {
         }
     }
 
+    /// The whole observation (the critic's input and the normaliser's size).
     pub fn obs_dim(&self) -> usize {
         self.critic.in_dim()
+    }
+
+    /// The leading part of the observation the actor reads.
+    pub fn actor_obs_dim(&self) -> usize {
+        self.actor.mlp().in_dim()
+    }
+
+    /// Actor forward on the workspace's (normalised) observations.
+    pub fn actor_forward(&self, ws: &mut AcWorkspace) {
+        let x = ws.obs.as_ref().subcols(0, self.actor_obs_dim());
+        self.actor.forward(&mut ws.actor, x);
     }
 
     /// Copies `obs` `[B, obs]` into the workspace, normalised.
@@ -138,7 +148,7 @@ impl Policy {
 
     /// Actor and critic forward on the workspace's observations; values into `values`.
     pub fn forward(&self, ws: &mut AcWorkspace, values: &mut [f32]) {
-        self.actor.forward(&mut ws.actor, ws.obs.as_ref());
+        self.actor_forward(ws);
         self.value_of_loaded(ws, values);
     }
 
@@ -156,7 +166,7 @@ impl Policy {
         let d = self.obs_dim();
         let b = obs.len() / d;
         self.load_obs(ws, MatRef::from_row_major_slice(obs, b, d));
-        self.actor.forward(&mut ws.actor, ws.obs.as_ref());
+        self.actor_forward(ws);
         let mut lp = vec![0.0; b];
         // Deterministic actions draw nothing from the generator.
         let mut unused = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);

@@ -11,7 +11,8 @@
 //! | `obs_norm.mean`, `obs_norm.var` (with observation normalisation) | `[obs_dim]` |
 //!
 //! Metadata (`key=value`, see [`PolicyArch`]): `task`, `obs_dim`,
-//! `action_space` (`discrete:N` or `box:A`), `action_low` / `action_high`
+//! `actor_obs_dim` (the leading observations the actor reads; absent =
+//! `obs_dim`), `action_space` (`discrete:N` or `box:A`), `action_low` / `action_high`
 //! (box bounds, comma-separated), `actor_hidden` / `critic_hidden`
 //! (comma-separated widths), `activation`, `normalize_observations`,
 //! `steps_per_env` (the chunk length `T` the learner accepts),
@@ -22,7 +23,7 @@
 //! changes anything, so a bad snapshot leaves the policy as it was.
 
 use super::net::{NetSpec, Policy};
-use crate::env::ActionSpace;
+use crate::env::{ActionSpace, Seat};
 use crate::registry::TaskSpec;
 use rand::SeedableRng;
 use striker_proto::{PolicySnapshot, TensorEntry};
@@ -77,7 +78,10 @@ pub enum SnapshotError {
 #[derive(Clone, Debug, PartialEq)]
 pub struct PolicyArch {
     pub task: String,
+    /// The whole observation (critic, normaliser).
     pub obs_dim: usize,
+    /// The leading observations the actor reads (the rest is privileged).
+    pub actor_obs_dim: usize,
     pub action_space: ActionSpace,
     pub actor_hidden: Vec<usize>,
     pub critic_hidden: Vec<usize>,
@@ -96,17 +100,12 @@ fn widths(w: &[usize]) -> String {
 
 impl PolicyArch {
     /// The architecture of `net` for `task`, trained on chunks of `steps_per_env` steps.
-    pub fn new(
-        task: &str,
-        obs_dim: usize,
-        action_space: ActionSpace,
-        net: &NetSpec,
-        steps_per_env: usize,
-    ) -> Self {
+    pub fn new(task: &str, seat: &Seat, net: &NetSpec, steps_per_env: usize) -> Self {
         PolicyArch {
             task: task.to_string(),
-            obs_dim,
-            action_space,
+            obs_dim: seat.obs_dim,
+            actor_obs_dim: seat.actor_obs_dim,
+            action_space: seat.action_space.clone(),
             actor_hidden: net.actor_hidden.clone(),
             critic_hidden: net.critic_hidden.clone(),
             activation: net.activation.clone(),
@@ -126,7 +125,13 @@ impl PolicyArch {
             init_noise_std: 1.0,
         };
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-        Policy::new(&net, self.obs_dim, &self.action_space, &mut rng)
+        Policy::new(&net, &self.seat(), &mut rng)
+    }
+
+    /// The seat this architecture acts in.
+    pub fn seat(&self) -> Seat {
+        Seat::new(&self.task, self.obs_dim, self.action_space.clone())
+            .with_actor_obs_dim(self.actor_obs_dim)
     }
 
     /// The snapshot metadata entries.
@@ -134,6 +139,7 @@ impl PolicyArch {
         let mut m = vec![
             ("task".to_string(), self.task.clone()),
             ("obs_dim".into(), self.obs_dim.to_string()),
+            ("actor_obs_dim".into(), self.actor_obs_dim.to_string()),
         ];
         match &self.action_space {
             ActionSpace::Discrete(n) => m.push(("action_space".into(), format!("discrete:{n}"))),
@@ -167,7 +173,7 @@ impl PolicyArch {
                 "architecture".into(),
                 format!(
                     "mlp actor {}-[{}]-{out} critic {}-[{}]-1 {}",
-                    self.obs_dim,
+                    self.actor_obs_dim,
                     widths(&self.actor_hidden),
                     self.obs_dim,
                     widths(&self.critic_hidden),
@@ -240,9 +246,21 @@ impl PolicyArch {
             "false" => false,
             v => return Err(bad("normalize_observations", format!("`{v}`"))),
         };
+        let obs_dim = int("obs_dim")?;
+        let actor_obs_dim = match meta(snap, "actor_obs_dim") {
+            None => obs_dim,
+            Some(_) => int("actor_obs_dim")?,
+        };
+        if actor_obs_dim == 0 || actor_obs_dim > obs_dim {
+            return Err(bad(
+                "actor_obs_dim",
+                format!("{actor_obs_dim} is outside 1..={obs_dim} (obs_dim)"),
+            ));
+        }
         Ok(PolicyArch {
             task: get("task")?.to_string(),
-            obs_dim: int("obs_dim")?,
+            obs_dim,
+            actor_obs_dim,
             action_space,
             actor_hidden: list("actor_hidden")?,
             critic_hidden: list("critic_hidden")?,
@@ -449,9 +467,9 @@ mod tests {
             init_noise_std: 0.7,
         };
         let env = task.env(0, 0);
-        let arch = PolicyArch::new("t", env.obs_dim(), env.action_space(), &net, 128);
+        let arch = PolicyArch::new("t", &env.seats()[0], &net, 128);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-        let mut ac = Policy::new(&net, env.obs_dim(), &env.action_space(), &mut rng);
+        let mut ac = Policy::new(&net, &env.seats()[0], &mut rng);
         let obs: Vec<f32> = (0..8 * env.obs_dim()).map(|i| i as f32 * 0.37).collect();
         let n = ac.obs_norm.as_mut().unwrap();
         n.observe(faer::MatRef::from_row_major_slice(&obs, 8, env.obs_dim()));

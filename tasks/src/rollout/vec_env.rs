@@ -10,7 +10,7 @@
 //! it). Each env owns its RNG, so results do not depend on the thread
 //! count.
 
-use crate::env::{ActionSpace, Env, Step};
+use crate::env::{ActionSpace, Env, Seat, Step};
 
 /// One finished episode of one lane.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -52,7 +52,7 @@ pub struct VecEnv {
     seats: usize,
     obs_dim: usize,
     action_width: usize,
-    space: ActionSpace,
+    seat: Seat,
 }
 
 impl VecEnv {
@@ -69,6 +69,10 @@ impl VecEnv {
                 assert_eq!(
                     s.obs_dim, first.obs_dim,
                     "env {i} seat {k}: observation size"
+                );
+                assert_eq!(
+                    s.actor_obs_dim, first.actor_obs_dim,
+                    "env {i} seat {k}: actor observation size"
                 );
                 assert_eq!(
                     s.action_space, first.action_space,
@@ -91,7 +95,7 @@ impl VecEnv {
             seats,
             obs_dim: first.obs_dim,
             action_width: first.action_space.dim(),
-            space: first.action_space,
+            seat: first,
         }
     }
 
@@ -111,7 +115,11 @@ impl VecEnv {
         self.action_width
     }
     pub fn action_space(&self) -> &ActionSpace {
-        &self.space
+        &self.seat.action_space
+    }
+    /// Seat 0 of env 0: the shape every lane shares.
+    pub fn seat(&self) -> &Seat {
+        &self.seat
     }
     /// Env `i`, e.g. to read task-specific statistics.
     pub fn env(&self, i: usize) -> &dyn Env {

@@ -6,6 +6,8 @@ use serde::{Deserialize, Serialize};
 use striker_sim::arena::{ArenaConfig, RandomizationConfig};
 use striker_sim::motion::BuiltinSplit;
 
+pub use super::sampling::AdaptiveSamplingConfig;
+
 /// The motion-tracking task (Stage I).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -37,9 +39,19 @@ pub struct TrackerConfig {
     /// Reference state initialisation draws the start time uniformly in
     /// `[0, max(0, duration − start_margin_s)]`, s. Default 1.0.
     pub start_margin_s: f64,
-    /// Domain randomisation: sets `arena.randomization.enabled`. Default
-    /// true (training); [`super::evaluate`] always runs with it off.
+    /// Domain randomisation: sets `arena.randomization.enabled`, and
+    /// turns on `obs_noise`. Default true (training); [`super::evaluate`]
+    /// always runs with it off.
     pub randomize: bool,
+    /// Append privileged observations (see the module docs) after the
+    /// policy's: the critic reads them, the actor does not (BeyondMimic's
+    /// asymmetric actor-critic, `s_priv`). Default true.
+    pub privileged_critic: bool,
+    /// Uniform noise on the policy's observations while `randomize` is on.
+    pub obs_noise: ObsNoiseConfig,
+    /// Start times (and clips) drawn by recent failures instead of
+    /// uniformly.
+    pub adaptive_sampling: AdaptiveSamplingConfig,
     /// Links whose positions and orientations the body reward terms
     /// compare, by name. Default empty: every link of the model.
     pub body_links: Vec<String>,
@@ -81,6 +93,9 @@ impl Default for TrackerConfig {
             max_episode_s: 10.0,
             start_margin_s: 1.0,
             randomize: true,
+            privileged_critic: true,
+            obs_noise: ObsNoiseConfig::default(),
+            adaptive_sampling: AdaptiveSamplingConfig::default(),
             body_links: Vec::new(),
             train_clips: BuiltinSplit::Train,
             eval: EvalConfig::default(),
@@ -94,6 +109,58 @@ impl Default for TrackerConfig {
                 },
                 ..ArenaConfig::default()
             },
+        }
+    }
+}
+
+/// Half-widths of the uniform noise `U(−w, w)` added to each field of the
+/// policy's observation while `randomize` is on (BeyondMimic's values);
+/// 0 turns a field's noise off. The previous action, the reference joint
+/// angles and the privileged part are never noised.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ObsNoiseConfig {
+    /// Default true (applies only while `randomize` is on).
+    pub enabled: bool,
+    /// `joint_pos`, rad. Default 0.01.
+    pub joint_pos: f32,
+    /// `joint_vel`, rad/s. Default 0.5.
+    pub joint_vel: f32,
+    /// `base_ang_vel`, rad/s. Default 0.2.
+    pub base_ang_vel: f32,
+    /// `projected_gravity`. Default 0.05.
+    pub projected_gravity: f32,
+    /// `ref{k}_root_pos`, m. Default 0.25 (BeyondMimic's anchor position).
+    pub ref_root_pos: f32,
+    /// `ref{k}_root_rot`. Default 0.05.
+    pub ref_root_rot: f32,
+}
+
+impl Default for ObsNoiseConfig {
+    fn default() -> Self {
+        ObsNoiseConfig {
+            enabled: true,
+            joint_pos: 0.01,
+            joint_vel: 0.5,
+            base_ang_vel: 0.2,
+            projected_gravity: 0.05,
+            ref_root_pos: 0.25,
+            ref_root_rot: 0.05,
+        }
+    }
+}
+
+impl ObsNoiseConfig {
+    /// The half-width for an observation field, by its name in the layout.
+    pub fn width_of(&self, field: &str) -> f32 {
+        match field {
+            "joint_pos" => self.joint_pos,
+            "joint_vel" => self.joint_vel,
+            "base_ang_vel" => self.base_ang_vel,
+            "projected_gravity" => self.projected_gravity,
+            f if f.starts_with("ref") && f.ends_with("_root_pos") => self.ref_root_pos,
+            f if f.starts_with("ref") && f.ends_with("_root_rot") => self.ref_root_rot,
+            _ => 0.0,
         }
     }
 }
@@ -172,10 +239,21 @@ pub struct RewardConfig {
     /// Body orientations in each root's heading frame, err = mean over
     /// links of angle² (rad²). Default weight 1.0, σ 0.4 rad.
     pub body_ori: KernelTerm,
-    /// Root linear velocity, err = `‖v − v_ref‖²` (world, (m/s)²). Default weight 1.0, σ 1.0 m/s.
+    /// Root linear velocity, err = `‖v − v_ref‖²` (world, (m/s)²).
+    /// Default weight 0 (the root is one of the bodies of `body_lin_vel`), σ 1.0 m/s.
     pub root_lin_vel: KernelTerm,
-    /// Root angular velocity, err = `‖ω − ω_ref‖²` (world, (rad/s)²). Default weight 1.0, σ π rad/s (BeyondMimic's 3.14).
+    /// Root angular velocity, err = `‖ω − ω_ref‖²` (world, (rad/s)²).
+    /// Default weight 0 (see `body_ang_vel`), σ π rad/s.
     pub root_ang_vel: KernelTerm,
+    /// Body linear velocities, err = mean over links of `‖v − v_ref‖²`
+    /// (world, (m/s)²), each velocity the link's displacement over the
+    /// last control step ÷ the step. Default weight 1.0, σ 1.0 m/s
+    /// (BeyondMimic).
+    pub body_lin_vel: KernelTerm,
+    /// Body angular velocities, err = mean over links of `‖ω − ω_ref‖²`
+    /// (world, (rad/s)²), from each link's rotation over the last control
+    /// step. Default weight 1.0, σ π rad/s (BeyondMimic's 3.14).
+    pub body_ang_vel: KernelTerm,
     /// Joint positions, err = mean over joints of `(q − q_ref)²` (rad²).
     /// Default weight 0 (off, as in BeyondMimic), σ 0.5 rad.
     pub joint_pos: KernelTerm,
@@ -201,8 +279,10 @@ impl Default for RewardConfig {
             root_ori: KernelTerm::new(0.5, 0.4),
             body_pos: KernelTerm::new(1.0, 0.3),
             body_ori: KernelTerm::new(1.0, 0.4),
-            root_lin_vel: KernelTerm::new(1.0, 1.0),
-            root_ang_vel: KernelTerm::new(1.0, std::f64::consts::PI),
+            root_lin_vel: KernelTerm::new(0.0, 1.0),
+            root_ang_vel: KernelTerm::new(0.0, std::f64::consts::PI),
+            body_lin_vel: KernelTerm::new(1.0, 1.0),
+            body_ang_vel: KernelTerm::new(1.0, std::f64::consts::PI),
             joint_pos: KernelTerm::new(0.0, 0.5),
             action_rate: -0.1,
             joint_limit: -10.0,
@@ -335,6 +415,8 @@ impl TrackerConfig {
             ("tracker.reward.body_ori.sigma", r.body_ori),
             ("tracker.reward.root_lin_vel.sigma", r.root_lin_vel),
             ("tracker.reward.root_ang_vel.sigma", r.root_ang_vel),
+            ("tracker.reward.body_lin_vel.sigma", r.body_lin_vel),
+            ("tracker.reward.body_ang_vel.sigma", r.body_ang_vel),
             ("tracker.reward.joint_pos.sigma", r.joint_pos),
         ];
         for (key, k) in kernels {
@@ -349,6 +431,20 @@ impl TrackerConfig {
                 "must be in (0, 1]",
             );
         }
+        let n = &self.obs_noise;
+        for (key, v) in [
+            ("tracker.obs_noise.joint_pos", n.joint_pos),
+            ("tracker.obs_noise.joint_vel", n.joint_vel),
+            ("tracker.obs_noise.base_ang_vel", n.base_ang_vel),
+            ("tracker.obs_noise.projected_gravity", n.projected_gravity),
+            ("tracker.obs_noise.ref_root_pos", n.ref_root_pos),
+            ("tracker.obs_noise.ref_root_rot", n.ref_root_rot),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return err(key, &v, "must be >= 0 and finite");
+            }
+        }
+        self.adaptive_sampling.validate()?;
         let t = &self.termination;
         for (key, v) in [
             ("tracker.termination.root_height", t.root_height),

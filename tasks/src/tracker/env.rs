@@ -4,6 +4,7 @@
 use super::config::{ActionOffset, TrackerConfig, TrackerConfigError};
 use super::reference::{empty_frame, empty_pose, pose_into, sample_into};
 use super::reward::{RewardContext, RewardTerms, Snapshot, Termination, local_pos, yaw_of};
+use super::sampling::StartSampler;
 use crate::env::{ActionSpace, Env, Seat, Step};
 use nalgebra::{Isometry3, Vector3};
 use rand::{Rng, SeedableRng};
@@ -21,6 +22,8 @@ const TIME_EPS: f64 = 1e-9;
 /// Added to the seed for the arena's RNG (domain randomisation), so that it
 /// and the episode RNG (clip, start time) are different streams.
 const ARENA_SEED_OFFSET: u64 = 0x9E37_79B9_7F4A_7C15;
+/// Added to the seed for the observation-noise RNG.
+const NOISE_SEED_OFFSET: u64 = 0xD1B5_4A32_D192_ED03;
 
 /// Errors from building or stepping a [`TrackerEnv`].
 #[derive(Debug, thiserror::Error)]
@@ -58,6 +61,13 @@ pub struct TrackerEnv {
     kin: Kinematics,
     ctx: RewardContext,
     rng: ChaCha8Rng,
+    noise_rng: ChaCha8Rng,
+    /// Per value of the policy's observation: the noise half-width
+    /// (empty: no noise).
+    noise_width: Vec<f32>,
+    sampler: Option<StartSampler>,
+    /// Length of the policy's part of the observation.
+    actor_dim: usize,
     default_q: Vec<f64>,
     joint_names: Vec<String>,
     control_dt: f64,
@@ -77,6 +87,8 @@ pub struct TrackerEnv {
     reference: MotionFrame,
     ref_pose: RobotPose,
     ref_links: Vec<Isometry3<f64>>,
+    prev_links: Vec<Isometry3<f64>>,
+    prev_ref_links: Vec<Isometry3<f64>>,
     window: Vec<RobotPose>,
     scratch: MotionFrame,
     obs_buf: Vec<f32>,
@@ -178,7 +190,40 @@ impl TrackerEnv {
                     ..f
                 }),
         );
+        let actor_dim = layout.size();
+        let noise_width = if config.randomize && config.obs_noise.enabled {
+            let mut w = vec![0.0; actor_dim];
+            for f in &layout.fields {
+                w[f.offset..f.offset + f.len].fill(config.obs_noise.width_of(&f.name));
+            }
+            w
+        } else {
+            Vec::new()
+        };
+        if config.privileged_critic {
+            let links = model.links.len();
+            for (name, len, unit) in [
+                ("priv_base_lin_vel", 3, "m/s"),
+                ("priv_root_height", 1, "m"),
+                ("priv_body_pos_error", 3 * links, "m"),
+            ] {
+                let offset = layout.size();
+                layout.fields.push(ObsField {
+                    name: name.into(),
+                    offset,
+                    len,
+                    unit,
+                });
+            }
+        }
         let obs_dim = layout.size();
+        let sampler = config.adaptive_sampling.enabled.then(|| {
+            StartSampler::new(
+                &library,
+                config.start_margin_s,
+                config.adaptive_sampling.clone(),
+            )
+        });
         Ok(TrackerEnv {
             default_q: arena.default_joint_pos().to_vec(),
             joint_names: model.joints().map(|j| j.name.clone()).collect(),
@@ -190,6 +235,10 @@ impl TrackerEnv {
                 soft_limits,
             },
             rng: ChaCha8Rng::seed_from_u64(seed),
+            noise_rng: ChaCha8Rng::seed_from_u64(seed.wrapping_add(NOISE_SEED_OFFSET)),
+            noise_width,
+            sampler,
+            actor_dim,
             control_dt,
             horizon,
             layout,
@@ -200,7 +249,8 @@ impl TrackerEnv {
                     low: vec![-config.action_clip; n],
                     high: vec![config.action_clip; n],
                 },
-            )],
+            )
+            .with_actor_obs_dim(actor_dim)],
             clip: 0,
             start_s: 0.0,
             steps: 0,
@@ -211,6 +261,8 @@ impl TrackerEnv {
             reference: empty_frame(n),
             ref_pose: empty_pose(n),
             ref_links: Vec::with_capacity(model.links.len()),
+            prev_links: Vec::with_capacity(model.links.len()),
+            prev_ref_links: Vec::with_capacity(model.links.len()),
             window: (0..k).map(|_| empty_pose(n)).collect(),
             scratch: empty_frame(n),
             obs_buf: Vec::with_capacity(obs_dim),
@@ -259,8 +311,9 @@ impl TrackerEnv {
             joint_pos: r.joints.clone(),
             joint_vel: r.joint_vel.clone(),
         };
-        let r = &self.reference;
         self.arena.reset_to(std::slice::from_ref(&state));
+        self.keep_link_poses();
+        let r = &self.reference;
         // The action that holds the start pose, as if the robot had been
         // following the clip: the first action-rate term does not punish
         // continuing the motion, and `prev_action` agrees with the state.
@@ -303,7 +356,19 @@ impl TrackerEnv {
             links: self.arena.link_poses(0),
             reference: &self.reference,
             ref_links: &self.ref_links,
+            prev_links: &self.prev_links,
+            prev_ref_links: &self.prev_ref_links,
+            dt: self.control_dt,
         }
+    }
+
+    /// Keeps the robot's and the reference's link poses as the previous
+    /// step's (the body velocity terms).
+    fn keep_link_poses(&mut self) {
+        self.prev_links.clear();
+        self.prev_links.extend_from_slice(self.arena.link_poses(0));
+        self.prev_ref_links.clear();
+        self.prev_ref_links.extend_from_slice(&self.ref_links);
     }
 
     fn compute_terms(&self) -> RewardTerms {
@@ -349,6 +414,21 @@ impl TrackerEnv {
             &self.window,
             &mut self.obs_buf,
         );
+        for (x, &w) in self.obs_buf.iter_mut().zip(&self.noise_width) {
+            if w > 0.0 {
+                *x += self.noise_rng.random_range(-w..w);
+            }
+        }
+        if self.config.privileged_critic {
+            let st = self.arena.state(0);
+            let v = st.root_quat.inverse() * st.root_lin_vel;
+            self.obs_buf.extend(v.iter().map(|&x| x as f32));
+            self.obs_buf.push(st.root_pos.z as f32);
+            let [_, _, sim_local, ref_local] = &self.pts;
+            for (a, b) in sim_local.iter().zip(ref_local) {
+                self.obs_buf.extend((a - b).iter().map(|&x| x as f32));
+            }
+        }
         obs.copy_from_slice(&self.obs_buf);
     }
 
@@ -377,9 +457,21 @@ impl Env for TrackerEnv {
         &self.seat
     }
 
-    /// Reference state initialisation: a clip uniformly from the library,
-    /// a start time uniformly in `[0, max(0, duration − start_margin_s)]`.
+    /// Reference state initialisation: with `adaptive_sampling` on, the
+    /// episode that just ended is folded into the failure statistics and
+    /// the clip and start time are drawn from them (`sampling` module
+    /// docs); off, a clip uniformly from the library and a start time
+    /// uniformly in `[0, max(0, duration − start_margin_s)]`.
     fn reset(&mut self, obs: &mut [f32]) {
+        if let Some(sampler) = &mut self.sampler {
+            if self.started && (self.steps > 0 || self.termination.is_some()) {
+                let t = self.start_s + self.steps as f64 * self.control_dt;
+                sampler.record(self.clip, t, self.termination.is_some());
+            }
+            let (clip, start) = sampler.sample(&mut self.rng);
+            self.reset_to_clip(clip, start, obs);
+            return;
+        }
         let clip = self.rng.random_range(0..self.library.clips.len());
         let span = self.library.clips[clip].duration() - self.config.start_margin_s;
         let start = if span > 0.0 {
@@ -434,6 +526,7 @@ impl TrackerEnv {
             *a = f64::from(raw.clamp(-c, c));
             *t = d + scale * *a;
         }
+        self.keep_link_poses();
         let fell = match self.arena.step(&[&self.targets]) {
             Ok(info) => info.end.is_some_and(|e| e.reason == EndReason::Fall),
             Err(e) => {
@@ -477,6 +570,17 @@ impl TrackerEnv {
     /// Names, offsets and units of the observation (see the module docs).
     pub fn obs_layout(&self) -> &ObsLayout {
         &self.layout
+    }
+    /// Length of the policy's part of the observation (the rest is the
+    /// critic's privileged part).
+    pub fn actor_obs_dim(&self) -> usize {
+        self.actor_dim
+    }
+    /// Adaptive sampling's start probability of every bin and the bins
+    /// (clip, start, end in s), if it is on.
+    pub fn start_distribution(&mut self) -> Option<(Vec<f64>, Vec<(usize, f64, f64)>)> {
+        let s = self.sampler.as_mut()?;
+        Some((s.probabilities().to_vec(), s.bins().to_vec()))
     }
     /// `q_default`, the spawn keyframe's joint angles (the action offset), rad.
     pub fn default_joint_pos(&self) -> &[f64] {

@@ -93,10 +93,11 @@ mod env;
 mod eval;
 mod reference;
 mod reward;
+mod sampling;
 
 pub use config::{
-    ActionOffset, EvalConfig, KernelTerm, RewardConfig, TerminationConfig, TrackerConfig,
-    TrackerConfigError,
+    ActionOffset, AdaptiveSamplingConfig, EvalConfig, KernelTerm, ObsNoiseConfig, RewardConfig,
+    TerminationConfig, TrackerConfig, TrackerConfigError,
 };
 pub use env::{TrackerEnv, TrackerError};
 pub use eval::{

@@ -26,6 +26,10 @@ pub struct RewardTerms {
     pub root_lin_vel: f64,
     /// Root angular velocity kernel.
     pub root_ang_vel: f64,
+    /// Body linear velocity kernel.
+    pub body_lin_vel: f64,
+    /// Body angular velocity kernel.
+    pub body_ang_vel: f64,
     /// Joint position kernel.
     pub joint_pos: f64,
     /// `‖a_t − a_{t−1}‖²`, action units².
@@ -38,13 +42,15 @@ pub struct RewardTerms {
 
 impl RewardTerms {
     /// Field names, in [`Self::values`] order.
-    pub const NAMES: [&'static str; 10] = [
+    pub const NAMES: [&'static str; 12] = [
         "root_pos",
         "root_ori",
         "body_pos",
         "body_ori",
         "root_lin_vel",
         "root_ang_vel",
+        "body_lin_vel",
+        "body_ang_vel",
         "joint_pos",
         "action_rate",
         "joint_limit",
@@ -52,7 +58,7 @@ impl RewardTerms {
     ];
 
     /// The terms in [`Self::NAMES`] order.
-    pub fn values(&self) -> [f64; 10] {
+    pub fn values(&self) -> [f64; 12] {
         [
             self.root_pos,
             self.root_ori,
@@ -60,6 +66,8 @@ impl RewardTerms {
             self.body_ori,
             self.root_lin_vel,
             self.root_ang_vel,
+            self.body_lin_vel,
+            self.body_ang_vel,
             self.joint_pos,
             self.action_rate,
             self.joint_limit,
@@ -68,7 +76,7 @@ impl RewardTerms {
     }
 
     /// The weights of `cfg`, in [`Self::NAMES`] order.
-    pub fn weights(cfg: &RewardConfig) -> [f64; 10] {
+    pub fn weights(cfg: &RewardConfig) -> [f64; 12] {
         [
             cfg.root_pos.weight,
             cfg.root_ori.weight,
@@ -76,6 +84,8 @@ impl RewardTerms {
             cfg.body_ori.weight,
             cfg.root_lin_vel.weight,
             cfg.root_ang_vel.weight,
+            cfg.body_lin_vel.weight,
+            cfg.body_ang_vel.weight,
             cfg.joint_pos.weight,
             cfg.action_rate,
             cfg.joint_limit,
@@ -84,7 +94,7 @@ impl RewardTerms {
     }
 
     /// Each term times its weight, in [`Self::NAMES`] order.
-    pub fn weighted(&self, cfg: &RewardConfig) -> [f64; 10] {
+    pub fn weighted(&self, cfg: &RewardConfig) -> [f64; 12] {
         let w = Self::weights(cfg);
         let mut v = self.values();
         for (v, w) in v.iter_mut().zip(w) {
@@ -130,12 +140,24 @@ pub(crate) struct RewardContext {
     pub soft_limits: Vec<[f64; 2]>,
 }
 
-/// The robot and its reference at one instant.
+/// The robot and its reference at one instant, and their link poses one
+/// control step `dt` earlier (body velocities).
 pub(crate) struct Snapshot<'a> {
     pub state: &'a RobotState,
     pub links: &'a [Isometry3<f64>],
     pub reference: &'a MotionFrame,
     pub ref_links: &'a [Isometry3<f64>],
+    pub prev_links: &'a [Isometry3<f64>],
+    pub prev_ref_links: &'a [Isometry3<f64>],
+    pub dt: f64,
+}
+
+/// Linear and angular velocity (world) of a link that moved from `a` to
+/// `b` in `dt`.
+fn link_velocity(a: &Isometry3<f64>, b: &Isometry3<f64>, dt: f64) -> (Vector3<f64>, Vector3<f64>) {
+    let v = (b.translation.vector - a.translation.vector) / dt;
+    let w = (b.rotation * a.rotation.inverse()).scaled_axis() / dt;
+    (v, w)
 }
 
 /// Rotation about z by the heading of `q` (yaw, robust to tilt).
@@ -167,8 +189,12 @@ impl RewardContext {
         let root_ori_err = st.root_quat.angle_to(&r.root_quat).powi(2);
         let yaw_inv = yaw_of(&st.root_quat).inverse();
         let ref_yaw_inv = yaw_of(&r.root_quat).inverse();
-        let (mut pos_err, mut ori_err) = (0.0, 0.0);
+        let (mut pos_err, mut ori_err, mut lin_err, mut ang_err) = (0.0, 0.0, 0.0, 0.0);
         for &i in &self.body_links {
+            let (v, w) = link_velocity(&s.prev_links[i], &s.links[i], s.dt);
+            let (vr, wr) = link_velocity(&s.prev_ref_links[i], &s.ref_links[i], s.dt);
+            lin_err += (v - vr).norm_squared();
+            ang_err += (w - wr).norm_squared();
             let d = local_pos(s.links, &yaw_inv, i) - local_pos(s.ref_links, &ref_yaw_inv, i);
             pos_err += d.norm_squared();
             let a = yaw_inv * s.links[i].rotation;
@@ -212,6 +238,8 @@ impl RewardContext {
             root_ang_vel: cfg
                 .root_ang_vel
                 .kernel((st.root_ang_vel - r.root_ang_vel).norm_squared()),
+            body_lin_vel: cfg.body_lin_vel.kernel(lin_err / nb),
+            body_ang_vel: cfg.body_ang_vel.kernel(ang_err / nb),
             joint_pos: cfg.joint_pos.kernel(joint_err),
             action_rate,
             joint_limit,
