@@ -10,6 +10,7 @@
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use striker_actor::ActorConfig;
+use striker_learner::distill::DistillConfig;
 use striker_learner::ppo::PpoConfig;
 use striker_learner::service::{LearnerServiceConfig, task_preset};
 use striker_proto::transport::{TransportConfig, TransportKind};
@@ -28,6 +29,8 @@ pub struct Config {
     pub record: RecorderConfig,
     pub tracker: TrackerConfig,
     pub ppo: PpoConfig,
+    /// Stage II: `striker train distill`.
+    pub distill: DistillConfig,
     /// `striker learner` and the learner of `striker train ... --actors N`.
     pub learner: LearnerServiceConfig,
     /// `striker actor` (and the actors `striker train --actors` spawns).
@@ -43,11 +46,14 @@ impl Default for Config {
             record: RecorderConfig::default(),
             tracker: TrackerConfig::default(),
             ppo: PpoConfig {
-                num_envs: 32,
+                num_envs: 64,
+                steps_per_env: 32,
                 env_threads: 2,
                 init_noise_std: 0.5,
+                lr_min: 1e-4,
                 ..PpoConfig::default()
             },
+            distill: DistillConfig::default(),
             learner: LearnerServiceConfig::default(),
             actor: ActorConfig::default(),
             transport: TransportConfig {
@@ -201,6 +207,7 @@ impl Config {
         self.arena.validate()?;
         self.tracker.validate()?;
         self.ppo.validate()?;
+        self.distill.validate()?;
         self.learner.validate()?;
         let registry = TaskRegistry::builtin();
         registry.get(&self.learner.task)?;
@@ -225,6 +232,7 @@ mod tests {
         assert_eq!(from_file.record, code.record);
         assert_eq!(from_file.tracker, code.tracker);
         assert_eq!(from_file.ppo, code.ppo);
+        assert_eq!(from_file.distill, code.distill);
         assert_eq!(from_file.learner, code.learner);
         assert_eq!(from_file.actor, code.actor);
         assert_eq!(from_file.transport, code.transport);

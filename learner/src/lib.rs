@@ -8,6 +8,8 @@
 //! - [`classic`]: PPO presets and runs on CartPole-v1 and Pendulum-v1.
 //! - [`tracker`]: the Stage I training job (`striker train tracker`):
 //!   progress, evaluations, checkpoints, curves, replays.
+//! - [`distill`]: Stage II, DAgger of the tracker into the latent model
+//!   (`striker train distill`).
 //! - [`service`]: the distributed learner ([`service::LearnerCore`],
 //!   [`service::run`]).
 //!
@@ -21,6 +23,7 @@
 //! ```
 
 pub mod classic;
+pub mod distill;
 pub mod plot;
 pub mod ppo;
 pub mod service;

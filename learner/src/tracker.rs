@@ -30,7 +30,7 @@ use striker_sim::motion::MotionLibrary;
 use striker_sim::record::{RecordError, Recorder, RobotVisual};
 use striker_sim::robot::RobotModel;
 use striker_tasks::Env;
-use striker_tasks::policy::AcWorkspace;
+use striker_tasks::policy::{AcWorkspace, Policy};
 use striker_tasks::rollout::VecEnv;
 use striker_tasks::tracker::{
     ClipEval, ClipSet, EvalReport, EvalStep, TrackerConfig, TrackerEnv, TrackerError, evaluate,
@@ -124,9 +124,11 @@ pub enum JobError {
     Plot { path: PathBuf, message: String },
     #[error("--resume: {0} has no checkpoint to resume from")]
     NoCheckpoint(PathBuf),
+    #[error("{0}")]
+    Config(String),
 }
 
-fn io(path: &Path) -> impl FnOnce(std::io::Error) -> JobError + '_ {
+pub(crate) fn io(path: &Path) -> impl FnOnce(std::io::Error) -> JobError + '_ {
     move |source| JobError::Io {
         path: path.to_path_buf(),
         source,
@@ -260,25 +262,7 @@ pub fn evaluate_run(
     ppo: &PpoConfig,
     run_dir: &Path,
 ) -> Result<RunEval, JobError> {
-    let latest = run_dir.join("checkpoints").join("latest.safetensors");
-    if !latest.is_file() {
-        return Err(JobError::NoCheckpoint(run_dir.to_path_buf()));
-    }
-    let ck = Checkpoint::load(&latest)?;
-    let first = sets
-        .iter()
-        .find_map(|(_, l)| l.clips.first())
-        .cloned()
-        .ok_or(TrackerError::EmptyLibrary)?;
-    let probe = TrackerEnv::new(
-        model,
-        MotionLibrary { clips: vec![first] },
-        tracker.clone(),
-        0,
-    )?;
-    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
-    let mut ac = ActorCritic::new(ppo, &probe.seats()[0], &mut rng);
-    ac.load(&ck)?;
+    let (policy, ck) = load_policy(model, tracker, ppo, &latest_checkpoint(run_dir)?)?;
     let meta = |k: &str| {
         ck.metadata(k)
             .and_then(|v| v.parse::<f64>().ok())
@@ -286,13 +270,38 @@ pub fn evaluate_run(
     };
     let trained = read_trained_clips(run_dir)?;
     let mut ws = AcWorkspace::default();
-    let mut policy = |o: &[f32], a: &mut [f32]| ac.policy.act_deterministic(&mut ws, o, a);
+    let mut policy = |o: &[f32], a: &mut [f32]| policy.act_deterministic(&mut ws, o, a);
     let report = evaluate_sets(model, sets, tracker, &mut policy, trained.as_deref())?;
     Ok(RunEval {
         iteration: meta("run.iteration") as usize,
         env_steps: meta("run.env_steps") as u64,
         report,
     })
+}
+
+/// A run folder's `checkpoints/latest.safetensors`, if it has one.
+pub fn latest_checkpoint(run_dir: &Path) -> Result<PathBuf, JobError> {
+    let latest = run_dir.join("checkpoints").join("latest.safetensors");
+    if !latest.is_file() {
+        return Err(JobError::NoCheckpoint(run_dir.to_path_buf()));
+    }
+    Ok(latest)
+}
+
+/// The tracker policy a checkpoint holds, for networks shaped by `ppo` on
+/// `tracker`'s observation, and the checkpoint (its metadata).
+pub fn load_policy(
+    model: &RobotModel,
+    tracker: &TrackerConfig,
+    ppo: &PpoConfig,
+    path: &Path,
+) -> Result<(Policy, Checkpoint), JobError> {
+    let ck = Checkpoint::load(path)?;
+    let probe = TrackerEnv::new(model, MotionLibrary::builtin(model), tracker.clone(), 0)?;
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+    let mut policy = Policy::new(&ppo.net(), &probe.seats()[0], &mut rng);
+    policy.load(&ck)?;
+    Ok((policy, ck))
 }
 
 fn run_eval(
@@ -306,8 +315,31 @@ fn run_eval(
 ) -> Result<EvalSummary, JobError> {
     let mut ws = AcWorkspace::default();
     let mut policy = |o: &[f32], a: &mut [f32]| ac.policy.act_deterministic(&mut ws, o, a);
+    eval_summary(
+        model,
+        library,
+        tracker,
+        &mut policy,
+        iteration,
+        env_steps,
+        record,
+    )
+}
+
+/// Every clip of `library` from its start with `policy` ([`evaluate`]),
+/// summarised; with `record`, one MCAP replay per clip (robot and
+/// reference) in that folder.
+pub(crate) fn eval_summary(
+    model: &RobotModel,
+    library: Arc<MotionLibrary>,
+    tracker: &TrackerConfig,
+    policy: &mut dyn FnMut(&[f32], &mut [f32]),
+    iteration: usize,
+    env_steps: u64,
+    record: Option<&Path>,
+) -> Result<EvalSummary, JobError> {
     let clips = match record {
-        None => evaluate(model, library, tracker, &mut policy, None)?,
+        None => evaluate(model, library, tracker, policy, None)?,
         Some(dir) => {
             let visuals = RobotVisual::tracking_pair();
             let mut current: Option<(String, Recorder)> = None;
@@ -333,7 +365,7 @@ fn run_eval(
                     }
                 }
             };
-            let clips = evaluate(model, library, tracker, &mut policy, Some(&mut observer))?;
+            let clips = evaluate(model, library, tracker, policy, Some(&mut observer))?;
             if let Some((_, rec)) = current.take() {
                 rec.finish()?;
             }
@@ -360,7 +392,16 @@ fn save(trainer: &Trainer, dir: &Path, wall_s: f64) -> Result<(), JobError> {
     ck.set_metadata("run.iteration", trainer.iteration.to_string());
     ck.set_metadata("run.env_steps", trainer.env_steps.to_string());
     ck.set_metadata("run.wall_s", format!("{wall_s}"));
-    ck.save(dir.join(format!("iter_{:06}.safetensors", trainer.iteration)))?;
+    write_checkpoint(&ck, dir, trainer.iteration)
+}
+
+/// `dir/iter_NNNNNN.safetensors` and `dir/latest.safetensors`.
+pub(crate) fn write_checkpoint(
+    ck: &Checkpoint,
+    dir: &Path,
+    iteration: usize,
+) -> Result<(), JobError> {
+    ck.save(dir.join(format!("iter_{iteration:06}.safetensors")))?;
     // Written whole, then renamed: a crash never leaves a torn `latest`.
     let tmp = dir.join("latest.safetensors.tmp");
     ck.save(&tmp)?;
@@ -368,7 +409,7 @@ fn save(trainer: &Trainer, dir: &Path, wall_s: f64) -> Result<(), JobError> {
     std::fs::rename(&tmp, &latest).map_err(io(&latest))
 }
 
-fn csv_file(
+pub(crate) fn csv_file(
     path: &Path,
     append: bool,
     header: &str,
@@ -446,7 +487,11 @@ fn mean_terms(env: &VecEnv) -> Vec<f64> {
     sum.iter().map(|s| s / env.num_lanes() as f64).collect()
 }
 
-fn write_eval(dir: &Path, csv: &mut impl Write, e: &EvalSummary) -> Result<(), JobError> {
+pub(crate) fn write_eval(
+    dir: &Path,
+    csv: &mut impl Write,
+    e: &EvalSummary,
+) -> Result<(), JobError> {
     let p = dir.join("eval.csv");
     writeln!(
         csv,
@@ -460,29 +505,33 @@ fn write_eval(dir: &Path, csv: &mut impl Write, e: &EvalSummary) -> Result<(), J
     std::fs::write(&jp, text).map_err(io(&jp))
 }
 
+/// The rows of a run's CSV file `name` (header skipped; unparsable cells NaN).
+pub(crate) fn read_csv(dir: &Path, name: &str) -> Result<Vec<Vec<f64>>, JobError> {
+    let p = dir.join(name);
+    let text = std::fs::read_to_string(&p).map_err(io(&p))?;
+    Ok(text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect())
+}
+
+/// Column `y` against column `x` of CSV rows.
+pub(crate) fn col(rows: &[Vec<f64>], x: usize, y: usize) -> Vec<(f64, f64)> {
+    rows.iter()
+        .filter(|r| r.len() > y.max(x))
+        .map(|r| (r[x], r[y]))
+        .collect()
+}
+
 /// Redraws `curves.png` from the CSV files.
 pub fn plot(dir: &Path) -> Result<(), JobError> {
-    let read = |name: &str| -> Result<Vec<Vec<f64>>, JobError> {
-        let p = dir.join(name);
-        let text = std::fs::read_to_string(&p).map_err(io(&p))?;
-        Ok(text
-            .lines()
-            .skip(1)
-            .map(|l| {
-                l.split(',')
-                    .map(|v| v.parse().unwrap_or(f64::NAN))
-                    .collect()
-            })
-            .collect())
-    };
-    let train = read("train.csv")?;
-    let eval = read("eval.csv")?;
-    let col = |rows: &[Vec<f64>], x: usize, y: usize| -> Vec<(f64, f64)> {
-        rows.iter()
-            .filter(|r| r.len() > y.max(x))
-            .map(|r| (r[x], r[y]))
-            .collect()
-    };
+    let train = read_csv(dir, "train.csv")?;
+    let eval = read_csv(dir, "eval.csv")?;
     let charts = [
         Series {
             title: "mean return (last 100 episodes)",

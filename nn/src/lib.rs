@@ -16,6 +16,8 @@
 //! - [`Adam`] / [`AdamConfig`] (Adam and AdamW as PyTorch), [`clip_grad_norm`],
 //!   [`Params::check_finite`].
 //! - [`RunningNorm`]: rsl_rl's empirical observation normalisation.
+//! - [`latent`]: KL of diagonal Gaussians and the unit-hypersphere
+//!   projection of latents, with their backward passes (Stage II).
 //! - [`Checkpoint`]: networks, optimiser states and normalisers in one
 //!   safetensors file.
 //! - [`Threading`]: how products and loops use the cores (deterministic).
@@ -45,6 +47,7 @@ pub mod checkpoint;
 pub mod error;
 pub mod gaussian;
 pub mod init;
+pub mod latent;
 pub mod linear;
 pub mod mlp;
 pub mod norm;
@@ -57,6 +60,10 @@ pub use checkpoint::Checkpoint;
 pub use error::{CheckpointError, NonFiniteError};
 pub use gaussian::{GaussianPolicy, PolicyWorkspace};
 pub use init::Init;
+pub use latent::{
+    DiagGaussian, DiagGaussianGrad, kl_diag, kl_diag_backward, normalize_rows,
+    normalize_rows_backward,
+};
 pub use linear::Linear;
 pub use mlp::{Mlp, MlpArch, MlpBuilder, MlpWorkspace};
 pub use norm::RunningNorm;

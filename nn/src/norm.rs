@@ -102,9 +102,21 @@ impl RunningNorm {
     }
 
     /// Normalises x in place: (x − mean) / (√var + ε).
-    pub fn normalize(&self, mut x: MatMut<'_, f32>) {
+    pub fn normalize(&self, x: MatMut<'_, f32>) {
         assert_eq!(x.ncols(), self.dim(), "RunningNorm features");
-        for j in 0..self.dim() {
+        self.normalize_leading(x);
+    }
+
+    /// Normalises x `[B, k]`, `k ≤ dim`, with the statistics of the first
+    /// `k` features (an observation's leading part, e.g. proprioception).
+    pub fn normalize_leading(&self, mut x: MatMut<'_, f32>) {
+        assert!(
+            x.ncols() <= self.dim(),
+            "RunningNorm: {} features > {}",
+            x.ncols(),
+            self.dim()
+        );
+        for j in 0..x.ncols() {
             let mean = self.mean[j];
             let den = self.var[j].sqrt() + self.eps;
             x.rb_mut()

@@ -2,6 +2,7 @@
 
 mod actor;
 mod bench;
+mod distill;
 mod learner;
 mod local;
 mod motion;

@@ -59,6 +59,12 @@ pub enum TrainCmd {
         #[arg(long)]
         json: bool,
     },
+    /// Stage II: online DAgger of a trained tracker into the latent model
+    /// (encoder, decoder, prior on the unit hypersphere); writes a run folder.
+    Distill {
+        #[command(flatten)]
+        args: super::distill::DistillArgs,
+    },
 }
 
 /// `striker train cartpole|pendulum --actors N`: all-in-one on this host.
@@ -119,6 +125,13 @@ pub enum EvalCmd {
         #[arg(long)]
         json: bool,
     },
+    /// A distillation run beside its teacher on the same windows, and the
+    /// thesis check: random latent strategies through the decoder against
+    /// random joint targets.
+    Distill {
+        #[command(flatten)]
+        args: super::distill::EvalDistillArgs,
+    },
 }
 
 /// The motion library named on the command line; `builtin` is the part
@@ -164,6 +177,7 @@ pub fn run(cmd: TrainCmd, config: Config, g: &super::Globals) -> Result<()> {
             };
             super::local::run(opts, config, g)
         }
+        TrainCmd::Distill { args } => super::distill::train(args, config, seed),
         TrainCmd::Cartpole { steps, json, .. } => classic(Classic::CartPole, steps, seed, json),
         TrainCmd::Pendulum { steps, json, .. } => classic(Classic::Pendulum, steps, seed, json),
         TrainCmd::Tracker {
@@ -284,14 +298,17 @@ fn classic(task: Classic, steps: u64, seed: u64, json: bool) -> Result<()> {
 /// `overrides` (`--set`, `--engine`) apply on top of the run's own
 /// `config.toml`, e.g. to evaluate a policy on the other engine.
 pub fn eval(cmd: EvalCmd, config: Config, overrides: &[String]) -> Result<()> {
-    let EvalCmd::Tracker {
-        run,
-        motions,
-        seconds,
-        windows,
-        window_s,
-        json,
-    } = cmd;
+    let (run, motions, seconds, windows, window_s, json) = match cmd {
+        EvalCmd::Distill { args } => return super::distill::eval(args, config, overrides),
+        EvalCmd::Tracker {
+            run,
+            motions,
+            seconds,
+            windows,
+            window_s,
+            json,
+        } => (run, motions, seconds, windows, window_s, json),
+    };
     let model = g1();
     let cfg_path = run.join("config.toml");
     let mut config = if cfg_path.is_file() {
@@ -306,28 +323,7 @@ pub fn eval(cmd: EvalCmd, config: Config, overrides: &[String]) -> Result<()> {
         config.tracker.eval.window_s = s;
     }
     config.tracker.validate()?;
-    let mut sets = if motions == "builtin" {
-        vec![
-            (
-                striker_tasks::tracker::ClipSet::Train,
-                MotionLibrary::builtin_split(&model, BuiltinSplit::Train),
-            ),
-            (
-                striker_tasks::tracker::ClipSet::HeldOut,
-                MotionLibrary::builtin_split(&model, BuiltinSplit::HeldOut),
-            ),
-        ]
-    } else {
-        vec![(
-            striker_tasks::tracker::ClipSet::Given,
-            library(&motions, &model, BuiltinSplit::All)?,
-        )]
-    };
-    if let Some(s) = seconds {
-        for (_, lib) in &mut sets {
-            *lib = lib.chained(s)?;
-        }
-    }
+    let sets = eval_sets(&model, &motions, seconds)?;
     let e = tracker::evaluate_run(&model, &sets, &config.tracker_config(), &config.ppo, &run)?;
     if json {
         return super::print_json(&e);
@@ -338,4 +334,36 @@ pub fn eval(cmd: EvalCmd, config: Config, overrides: &[String]) -> Result<()> {
         e.iteration, e.env_steps
     );
     Ok(())
+}
+
+/// The labelled clip sets of `striker eval`: `builtin` = the training and
+/// the held-out split, else the given clips; chained to `seconds` if given.
+pub fn eval_sets(
+    model: &RobotModel,
+    motions: &str,
+    seconds: Option<f64>,
+) -> Result<Vec<(striker_tasks::tracker::ClipSet, MotionLibrary)>> {
+    let mut sets = if motions == "builtin" {
+        vec![
+            (
+                striker_tasks::tracker::ClipSet::Train,
+                MotionLibrary::builtin_split(model, BuiltinSplit::Train),
+            ),
+            (
+                striker_tasks::tracker::ClipSet::HeldOut,
+                MotionLibrary::builtin_split(model, BuiltinSplit::HeldOut),
+            ),
+        ]
+    } else {
+        vec![(
+            striker_tasks::tracker::ClipSet::Given,
+            library(motions, model, BuiltinSplit::All)?,
+        )]
+    };
+    if let Some(s) = seconds {
+        for (_, lib) in &mut sets {
+            *lib = lib.chained(s)?;
+        }
+    }
+    Ok(sets)
 }

@@ -6,6 +6,8 @@
 //! - [`Env`]: the multi-seat environment interface: seats with their own
 //!   observation and action spaces ([`Seat`]), one [`Step`] per seat, a
 //!   joint episode end. Every existing task has one seat; [`Duel`] has two.
+//! - [`latent`]: Stage II's latent motion space (encoder, decoder, prior), the
+//!   [`latent::LatentPolicy`] seam and the teacher-labelled tracker.
 //! - [`Controlled`]: seats driven elsewhere (a [`SeatController`]: a script,
 //!   a [`FrozenPolicy`]), hidden from the learner.
 //! - [`classic`]: Gymnasium's CartPole-v1 and Pendulum-v1, step for step.
@@ -39,6 +41,7 @@
 pub mod classic;
 mod duel;
 mod env;
+pub mod latent;
 pub mod policy;
 pub mod registry;
 pub mod rollout;

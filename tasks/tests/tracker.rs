@@ -96,7 +96,11 @@ fn observation_layout_and_reference_window_follow_the_clip() {
     let links = model().links.len();
     assert_eq!(e.actor_obs_dim(), 207);
     assert_eq!(e.seats()[0].actor_obs_dim, 207);
-    assert_eq!(e.obs_dim(), 207 + 4 + 3 * links, "policy part + privileged part");
+    assert_eq!(
+        e.obs_dim(),
+        207 + 4 + 3 * links,
+        "policy part + privileged part"
+    );
     assert_eq!(e.action_space().dim(), 29);
     let names: Vec<_> = e
         .obs_layout()
@@ -145,11 +149,23 @@ fn observation_layout_and_reference_window_follow_the_clip() {
         );
         let st = e.state();
         let v = st.root_quat.inverse() * st.root_lin_vel;
-        let want_priv: Vec<f32> = v.iter().chain([&st.root_pos.z]).map(|&x| x as f32).collect();
-        assert_eq!(bits(&obs[207..211]), bits(&want_priv), "step {n}: privileged root");
+        let want_priv: Vec<f32> = v
+            .iter()
+            .chain([&st.root_pos.z])
+            .map(|&x| x as f32)
+            .collect();
+        assert_eq!(
+            bits(&obs[207..211]),
+            bits(&want_priv),
+            "step {n}: privileged root"
+        );
         if n == 0 {
             // Reference state initialisation: every link where the reference's is.
-            assert!(obs[211..].iter().all(|x| x.abs() < 1e-6), "{:?}", &obs[211..]);
+            assert!(
+                obs[211..].iter().all(|x| x.abs() < 1e-6),
+                "{:?}",
+                &obs[211..]
+            );
         }
         // The reference the reward compares with is the clip at t.
         assert_eq!(e.reference_frame(), &clip.sample(t), "step {n}");
@@ -560,7 +576,9 @@ fn observation_noise_is_bounded_per_field_and_spares_actions_references_and_the_
     let mut moved = vec![false; e.actor_obs_dim()];
     for n in 0..3 {
         let t = t0 + n as f64 * dt;
-        let frames: Vec<_> = (1..=3).map(|k| clip.sample(t + k as f64 * dt).pose()).collect();
+        let frames: Vec<_> = (1..=3)
+            .map(|k| clip.sample(t + k as f64 * dt).pose())
+            .collect();
         let prev: Vec<f64> = obs[64..93].iter().map(|v| f64::from(*v)).collect();
         let mut clean = Vec::new();
         e.arena().observe(0, &prev, &mut clean);
@@ -569,19 +587,33 @@ fn observation_noise_is_bounded_per_field_and_spares_actions_references_and_the_
             let w = config.obs_noise.width_of(&f.name);
             for i in f.offset..f.offset + f.len {
                 let d = (obs[i] - clean[i]).abs();
-                assert!(d <= w * 1.0001, "step {n} {}[{}]: |noise| {d} > {w}", f.name, i - f.offset);
+                assert!(
+                    d <= w * 1.0001,
+                    "step {n} {}[{}]: |noise| {d} > {w}",
+                    f.name,
+                    i - f.offset
+                );
                 moved[i] |= d > 0.0;
             }
         }
         let st = e.state();
         let v = st.root_quat.inverse() * st.root_lin_vel;
-        assert_eq!(obs[207..210], [v.x as f32, v.y as f32, v.z as f32], "privileged: no noise");
+        assert_eq!(
+            obs[207..210],
+            [v.x as f32, v.y as f32, v.z as f32],
+            "privileged: no noise"
+        );
         replay(&obs, &mut action, 0.25);
         e.step_one(&action, &mut obs);
     }
     for f in e.obs_layout().fields.iter().filter(|f| f.offset < 207) {
         let any = moved[f.offset..f.offset + f.len].iter().any(|&m| m);
-        assert_eq!(any, config.obs_noise.width_of(&f.name) > 0.0, "{} noised", f.name);
+        assert_eq!(
+            any,
+            config.obs_noise.width_of(&f.name) > 0.0,
+            "{} noised",
+            f.name
+        );
     }
 }
 
@@ -600,7 +632,9 @@ fn adaptive_sampling_draws_starts_where_episodes_failed() {
     // within the bin [2, 3) s.
     for i in 0..40 {
         e.reset_to_clip(clip, 2.05, &mut obs);
-        let wild: Vec<f32> = (0..29).map(|j| if (i + j) % 2 == 0 { 60.0 } else { -60.0 }).collect();
+        let wild: Vec<f32> = (0..29)
+            .map(|j| if (i + j) % 2 == 0 { 60.0 } else { -60.0 })
+            .collect();
         let ended = (0..45).any(|_| e.step_one(&wild, &mut obs).terminated);
         assert!(ended, "wild actions terminate within 0.9 s");
         e.reset(&mut obs);
@@ -615,6 +649,13 @@ fn adaptive_sampling_draws_starts_where_episodes_failed() {
         })
         .count();
     let want = probs[bin] * 300.0;
-    assert!((hits as f64 - want).abs() < 4.0 * want.sqrt() + 5.0, "{hits} starts in the bin, want ~{want}");
-    assert_eq!(e.start_distribution().unwrap().0, probs, "resets without an episode change nothing");
+    assert!(
+        (hits as f64 - want).abs() < 4.0 * want.sqrt() + 5.0,
+        "{hits} starts in the bin, want ~{want}"
+    );
+    assert_eq!(
+        e.start_distribution().unwrap().0,
+        probs,
+        "resets without an episode change nothing"
+    );
 }

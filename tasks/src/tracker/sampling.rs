@@ -75,7 +75,11 @@ impl AdaptiveSamplingConfig {
             })
         };
         if !(self.bin_s > 0.0 && self.bin_s.is_finite()) {
-            return err("tracker.adaptive_sampling.bin_s", &self.bin_s, "must be > 0");
+            return err(
+                "tracker.adaptive_sampling.bin_s",
+                &self.bin_s,
+                "must be > 0",
+            );
         }
         if !(self.uniform_ratio > 0.0 && self.uniform_ratio.is_finite()) {
             return err(
@@ -85,7 +89,11 @@ impl AdaptiveSamplingConfig {
             );
         }
         if !(self.ema > 0.0 && self.ema <= 1.0) {
-            return err("tracker.adaptive_sampling.ema", &self.ema, "must be in (0, 1]");
+            return err(
+                "tracker.adaptive_sampling.ema",
+                &self.ema,
+                "must be in (0, 1]",
+            );
         }
         if self.kernel_bins == 0 {
             return err("tracker.adaptive_sampling.kernel_bins", &0, "must be >= 1");
@@ -114,7 +122,11 @@ pub(crate) struct StartSampler {
 }
 
 impl StartSampler {
-    pub fn new(library: &MotionLibrary, start_margin_s: f64, config: AdaptiveSamplingConfig) -> Self {
+    pub fn new(
+        library: &MotionLibrary,
+        start_margin_s: f64,
+        config: AdaptiveSamplingConfig,
+    ) -> Self {
         let (mut bins, mut first_bin) = (Vec::new(), Vec::new());
         for (c, clip) in library.clips.iter().enumerate() {
             first_bin.push(bins.len());
@@ -137,7 +149,11 @@ impl StartSampler {
 
     fn bin_of(&self, clip: usize, t: f64) -> usize {
         let first = self.first_bin[clip];
-        let end = self.first_bin.get(clip + 1).copied().unwrap_or(self.bins.len());
+        let end = self
+            .first_bin
+            .get(clip + 1)
+            .copied()
+            .unwrap_or(self.bins.len());
         let j = (t.max(0.0) / self.config.bin_s) as usize;
         (first + j).min(end - 1)
     }
@@ -193,7 +209,11 @@ impl StartSampler {
             }
         }
         let (clip, lo, hi) = self.bins[pick];
-        let t = if hi > lo { rng.random_range(lo..hi) } else { lo };
+        let t = if hi > lo {
+            rng.random_range(lo..hi)
+        } else {
+            lo
+        };
         (clip, t)
     }
 
@@ -222,12 +242,25 @@ mod tests {
         for (c, clip) in lib.clips.iter().enumerate() {
             let span = (clip.duration() - 1.0).max(0.0);
             let mine: Vec<_> = s.bins().iter().filter(|b| b.0 == c).collect();
-            assert_eq!(mine.len(), ((span / 1.0).ceil() as usize).max(1), "{}", clip.name);
-            assert_eq!(mine.last().unwrap().2, span, "{}: the last bin ends at the span", clip.name);
+            assert_eq!(
+                mine.len(),
+                ((span / 1.0).ceil() as usize).max(1),
+                "{}",
+                clip.name
+            );
+            assert_eq!(
+                mine.last().unwrap().2,
+                span,
+                "{}: the last bin ends at the span",
+                clip.name
+            );
         }
         let n = s.bins().len() as f64;
         let p = s.probabilities();
-        assert!(p.iter().all(|&x| (x - 1.0 / n).abs() < 1e-12), "no failures: uniform over bins");
+        assert!(
+            p.iter().all(|&x| (x - 1.0 / n).abs() < 1e-12),
+            "no failures: uniform over bins"
+        );
     }
 
     #[test]
@@ -259,9 +292,15 @@ mod tests {
                 .map(|k| 0.5f64.powi(k as i32) * (if b + k == first + 1 { fail } else { 0.0 } + u))
                 .sum::<f64>()
         };
-        assert!(w(first) > w(first + 2), "the bin before the failure is drawn to it");
+        assert!(
+            w(first) > w(first + 2),
+            "the bin before the failure is drawn to it"
+        );
         for b in [first, first + 1] {
-            assert!((p[b] / p[first + 1] - w(b) / w(first + 1)).abs() < 1e-9, "bin {b}");
+            assert!(
+                (p[b] / p[first + 1] - w(b) / w(first + 1)).abs() < 1e-9,
+                "bin {b}"
+            );
         }
         if first > 0 {
             // The previous clip's last bin: only itself, the failure is another clip's.
@@ -276,7 +315,10 @@ mod tests {
             })
             .count();
         let want = p[first + 1] * 2000.0;
-        assert!((hits as f64 - want).abs() < 4.0 * want.sqrt() + 5.0, "{hits} vs {want}");
+        assert!(
+            (hits as f64 - want).abs() < 4.0 * want.sqrt() + 5.0,
+            "{hits} vs {want}"
+        );
         assert!(p[first + 1] > 5.0 / n);
     }
 

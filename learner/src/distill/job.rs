@@ -1,0 +1,402 @@
+//! `striker train distill`: online DAgger of a frozen tracker (the
+//! teacher) into a [`LatentModel`], for a wall-clock budget. Each
+//! iteration, `num_envs` [`TeacherLabelled`] trackers step
+//! `steps_per_env` times with the student's actions (the teacher's during
+//! the teacher-forcing warm start), every visited observation joins the
+//! buffer with the teacher's label, the normaliser folds in the new
+//! observations, and the student takes `updates_per_iteration` gradient
+//! steps on minibatches drawn uniformly from the buffer.
+//!
+//! The student acts with its encoder's mean latent. Run folder:
+//!
+//! | file | content |
+//! |---|---|
+//! | `config.toml` | the effective configuration (written by the caller) |
+//! | `train.csv` | per iteration: steps, wall, reconstruction, KL, KL weight, gradient norm, episodes and their termination fraction, mean episode length |
+//! | `eval.csv`, `eval_{iteration}.json` | the student tracking every training clip from its start (as `striker train tracker`'s) |
+//! | `curves.png` | reconstruction, KL, evaluation MPKPE and fall rate against env steps |
+//! | `checkpoints/latest.safetensors` | the model (manifest, encoder, decoder, prior, normaliser) and Adam states |
+//! | `replays/{clip}.mcap` | the final evaluation: student robot and reference |
+
+use super::config::DistillConfig;
+use super::student::{StepLog, Student};
+use crate::plot::{Series, curves_png};
+use crate::tracker::{
+    EvalSummary, JobError, col, csv_file, eval_summary, io, read_csv, write_checkpoint, write_eval,
+};
+use faer::Mat;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+use striker_nn::Checkpoint;
+use striker_sim::motion::MotionLibrary;
+use striker_sim::robot::RobotModel;
+use striker_tasks::Env;
+use striker_tasks::latent::{LatentManifest, LatentModel, LatentWorkspace, TeacherLabelled};
+use striker_tasks::policy::Policy;
+use striker_tasks::rollout::{VecEnv, VecStep};
+use striker_tasks::tracker::{ActionOffset, TrackerConfig};
+
+/// The frozen teacher: its policy, the tracker config it was trained
+/// with, and what to call it in the manifest.
+pub struct Teacher {
+    pub policy: Policy,
+    pub tracker: TrackerConfig,
+    /// A run folder or model name.
+    pub name: String,
+    /// FNV-1a 64 of its checkpoint file, hex.
+    pub digest: String,
+}
+
+/// What a distillation job is told.
+#[derive(Clone, Debug)]
+pub struct DistillOptions {
+    pub run_dir: PathBuf,
+    pub minutes: f64,
+    pub seed: u64,
+    /// Iterations between evaluations and checkpoints.
+    pub eval_every: usize,
+    /// Stop after this many environment steps, if sooner than `minutes`.
+    pub max_env_steps: Option<u64>,
+}
+
+/// One iteration's log.
+#[derive(Clone, Debug, Default)]
+pub struct DistillLog {
+    pub iteration: usize,
+    pub env_steps: u64,
+    pub wall_s: f64,
+    pub recon: f64,
+    pub kl: f64,
+    pub kl_weight: f64,
+    pub grad_norm: f64,
+    /// Episodes that ended this iteration and the fraction of them terminated early.
+    pub episodes: usize,
+    pub terminated_fraction: f64,
+    pub mean_episode_s: f64,
+    pub teacher_acting: bool,
+}
+
+/// Progress callback payload.
+pub enum DistillProgress<'a> {
+    Iteration(&'a DistillLog),
+    Eval(&'a EvalSummary),
+}
+
+/// The job's report.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct DistillSummary {
+    pub run_dir: PathBuf,
+    pub iterations: usize,
+    pub env_steps: u64,
+    pub wall_s: f64,
+    pub first_eval: EvalSummary,
+    pub last_eval: EvalSummary,
+}
+
+/// The tracker config the student runs in: the teacher's with the default
+/// action offset (the decoder's actions need no reference).
+pub fn student_tracker(teacher: &TrackerConfig) -> TrackerConfig {
+    TrackerConfig {
+        action_offset: ActionOffset::Default,
+        ..teacher.clone()
+    }
+}
+
+/// The student's manifest for `teacher` under `config`.
+pub fn manifest(config: &DistillConfig, teacher: &Teacher, action_dim: usize) -> LatentManifest {
+    LatentManifest {
+        latent_dim: config.latent_dim,
+        obs_dim: teacher.policy.actor_obs_dim(),
+        prop_dim: striker_sim::obs::ObsLayout::proprio(action_dim).size(),
+        action_dim,
+        encoder_hidden: config.encoder_hidden.clone(),
+        decoder_hidden: config.decoder_hidden.clone(),
+        prior_hidden: config.prior_hidden.clone(),
+        activation: config.activation.clone(),
+        action_scale: teacher.tracker.action_scale,
+        teacher: teacher.name.clone(),
+        teacher_digest: teacher.digest.clone(),
+    }
+}
+
+/// Aggregated (observation, label) pairs: a ring of fixed capacity.
+struct Buffer {
+    obs: Vec<f32>,
+    labels: Vec<f32>,
+    o: usize,
+    a: usize,
+    cap: usize,
+    len: usize,
+    head: usize,
+}
+
+impl Buffer {
+    fn new(cap: usize, o: usize, a: usize) -> Self {
+        Buffer {
+            obs: vec![0.0; cap * o],
+            labels: vec![0.0; cap * a],
+            o,
+            a,
+            cap,
+            len: 0,
+            head: 0,
+        }
+    }
+
+    fn push(&mut self, obs: &[f32], label: &[f32]) {
+        let (o, a, h) = (self.o, self.a, self.head);
+        self.obs[h * o..(h + 1) * o].copy_from_slice(obs);
+        self.labels[h * a..(h + 1) * a].copy_from_slice(label);
+        self.head = (h + 1) % self.cap;
+        self.len = (self.len + 1).min(self.cap);
+    }
+
+    fn sample(&self, rng: &mut ChaCha8Rng, n: usize, obs: &mut Mat<f32>, labels: &mut Mat<f32>) {
+        obs.resize_with(n, self.o, |_, _| 0.0);
+        labels.resize_with(n, self.a, |_, _| 0.0);
+        for r in 0..n {
+            let i = rng.random_range(0..self.len);
+            for j in 0..self.o {
+                obs[(r, j)] = self.obs[i * self.o + j];
+            }
+            for j in 0..self.a {
+                labels[(r, j)] = self.labels[i * self.a + j];
+            }
+        }
+    }
+}
+
+/// Distils `teacher` on `library` until `minutes` pass (whole iterations,
+/// at least one).
+pub fn distill(
+    model: &RobotModel,
+    library: MotionLibrary,
+    teacher: Teacher,
+    config: &DistillConfig,
+    opts: &DistillOptions,
+    mut progress: impl FnMut(DistillProgress<'_>),
+) -> Result<DistillSummary, JobError> {
+    config
+        .validate()
+        .map_err(|e| JobError::Config(e.to_string()))?;
+    let start = Instant::now();
+    let library = Arc::new(library);
+    let ck_dir = opts.run_dir.join("checkpoints");
+    std::fs::create_dir_all(&ck_dir).map_err(io(&ck_dir))?;
+    let student_cfg = student_tracker(&teacher.tracker);
+    let teacher_tracker = teacher.tracker.clone();
+    let action_dim = model.num_joints();
+    let manifest = manifest(config, &teacher, action_dim);
+    let shared = Arc::new(teacher.policy);
+    let envs = (0..config.num_envs)
+        .map(|i| {
+            let seed = striker_tasks::registry::env_seed(opts.seed, i);
+            TeacherLabelled::new(
+                model,
+                library.clone(),
+                &teacher_tracker,
+                shared.clone(),
+                seed,
+            )
+            .map(|e| Box::new(e) as Box<dyn Env>)
+            .map_err(|e| JobError::Config(e.to_string()))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut vec = VecEnv::new(envs, config.env_threads);
+    let (n, width) = (vec.num_lanes(), vec.obs_dim());
+    let label_at = width - action_dim;
+    let o = manifest.obs_dim;
+    let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
+    let mut student = Student::new(LatentModel::new(manifest, &mut rng), config.learning_rate);
+    let mut buffer = Buffer::new(config.buffer, o, action_dim);
+    let mut obs = vec![0.0f32; n * width];
+    let mut act = vec![0.0f32; n * action_dim];
+    let mut step = VecStep::default();
+    let mut ws = LatentWorkspace::default();
+    let (mut mb_obs, mut mb_lab) = (Mat::new(), Mat::new());
+    let mut fresh = Vec::with_capacity(n * config.steps_per_env * o);
+    vec.reset(&mut obs);
+    let csv_path = opts.run_dir.join("train.csv");
+    let mut csv = csv_file(
+        &csv_path,
+        false,
+        "iteration,env_steps,wall_s,recon,kl,kl_weight,grad_norm,episodes,terminated_fraction,\
+         mean_episode_s,teacher_acting",
+    )?;
+    let mut eval_csv = csv_file(
+        &opts.run_dir.join("eval.csv"),
+        false,
+        "iteration,env_steps,mean_mpkpe_mm,fall_rate,mean_episode_s",
+    )?;
+    let control_dt = model_control_dt(&student_cfg);
+    let eval_now = |m: &LatentModel, it: usize, steps: u64, record: Option<&Path>| {
+        let mut ews = LatentWorkspace::default();
+        let mut policy = |ob: &[f32], a: &mut [f32]| m.act_encoded(&mut ews, ob, ob.len(), a);
+        eval_summary(
+            model,
+            library.clone(),
+            &student_cfg,
+            &mut policy,
+            it,
+            steps,
+            record,
+        )
+    };
+    let first_eval = eval_now(&student.model, 0, 0, None)?;
+    progress(DistillProgress::Eval(&first_eval));
+    write_eval(&opts.run_dir, &mut eval_csv, &first_eval)?;
+    let (mut iteration, mut env_steps) = (0usize, 0u64);
+    loop {
+        let teacher_acting = iteration < config.teacher_forcing_iterations;
+        fresh.clear();
+        let (mut episodes, mut terminated, mut ep_steps) = (0usize, 0usize, 0usize);
+        for _ in 0..config.steps_per_env {
+            if teacher_acting {
+                for (row, a) in obs.chunks(width).zip(act.chunks_mut(action_dim)) {
+                    a.copy_from_slice(&row[label_at..]);
+                }
+            } else {
+                student.model.act_encoded(&mut ws, &obs, width, &mut act);
+            }
+            for row in obs.chunks(width) {
+                buffer.push(&row[..o], &row[label_at..]);
+                fresh.extend_from_slice(&row[..o]);
+            }
+            vec.step(&act, &mut obs, &mut step);
+            for e in &step.episodes {
+                episodes += 1;
+                terminated += e.terminated as usize;
+                ep_steps += e.len;
+            }
+        }
+        env_steps += (n * config.steps_per_env) as u64;
+        let rows = fresh.len() / o;
+        student
+            .model
+            .obs_norm
+            .observe(faer::MatRef::from_row_major_slice(&fresh, rows, o));
+        let kl_weight = config.kl_weight_at(iteration);
+        let mut sum = StepLog::default();
+        for _ in 0..config.updates_per_iteration {
+            buffer.sample(&mut rng, config.minibatch, &mut mb_obs, &mut mb_lab);
+            let s = student.step(
+                mb_obs.as_ref(),
+                mb_lab.as_ref(),
+                kl_weight as f32,
+                config.max_grad_norm,
+                &mut rng,
+            );
+            if !(s.recon.is_finite() && s.grad_norm.is_finite()) {
+                return Err(JobError::Train(crate::ppo::TrainError::Update(format!(
+                    "distill iteration {iteration}: reconstruction {} / gradient norm {} not finite",
+                    s.recon, s.grad_norm
+                ))));
+            }
+            sum.recon += s.recon;
+            sum.kl += s.kl;
+            sum.grad_norm += s.grad_norm;
+        }
+        iteration += 1;
+        let u = config.updates_per_iteration as f64;
+        let log = DistillLog {
+            iteration,
+            env_steps,
+            wall_s: start.elapsed().as_secs_f64(),
+            recon: sum.recon / u,
+            kl: sum.kl / u,
+            kl_weight,
+            grad_norm: sum.grad_norm / u,
+            episodes,
+            terminated_fraction: terminated as f64 / episodes.max(1) as f64,
+            mean_episode_s: ep_steps as f64 * control_dt / episodes.max(1) as f64,
+            teacher_acting,
+        };
+        writeln!(
+            csv,
+            "{},{},{:.3},{},{},{},{},{},{},{},{}",
+            log.iteration,
+            log.env_steps,
+            log.wall_s,
+            log.recon,
+            log.kl,
+            log.kl_weight,
+            log.grad_norm,
+            log.episodes,
+            log.terminated_fraction,
+            log.mean_episode_s,
+            log.teacher_acting as u8
+        )
+        .and_then(|_| csv.flush())
+        .map_err(io(&csv_path))?;
+        progress(DistillProgress::Iteration(&log));
+        let out_of_time = start.elapsed().as_secs_f64() >= opts.minutes * 60.0
+            || opts.max_env_steps.is_some_and(|m| env_steps >= m);
+        if out_of_time {
+            break;
+        }
+        if iteration % opts.eval_every.max(1) == 0 {
+            let e = eval_now(&student.model, iteration, env_steps, None)?;
+            progress(DistillProgress::Eval(&e));
+            write_eval(&opts.run_dir, &mut eval_csv, &e)?;
+            save(&student, &ck_dir, iteration, env_steps)?;
+        }
+    }
+    let replays = opts.run_dir.join("replays");
+    std::fs::create_dir_all(&replays).map_err(io(&replays))?;
+    let last_eval = eval_now(&student.model, iteration, env_steps, Some(&replays))?;
+    progress(DistillProgress::Eval(&last_eval));
+    write_eval(&opts.run_dir, &mut eval_csv, &last_eval)?;
+    save(&student, &ck_dir, iteration, env_steps)?;
+    plot(&opts.run_dir)?;
+    Ok(DistillSummary {
+        run_dir: opts.run_dir.clone(),
+        iterations: iteration,
+        env_steps,
+        wall_s: start.elapsed().as_secs_f64(),
+        first_eval,
+        last_eval,
+    })
+}
+
+fn model_control_dt(cfg: &TrackerConfig) -> f64 {
+    cfg.arena.physics_dt * cfg.arena.decimation as f64
+}
+
+fn save(student: &Student, dir: &Path, iteration: usize, env_steps: u64) -> Result<(), JobError> {
+    let mut ck = Checkpoint::new();
+    student.save(&mut ck);
+    ck.set_metadata("run.iteration", iteration.to_string());
+    ck.set_metadata("run.env_steps", env_steps.to_string());
+    write_checkpoint(&ck, dir, iteration)
+}
+
+/// Redraws `curves.png` from the CSV files.
+pub fn plot(dir: &Path) -> Result<(), JobError> {
+    let train = read_csv(dir, "train.csv")?;
+    let eval = read_csv(dir, "eval.csv")?;
+    let charts = [
+        Series {
+            title: "reconstruction |a* - a|^2 (action units^2)",
+            points: col(&train, 1, 3),
+        },
+        Series {
+            title: "KL(encoder || prior) (nats)",
+            points: col(&train, 1, 4),
+        },
+        Series {
+            title: "evaluation MPKPE (mm)",
+            points: col(&eval, 1, 2),
+        },
+        Series {
+            title: "evaluation fall rate",
+            points: col(&eval, 1, 3),
+        },
+    ];
+    let path = dir.join("curves.png");
+    curves_png(&path, "environment steps", &charts, 2)
+        .map_err(|message| JobError::Plot { path, message })
+}
