@@ -20,6 +20,7 @@
 
 use crate::plot::{Series, curves_png};
 use crate::ppo::{ActorCritic, IterationLog, PpoConfig, TrainError, Trainer};
+use nalgebra::Isometry3;
 use serde::Serialize;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -315,6 +316,10 @@ fn run_eval(
 ) -> Result<EvalSummary, JobError> {
     let mut ws = AcWorkspace::default();
     let mut policy = |o: &[f32], a: &mut [f32]| ac.policy.act_deterministic(&mut ws, o, a);
+    let record = record.map(|dir| Recording {
+        dir,
+        companion: None,
+    });
     eval_summary(
         model,
         library,
@@ -324,6 +329,36 @@ fn run_eval(
         env_steps,
         record,
     )
+}
+
+/// Where [`eval_summary`] writes its replays, and another robot to draw
+/// beside the policy's and the reference: its link poses per clip and
+/// step (e.g. the teacher's own rollout of the clip; it holds its last
+/// pose after its episode ends).
+pub(crate) struct Recording<'a> {
+    pub dir: &'a Path,
+    pub companion: Option<(RobotVisual, &'a ClipPoses)>,
+}
+
+/// Link poses per clip name and step.
+pub(crate) type ClipPoses = std::collections::HashMap<String, Vec<Vec<Isometry3<f64>>>>;
+
+/// The link poses of `policy`'s evaluation rollout of every clip ([`evaluate`]).
+pub(crate) fn rollout_poses(
+    model: &RobotModel,
+    library: Arc<MotionLibrary>,
+    tracker: &TrackerConfig,
+    policy: &mut dyn FnMut(&[f32], &mut [f32]),
+) -> Result<ClipPoses, JobError> {
+    let mut poses = ClipPoses::new();
+    let mut observer = |s: &EvalStep| {
+        poses
+            .entry(s.clip.to_string())
+            .or_default()
+            .push(s.links.to_vec());
+    };
+    evaluate(model, library, tracker, policy, Some(&mut observer))?;
+    Ok(poses)
 }
 
 /// Every clip of `library` from its start with `policy` ([`evaluate`]),
@@ -336,12 +371,15 @@ pub(crate) fn eval_summary(
     policy: &mut dyn FnMut(&[f32], &mut [f32]),
     iteration: usize,
     env_steps: u64,
-    record: Option<&Path>,
+    record: Option<Recording<'_>>,
 ) -> Result<EvalSummary, JobError> {
     let clips = match record {
         None => evaluate(model, library, tracker, policy, None)?,
-        Some(dir) => {
-            let visuals = RobotVisual::tracking_pair();
+        Some(Recording { dir, companion }) => {
+            let mut visuals = RobotVisual::tracking_pair().to_vec();
+            if let Some((v, _)) = &companion {
+                visuals.push(v.clone());
+            }
             let mut current: Option<(String, Recorder)> = None;
             let mut failure: Option<JobError> = None;
             let mut observer = |s: &EvalStep| {
@@ -360,7 +398,15 @@ pub(crate) fn eval_summary(
                     }
                 }
                 if let Some((_, rec)) = current.as_mut() {
-                    if let Err(e) = rec.write_frame(s.time_s, &[s.links, s.reference_links]) {
+                    let other = companion.as_ref().and_then(|(_, poses)| {
+                        let steps = poses.get(s.clip)?;
+                        steps.get(s.step as usize).or(steps.last())
+                    });
+                    let frame: Vec<&[Isometry3<f64>]> = [s.links, s.reference_links]
+                        .into_iter()
+                        .chain(other.map(Vec::as_slice))
+                        .collect();
+                    if let Err(e) = rec.write_frame(s.time_s, &frame) {
                         failure.get_or_insert(e.into());
                     }
                 }

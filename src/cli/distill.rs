@@ -1,9 +1,8 @@
 //! `striker train distill` and `striker eval distill` (Stage II).
 
-use super::train::{eval_sets, library};
+use super::train::{bar, eval_line, eval_sets, library};
 use crate::config::Config;
 use anyhow::{Context, Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -93,13 +92,30 @@ pub fn load_teacher(dir: &Path) -> Result<(Teacher, Config)> {
     Ok((teacher, config))
 }
 
-fn bar(seconds: u64) -> ProgressBar {
-    let pb = ProgressBar::new(seconds);
-    pb.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} s {msg}")
-            .expect("valid template"),
+/// `striker train pack`: the run's config, clip list and networks.
+pub fn pack(run: &Path, out: &Path) -> Result<()> {
+    let ck_dir = out.join("checkpoints");
+    std::fs::create_dir_all(&ck_dir).with_context(|| format!("creating {}", ck_dir.display()))?;
+    for name in ["config.toml", "clips.json"] {
+        let src = run.join(name);
+        if src.is_file() {
+            std::fs::copy(&src, out.join(name))
+                .with_context(|| format!("copying {}", src.display()))?;
+        }
+    }
+    let mut ck = Checkpoint::load(latest_checkpoint(run)?)?;
+    ck.retain(|name| !name.starts_with("adam."));
+    let dst = ck_dir.join("latest.safetensors");
+    ck.save(&dst)?;
+    let bytes = std::fs::metadata(&dst).map(|m| m.len()).unwrap_or(0);
+    println!(
+        "{}: {} tensors, {:.1} MB ({})",
+        dst.display(),
+        ck.tensor_names().count(),
+        bytes as f64 / 1e6,
+        ck.tensor_names().collect::<Vec<_>>().join(", ")
     );
-    pb
+    Ok(())
 }
 
 pub fn train(args: DistillArgs, config: Config, seed: u64) -> Result<()> {
@@ -129,7 +145,7 @@ pub fn train(args: DistillArgs, config: Config, seed: u64) -> Result<()> {
         eval_every: args.eval_every,
         max_env_steps: args.max_steps,
     };
-    let pb = bar((args.minutes * 60.0) as u64);
+    let pb = bar((args.minutes * 60.0) as u64, "s");
     let start = std::time::Instant::now();
     let summary = distill::distill(
         &model,
@@ -145,10 +161,7 @@ pub fn train(args: DistillArgs, config: Config, seed: u64) -> Result<()> {
                     l.iteration, l.env_steps, l.recon, l.kl, l.terminated_fraction
                 ));
             }
-            DistillProgress::Eval(e) => pb.println(format!(
-                "eval @ {} steps: MPKPE {:.1} mm, fall rate {:.2}, episode {:.2} s",
-                e.env_steps, e.mean_mpkpe_mm, e.fall_rate, e.mean_episode_s
-            )),
+            DistillProgress::Eval(e) => pb.println(eval_line(e)),
         },
     )?;
     pb.finish_and_clear();

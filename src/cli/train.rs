@@ -65,6 +65,14 @@ pub enum TrainCmd {
         #[command(flatten)]
         args: super::distill::DistillArgs,
     },
+    /// Copies a tracker or distillation run's `config.toml`, `clips.json`
+    /// and latest networks (without optimiser states) into a folder that
+    /// the commands read like the run, e.g. `models/tracker`.
+    Pack {
+        run: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 /// `striker train cartpole|pendulum --actors N`: all-in-one on this host.
@@ -142,7 +150,7 @@ pub fn library(spec: &str, model: &RobotModel, split: BuiltinSplit) -> Result<Mo
     )?)
 }
 
-fn bar(len: u64, unit: &str) -> ProgressBar {
+pub(super) fn bar(len: u64, unit: &str) -> ProgressBar {
     let pb = ProgressBar::new(len);
     pb.set_style(
         ProgressStyle::with_template(&format!(
@@ -178,6 +186,7 @@ pub fn run(cmd: TrainCmd, config: Config, g: &super::Globals) -> Result<()> {
             super::local::run(opts, config, g)
         }
         TrainCmd::Distill { args } => super::distill::train(args, config, seed),
+        TrainCmd::Pack { run, out } => super::distill::pack(&run, &out),
         TrainCmd::Cartpole { steps, json, .. } => classic(Classic::CartPole, steps, seed, json),
         TrainCmd::Pendulum { steps, json, .. } => classic(Classic::Pendulum, steps, seed, json),
         TrainCmd::Tracker {
@@ -233,10 +242,7 @@ pub fn run(cmd: TrainCmd, config: Config, g: &super::Globals) -> Result<()> {
                             l.steps_per_s
                         ));
                     }
-                    Progress::Eval(e) => pb.println(format!(
-                        "eval @ {} steps: MPKPE {:.1} mm, fall rate {:.2}, episode {:.2} s",
-                        e.env_steps, e.mean_mpkpe_mm, e.fall_rate, e.mean_episode_s
-                    )),
+                    Progress::Eval(e) => pb.println(eval_line(e)),
                 },
             )?;
             pb.finish_and_clear();
@@ -258,6 +264,14 @@ pub fn run(cmd: TrainCmd, config: Config, g: &super::Globals) -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// A training-time evaluation as the progress bar prints it.
+pub(super) fn eval_line(e: &tracker::EvalSummary) -> String {
+    format!(
+        "eval @ {} steps: MPKPE {:.1} mm, fall rate {:.2}, episode {:.2} s",
+        e.env_steps, e.mean_mpkpe_mm, e.fall_rate, e.mean_episode_s
+    )
 }
 
 fn classic(task: Classic, steps: u64, seed: u64, json: bool) -> Result<()> {

@@ -16,13 +16,14 @@
 //! | `eval.csv`, `eval_{iteration}.json` | the student tracking every training clip from its start (as `striker train tracker`'s) |
 //! | `curves.png` | reconstruction, KL, evaluation MPKPE and fall rate against env steps |
 //! | `checkpoints/latest.safetensors` | the model (manifest, encoder, decoder, prior, normaliser) and Adam states |
-//! | `replays/{clip}.mcap` | the final evaluation: student robot and reference |
+//! | `replays/{clip}.mcap` | the final evaluation: the student (`g1`), the reference and the teacher's own rollout of the clip (`teacher`) |
 
 use super::config::DistillConfig;
 use super::student::{StepLog, Student};
 use crate::plot::{Series, curves_png};
 use crate::tracker::{
-    EvalSummary, JobError, col, csv_file, eval_summary, io, read_csv, write_checkpoint, write_eval,
+    EvalSummary, JobError, Recording, col, csv_file, eval_summary, io, read_csv, rollout_poses,
+    write_checkpoint, write_eval,
 };
 use faer::Mat;
 use rand::{Rng, SeedableRng};
@@ -33,9 +34,11 @@ use std::sync::Arc;
 use std::time::Instant;
 use striker_nn::Checkpoint;
 use striker_sim::motion::MotionLibrary;
+use striker_sim::record::RobotVisual;
 use striker_sim::robot::RobotModel;
 use striker_tasks::Env;
 use striker_tasks::latent::{LatentManifest, LatentModel, LatentWorkspace, TeacherLabelled};
+use striker_tasks::policy::AcWorkspace;
 use striker_tasks::policy::Policy;
 use striker_tasks::rollout::{VecEnv, VecStep};
 use striker_tasks::tracker::{ActionOffset, TrackerConfig};
@@ -233,7 +236,7 @@ pub fn distill(
         "iteration,env_steps,mean_mpkpe_mm,fall_rate,mean_episode_s",
     )?;
     let control_dt = model_control_dt(&student_cfg);
-    let eval_now = |m: &LatentModel, it: usize, steps: u64, record: Option<&Path>| {
+    let eval_now = |m: &LatentModel, it: usize, steps: u64, record: Option<Recording<'_>>| {
         let mut ews = LatentWorkspace::default();
         let mut policy = |ob: &[f32], a: &mut [f32]| m.act_encoded(&mut ews, ob, ob.len(), a);
         eval_summary(
@@ -347,7 +350,21 @@ pub fn distill(
     }
     let replays = opts.run_dir.join("replays");
     std::fs::create_dir_all(&replays).map_err(io(&replays))?;
-    let last_eval = eval_now(&student.model, iteration, env_steps, Some(&replays))?;
+    // The replays show the student, the reference and the teacher's own
+    // rollout of each clip.
+    let mut tws = AcWorkspace::default();
+    let mut teacher_act = |o: &[f32], a: &mut [f32]| shared.act_deterministic(&mut tws, o, a);
+    let teacher_cfg = teacher_tracker.evaluation();
+    let poses = rollout_poses(model, library.clone(), &teacher_cfg, &mut teacher_act)?;
+    let teacher_visual = RobotVisual {
+        name: "teacher".into(),
+        color: [0.2, 0.45, 0.9, 0.5],
+    };
+    let record = Recording {
+        dir: &replays,
+        companion: Some((teacher_visual, &poses)),
+    };
+    let last_eval = eval_now(&student.model, iteration, env_steps, Some(record))?;
     progress(DistillProgress::Eval(&last_eval));
     write_eval(&opts.run_dir, &mut eval_csv, &last_eval)?;
     save(&student, &ck_dir, iteration, env_steps)?;

@@ -99,17 +99,8 @@ impl Student {
             }
         }
         let mut kl = vec![0.0f32; b];
-        kl_diag(
-            DiagGaussian {
-                mean: ws.enc_mean.as_ref(),
-                log_std: ws.enc_log_std.as_ref(),
-            },
-            DiagGaussian {
-                mean: ws.prior_mean.as_ref(),
-                log_std: ws.prior_log_std.as_ref(),
-            },
-            &mut kl,
-        );
+        let (q, p) = gaussians(ws);
+        kl_diag(q, p, &mut kl);
         StepLog {
             recon: recon / b as f64,
             kl: kl.iter().map(|&k| k as f64).sum::<f64>() / b as f64,
@@ -155,15 +146,10 @@ impl Student {
             }
             let (pm, pl) = self.d_prior.as_mut().split_at_col_mut(d);
             let scale = vec![kl_weight / b as f32; b];
+            let (q, p) = gaussians(ws);
             kl_diag_backward(
-                DiagGaussian {
-                    mean: ws.enc_mean.as_ref(),
-                    log_std: ws.enc_log_std.as_ref(),
-                },
-                DiagGaussian {
-                    mean: ws.prior_mean.as_ref(),
-                    log_std: ws.prior_log_std.as_ref(),
-                },
+                q,
+                p,
                 &scale,
                 DiagGaussianGrad {
                     mean: em,
@@ -223,6 +209,20 @@ impl Student {
         }
         Ok(())
     }
+}
+
+/// The encoder's and the prior's Gaussians of the last pass.
+fn gaussians(ws: &LatentWorkspace) -> (DiagGaussian<'_>, DiagGaussian<'_>) {
+    (
+        DiagGaussian {
+            mean: ws.enc_mean.as_ref(),
+            log_std: ws.enc_log_std.as_ref(),
+        },
+        DiagGaussian {
+            mean: ws.prior_mean.as_ref(),
+            log_std: ws.prior_log_std.as_ref(),
+        },
+    )
 }
 
 /// Zeroes the log-σ gradient (columns `d..2d`) where the raw output was

@@ -50,6 +50,17 @@ impl Checkpoint {
         Self::default()
     }
 
+    /// Keeps only the tensors whose name `keep` accepts (e.g. drops the
+    /// optimiser states of a model to ship).
+    pub fn retain(&mut self, mut keep: impl FnMut(&str) -> bool) {
+        self.tensors.retain(|name, _| keep(name));
+    }
+
+    /// The names of the tensors held, sorted.
+    pub fn tensor_names(&self) -> impl Iterator<Item = &str> {
+        self.tensors.keys().map(String::as_str)
+    }
+
     fn put(&mut self, name: String, dtype: Dtype, shape: Vec<usize>, bytes: Vec<u8>) {
         self.tensors.insert(
             name,

@@ -2,15 +2,22 @@
 //! single-robot arena learns to follow retargeted motion clips.
 //!
 //! **Episode start (reference state initialisation).** [`Env::reset`]
-//! draws a clip uniformly from the library (mirrored clips are ordinary
-//! clips there) and a start time `t₀` uniformly in `[0, max(0, duration −
-//! start_margin_s)]` from the env's ChaCha8 RNG, and puts the robot in the
-//! clip's state at `t₀`: root pose, root linear and angular velocity (world),
-//! joint angles and velocities. Same seed ⇒ same episodes, bit for bit.
+//! draws a clip and a start time `t₀` in `[0, max(0, duration −
+//! start_margin_s)]` from the env's ChaCha8 RNG (by default adaptively:
+//! where this env's recent episodes failed, [`AdaptiveSamplingConfig`];
+//! otherwise the clip uniformly, then `t₀` uniformly), and puts the robot
+//! in the clip's state at `t₀`: root pose, root linear and angular
+//! velocity (world), joint angles and velocities. Same seed ⇒ same
+//! episodes, bit for bit.
 //! The reference of step `n` is the clip at `t_n = t₀ + n · control_dt`.
 //!
-//! **Observation** `obs: [93 + 38K] f32` (207 for the G1 and K = 3), the
-//! layouts of [`striker_sim::obs`]:
+//! **Observation** `obs: [93 + 38K (+ 4 + 3L)] f32`: the policy's 207
+//! values for the G1 and K = 3 ([`Seat::actor_obs_dim`]), then, with
+//! `privileged_critic` (default), the critic's privileged part (L links;
+//! 301 in all for the G1). The policy part follows the layouts of
+//! [`striker_sim::obs`]; while `randomize` is on it carries uniform noise
+//! ([`ObsNoiseConfig`]; the previous action and the reference joint
+//! angles are never noised):
 //!
 //! | offset | len | field | unit |
 //! |---|---|---|---|
@@ -22,6 +29,9 @@
 //! | 93 + 38k | 29 | `ref{k}_joint_pos`, q_ref − q_default | rad |
 //! | 93 + 38k + 29 | 3 | `ref{k}_root_pos`, p_ref − p, in the root's yaw frame | m |
 //! | 93 + 38k + 32 | 6 | `ref{k}_root_rot`, first two columns of R_rootᵀ R_ref | 1 |
+//! | 93 + 38K | 3 | `priv_base_lin_vel`, root linear velocity in the root frame (no noise) | m/s |
+//! | 96 + 38K | 1 | `priv_root_height`, root z | m |
+//! | 97 + 38K | 3L | `priv_body_pos_error`, per link: position relative to the root in the root's yaw frame minus the reference's | m |
 //!
 //! Reference frame `k = 0..K` is the clip at `t_n + (k + 1) · reference_spacing
 //! · control_dt` (clamped to the clip's end): with the default spacing 1,
@@ -44,8 +54,10 @@
 //! | `root_ori` | exp(−angle(q⁻¹q_ref)²/σ²) | 0.5 | 0.4 rad |
 //! | `body_pos` | exp(−mean_links ‖Δp_local‖²/σ²), positions relative to the root in its yaw frame | 1.0 | 0.3 m |
 //! | `body_ori` | exp(−mean_links angle²/σ²), orientations in the root's yaw frame | 1.0 | 0.4 rad |
-//! | `root_lin_vel` | exp(−‖v − v_ref‖²/σ²) | 1.0 | 1.0 m/s |
-//! | `root_ang_vel` | exp(−‖ω − ω_ref‖²/σ²) | 1.0 | π rad/s |
+//! | `root_lin_vel` | exp(−‖v − v_ref‖²/σ²) | 0 (off) | 1.0 m/s |
+//! | `root_ang_vel` | exp(−‖ω − ω_ref‖²/σ²) | 0 (off) | π rad/s |
+//! | `body_lin_vel` | exp(−mean_links ‖v − v_ref‖²/σ²), link velocities over the control step, world | 1.0 | 1.0 m/s |
+//! | `body_ang_vel` | exp(−mean_links ‖ω − ω_ref‖²/σ²), likewise | 1.0 | π rad/s |
 //! | `joint_pos` | exp(−mean_joints (q − q_ref)²/σ²) | 0 (off) | 0.5 rad |
 //! | `action_rate` | ‖a_t − a_{t−1}‖² | −0.1 | |
 //! | `joint_limit` | Σ violation of the soft limits (0.9 of the range), rad | −10 | |
@@ -62,8 +74,8 @@
 //! at `max_episode_s` (10 s, 500 steps) and when `t_n` reaches the clip's
 //! end. Both may be set on the same step.
 //!
-//! **Randomisation**: on by default (`randomize`, the arena's ranges);
-//! evaluation turns it off.
+//! **Randomisation**: on by default (`randomize`: the arena's ranges and
+//! the observation noise); evaluation turns it off.
 //!
 //! **Evaluation.** During training, [`evaluate`] runs every training clip
 //! from its start (a progress signal). [`evaluate_run`] (`striker eval
@@ -107,4 +119,4 @@ pub use eval::{
 pub use reward::{RewardTerms, Termination};
 
 #[cfg(doc)]
-use crate::env::Env;
+use crate::env::{Env, Seat};
