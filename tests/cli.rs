@@ -532,3 +532,119 @@ fn the_learner_publishes_the_tracker_settings_it_was_given() {
     ]);
     assert!(!ok && err.contains("tracker settings"), "{err}");
 }
+
+#[test]
+fn stage_two_runs_from_a_packed_teacher_and_evaluates_beside_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let (run, packed, student) = (
+        dir.path().join("t"),
+        dir.path().join("m"),
+        dir.path().join("s"),
+    );
+    let small = ["--set", "ppo.num_envs=2", "--set", "ppo.steps_per_env=8"];
+    let mut args = small.to_vec();
+    args.extend([
+        "train",
+        "tracker",
+        "--minutes",
+        "0.01",
+        "--eval-every",
+        "100",
+    ]);
+    args.extend(["--out", run.to_str().unwrap(), "--json"]);
+    json(&args);
+    let (ok, out, err) = striker(&[
+        "train",
+        "pack",
+        run.to_str().unwrap(),
+        "--out",
+        packed.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("actor.0.weight") && !out.contains("adam"),
+        "{out}"
+    );
+    let size = |p: &std::path::Path| {
+        std::fs::metadata(p.join("checkpoints/latest.safetensors"))
+            .unwrap()
+            .len()
+    };
+    assert!(
+        size(&packed) * 2 < size(&run),
+        "no optimiser states: {} vs {}",
+        size(&packed),
+        size(&run)
+    );
+    let mut args = vec![
+        "--set",
+        "distill.num_envs=2",
+        "--set",
+        "distill.steps_per_env=8",
+        "--set",
+        "distill.minibatch=16",
+        "--set",
+        "distill.env_threads=1",
+    ];
+    args.extend([
+        "train",
+        "distill",
+        "--teacher",
+        packed.to_str().unwrap(),
+        "--latent-dim",
+        "4",
+    ]);
+    args.extend([
+        "--max-steps",
+        "48",
+        "--out",
+        student.to_str().unwrap(),
+        "--json",
+    ]);
+    let s = json(&args);
+    assert_eq!(s["env_steps"], 48, "3 iterations of 2 x 8 steps");
+    for f in [
+        "config.toml",
+        "train.csv",
+        "eval.csv",
+        "curves.png",
+        "checkpoints/latest.safetensors",
+    ] {
+        assert!(student.join(f).is_file(), "{f} missing");
+    }
+    let replays = std::fs::read_dir(student.join("replays")).unwrap().count();
+    assert_eq!(replays, 12, "one replay per training clip");
+    let e = json(&[
+        "eval",
+        "distill",
+        student.to_str().unwrap(),
+        "--windows",
+        "0",
+        "--episodes",
+        "1",
+        "--horizon",
+        "0.5",
+        "--json",
+    ]);
+    assert_eq!(e["latent_dim"], 4);
+    assert_eq!(e["env_steps"], 48);
+    for who in ["student", "teacher"] {
+        assert_eq!(e[who]["clips"].as_array().unwrap().len(), 16, "{who}");
+    }
+    assert_eq!(e["student"]["action_offset"], "default");
+    assert_eq!(e["teacher"]["action_offset"], "reference");
+    let names: Vec<_> = e["thesis"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["strategy"].clone())
+        .collect();
+    assert_eq!(
+        serde_json::Value::from(names),
+        serde_json::json!(["prior", "sphere", "raw"])
+    );
+    // The manifest names its teacher; without it the evaluation says so.
+    std::fs::remove_dir_all(&packed).unwrap();
+    let (ok, _, err) = striker(&["eval", "distill", student.to_str().unwrap()]);
+    assert!(!ok && err.contains("teacher"), "{err}");
+}
