@@ -99,8 +99,8 @@ impl Student {
             }
         }
         let mut kl = vec![0.0f32; b];
-        let (q, p) = gaussians(ws);
-        kl_diag(q, p, &mut kl);
+        let (enc, prior) = gaussians(ws);
+        kl_diag(enc, prior, &mut kl);
         StepLog {
             recon: recon / b as f64,
             kl: kl.iter().map(|&k| k as f64).sum::<f64>() / b as f64,
@@ -117,7 +117,35 @@ impl Student {
         max_grad_norm: f32,
         rng: &mut R,
     ) -> StepLog {
-        let mut log = self.forward(obs, labels, rng);
+        let mut log = self.gradient(obs, labels, kl_weight, rng);
+        let m = &mut self.model;
+        let norm = clip_grad_norm(
+            &mut [
+                m.encoder.params_mut().grads_mut(),
+                m.decoder.params_mut().grads_mut(),
+                m.prior.params_mut().grads_mut(),
+            ],
+            max_grad_norm,
+        );
+        log.grad_norm = norm as f64;
+        if norm.is_finite() {
+            self.opt[0].step(m.encoder.params_mut());
+            self.opt[1].step(m.decoder.params_mut());
+            self.opt[2].step(m.prior.params_mut());
+        }
+        log
+    }
+
+    /// The loss (`recon + kl_weight · kl`) and its gradient in the three
+    /// networks' gradient buffers (overwritten), without a step.
+    pub fn gradient<R: Rng + ?Sized>(
+        &mut self,
+        obs: MatRef<'_, f32>,
+        labels: MatRef<'_, f32>,
+        kl_weight: f32,
+        rng: &mut R,
+    ) -> StepLog {
+        let log = self.forward(obs, labels, rng);
         let (m, ws) = (&mut self.model, &mut self.ws);
         let (b, d, p) = (obs.nrows(), m.latent_dim(), m.manifest.prop_dim);
         for net in [&mut m.encoder, &mut m.decoder, &mut m.prior] {
@@ -146,10 +174,10 @@ impl Student {
             }
             let (pm, pl) = self.d_prior.as_mut().split_at_col_mut(d);
             let scale = vec![kl_weight / b as f32; b];
-            let (q, p) = gaussians(ws);
+            let (enc, prior) = gaussians(ws);
             kl_diag_backward(
-                q,
-                p,
+                enc,
+                prior,
                 &scale,
                 DiagGaussianGrad {
                     mean: em,
@@ -165,20 +193,6 @@ impl Student {
         mask_clamped(ws.prior.output(), d, &mut self.d_prior);
         m.encoder.backward(&mut ws.encoder, d_enc.as_ref());
         m.prior.backward(&mut ws.prior, self.d_prior.as_ref());
-        let norm = clip_grad_norm(
-            &mut [
-                m.encoder.params_mut().grads_mut(),
-                m.decoder.params_mut().grads_mut(),
-                m.prior.params_mut().grads_mut(),
-            ],
-            max_grad_norm,
-        );
-        log.grad_norm = norm as f64;
-        if norm.is_finite() {
-            self.opt[0].step(m.encoder.params_mut());
-            self.opt[1].step(m.decoder.params_mut());
-            self.opt[2].step(m.prior.params_mut());
-        }
         log
     }
 
@@ -233,6 +247,78 @@ fn mask_clamped(raw: MatRef<'_, f32>, d: usize, grad: &mut Mat<f32>) {
             let v = raw[(i, d + j)];
             if !(LOG_STD_MIN..=LOG_STD_MAX).contains(&v) {
                 grad[(i, d + j)] = 0.0;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+    use striker_tasks::latent::LatentManifest;
+
+    /// The gradient of `recon + λ·kl` through decoder, sphere projection,
+    /// reparameterisation and KL matches central differences of the loss
+    /// (same noise: the generator is reseeded for every evaluation).
+    #[test]
+    fn the_students_gradient_matches_finite_differences() {
+        let manifest = LatentManifest {
+            latent_dim: 3,
+            obs_dim: 7,
+            prop_dim: 4,
+            action_dim: 2,
+            encoder_hidden: vec![5],
+            decoder_hidden: vec![6],
+            prior_hidden: vec![4],
+            activation: "tanh".into(),
+            action_scale: 0.25,
+            teacher: "t".into(),
+            teacher_digest: "0".into(),
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let mut s = Student::new(LatentModel::new(manifest, &mut rng), 1e-3);
+        let obs = Mat::from_fn(5, 7, |i, j| ((i * 7 + j) as f32 * 0.61).sin());
+        let labels = Mat::from_fn(5, 2, |i, j| ((i + 3 * j) as f32 * 0.37).cos());
+        let lambda = 0.3f32;
+        let loss = |s: &mut Student| {
+            let l = s.loss(
+                obs.as_ref(),
+                labels.as_ref(),
+                &mut ChaCha8Rng::seed_from_u64(9),
+            );
+            l.recon + lambda as f64 * l.kl
+        };
+        s.gradient(
+            obs.as_ref(),
+            labels.as_ref(),
+            lambda,
+            &mut ChaCha8Rng::seed_from_u64(9),
+        );
+        let h = 1e-2f32;
+        for net in 0..3 {
+            fn pick(s: &mut Student, net: usize) -> &mut striker_nn::Mlp {
+                match net {
+                    0 => &mut s.model.encoder,
+                    1 => &mut s.model.decoder,
+                    _ => &mut s.model.prior,
+                }
+            }
+            let n = pick(&mut s, net).params().len();
+            for k in 0..n {
+                let g = pick(&mut s, net).params().grads()[k] as f64;
+                let x = pick(&mut s, net).params().values()[k];
+                pick(&mut s, net).params_mut().values_mut()[k] = x + h;
+                let up = loss(&mut s);
+                pick(&mut s, net).params_mut().values_mut()[k] = x - h;
+                let down = loss(&mut s);
+                pick(&mut s, net).params_mut().values_mut()[k] = x;
+                let fd = (up - down) / (2.0 * h as f64);
+                assert!(
+                    (fd - g).abs() < 2e-3 * (1.0 + fd.abs()),
+                    "net {net} param {k}: {g} vs {fd}"
+                );
             }
         }
     }
