@@ -625,9 +625,12 @@ fn adaptive_sampling_draws_starts_where_episodes_failed() {
     let clip = (0..e.library().clips.len())
         .find(|&c| e.library().clips[c].duration() > 3.5)
         .expect("a clip of more than 3.5 s");
-    let (probs, bins) = e.start_distribution().expect("on by default");
-    let bin = bins.iter().position(|b| b.0 == clip && b.1 == 2.0).unwrap();
-    let uniform = probs[bin];
+    let bins = e.start_distribution().expect("on by default");
+    let bin = bins
+        .iter()
+        .position(|b| b.clip == clip && b.start_s == 2.0)
+        .unwrap();
+    let uniform = bins[bin].probability;
     // Episodes started at 2.05 s into the clip with wild actions fail
     // within the bin [2, 3) s.
     for i in 0..40 {
@@ -639,8 +642,9 @@ fn adaptive_sampling_draws_starts_where_episodes_failed() {
         assert!(ended, "wild actions terminate within 0.9 s");
         e.reset(&mut obs);
     }
-    let (probs, _) = e.start_distribution().unwrap();
-    assert!(probs[bin] > 10.0 * uniform, "{} vs {uniform}", probs[bin]);
+    let bins = e.start_distribution().unwrap();
+    let p = bins[bin].probability;
+    assert!(p > 10.0 * uniform, "{p} vs {uniform}");
     // Resets without steps record nothing; their starts follow the table.
     let hits = (0..300)
         .filter(|_| {
@@ -648,14 +652,14 @@ fn adaptive_sampling_draws_starts_where_episodes_failed() {
             e.clip_index() == clip && (2.0..3.0).contains(&e.start_time())
         })
         .count();
-    let want = probs[bin] * 300.0;
+    let want = p * 300.0;
     assert!(
         (hits as f64 - want).abs() < 4.0 * want.sqrt() + 5.0,
         "{hits} starts in the bin, want ~{want}"
     );
     assert_eq!(
-        e.start_distribution().unwrap().0,
-        probs,
+        e.start_distribution().unwrap(),
+        bins,
         "resets without an episode change nothing"
     );
 }

@@ -4,7 +4,7 @@
 use super::config::{ActionOffset, TrackerConfig, TrackerConfigError};
 use super::reference::{empty_frame, empty_pose, pose_into, sample_into};
 use super::reward::{RewardContext, RewardTerms, Snapshot, Termination, local_pos, yaw_of};
-use super::sampling::StartSampler;
+use super::sampling::{StartBin, StartSampler};
 use crate::env::{ActionSpace, Env, Seat, Step};
 use nalgebra::{Isometry3, Vector3};
 use rand::{Rng, SeedableRng};
@@ -576,11 +576,20 @@ impl TrackerEnv {
     pub fn actor_obs_dim(&self) -> usize {
         self.actor_dim
     }
-    /// Adaptive sampling's start probability of every bin and the bins
-    /// (clip, start, end in s), if it is on.
-    pub fn start_distribution(&mut self) -> Option<(Vec<f64>, Vec<(usize, f64, f64)>)> {
+    /// Adaptive sampling's start bins with their probabilities now, if it is on.
+    pub fn start_distribution(&mut self) -> Option<Vec<StartBin>> {
         let s = self.sampler.as_mut()?;
-        Some((s.probabilities().to_vec(), s.bins().to_vec()))
+        let p = s.probabilities().to_vec();
+        let bins = s.bins().iter().zip(p);
+        Some(
+            bins.map(|(&(clip, start_s, end_s), probability)| StartBin {
+                clip,
+                start_s,
+                end_s,
+                probability,
+            })
+            .collect(),
+        )
     }
     /// `q_default`, the spawn keyframe's joint angles (the action offset), rad.
     pub fn default_joint_pos(&self) -> &[f64] {

@@ -117,6 +117,7 @@ pub use eval::{
     WindowEval, evaluate, evaluate_sets, evaluate_windows, window_starts,
 };
 pub use reward::{RewardTerms, Termination};
+pub use sampling::StartBin;
 
 #[cfg(doc)]
 use crate::env::{Env, Seat};

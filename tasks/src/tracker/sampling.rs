@@ -109,6 +109,18 @@ impl AdaptiveSamplingConfig {
     }
 }
 
+/// One start bin of [`super::TrackerEnv::start_distribution`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct StartBin {
+    /// Library index of the clip.
+    pub clip: usize,
+    /// The bin's start and end, s into the clip.
+    pub start_s: f64,
+    pub end_s: f64,
+    /// The probability that the next episode starts in it.
+    pub probability: f64,
+}
+
 /// One env's failure statistics and start sampler.
 #[derive(Clone, Debug)]
 pub(crate) struct StartSampler {
