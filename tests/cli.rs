@@ -614,9 +614,17 @@ fn stage_two_runs_from_a_packed_teacher_and_evaluates_beside_it() {
     }
     let replays = std::fs::read_dir(student.join("replays")).unwrap().count();
     assert_eq!(replays, 12, "one replay per training clip");
-    let first = std::fs::read_dir(student.join("replays")).unwrap().next().unwrap().unwrap();
+    let first = std::fs::read_dir(student.join("replays"))
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap();
     let r = json(&["replay", first.path().to_str().unwrap(), "--json"]);
-    assert_eq!(r["robots"], serde_json::json!(["g1", "reference", "teacher"]), "{r}");
+    assert_eq!(
+        r["robots"],
+        serde_json::json!(["g1", "reference", "teacher"]),
+        "{r}"
+    );
     let e = json(&[
         "eval",
         "distill",
@@ -644,7 +652,7 @@ fn stage_two_runs_from_a_packed_teacher_and_evaluates_beside_it() {
         .collect();
     assert_eq!(
         serde_json::Value::from(names),
-        serde_json::json!(["prior", "sphere", "raw"])
+        serde_json::json!(["prior", "prior_mean", "sphere", "raw"])
     );
     // The manifest names its teacher; without it the evaluation says so.
     std::fs::remove_dir_all(&packed).unwrap();

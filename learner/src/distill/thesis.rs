@@ -7,8 +7,9 @@
 //!
 //! | strategy | action |
 //! |---|---|
-//! | `prior` | `D(s, z)`, `z` a prior sample `P(·\|s)`, redrawn every 0.2–1 s (uniform) |
-//! | `sphere` | `D(s, z)`, `z` uniform on the unit sphere, redrawn likewise |
+//! | `prior` | `D(s, z)`, `z ~ P(·\|s)` drawn every control step (PULSE's random prior policy) |
+//! | `prior_mean` | `D(s, μ_P(s))`, the prior's mean every step |
+//! | `sphere` | `D(s, z)`, `z` uniform on the unit sphere, redrawn every 0.2–1 s (uniform) and held |
 //! | `raw` | `a ~ N(0, σ²)` per joint and step: PPO's initial policy on raw joint targets |
 //!
 //! with `q* = q_default + action_scale · a` in every case. An episode
@@ -49,7 +50,10 @@ pub fn random_strategies(
     cfg.randomization.enabled = false;
     let scale = latent.model().manifest.action_scale;
     let mut out = Vec::new();
-    for (k, name) in ["prior", "sphere", "raw"].into_iter().enumerate() {
+    for (k, name) in ["prior", "prior_mean", "sphere", "raw"]
+        .into_iter()
+        .enumerate()
+    {
         let mut env = Arena::new(model, cfg.clone(), seed)?;
         env.set_controller(0, Controller::Policy);
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (k as u64 + 1).wrapping_mul(0x9E37_79B9));
@@ -73,14 +77,18 @@ pub fn random_strategies(
                     "raw" => action
                         .iter_mut()
                         .for_each(|a| *a = (raw_std * standard_normal(&mut rng)) as f32),
+                    "prior" => {
+                        latent.sample_prior(&s, &mut rng, &mut z);
+                        latent.decode(&s, &z, &mut action);
+                    }
+                    "prior_mean" => {
+                        latent.residual_latent(&s, &vec![0.0; d], &[], &mut z);
+                        latent.decode(&s, &z, &mut action);
+                    }
                     _ => {
                         if hold == 0 {
-                            if name == "prior" {
-                                latent.sample_prior(&s, &mut rng, &mut z);
-                            } else {
-                                z.iter_mut()
-                                    .for_each(|x| *x = standard_normal(&mut rng) as f32);
-                            }
+                            z.iter_mut()
+                                .for_each(|x| *x = standard_normal(&mut rng) as f32);
                             let held: f64 = rng.random_range(0.2..1.0);
                             hold = (held / env.control_dt()).round().max(1.0) as usize;
                         }
