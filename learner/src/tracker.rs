@@ -566,37 +566,36 @@ pub(crate) fn read_csv(dir: &Path, name: &str) -> Result<Vec<Vec<f64>>, JobError
         .collect())
 }
 
-/// Column `y` against column `x` of CSV rows.
-pub(crate) fn col(rows: &[Vec<f64>], x: usize, y: usize) -> Vec<(f64, f64)> {
-    rows.iter()
-        .filter(|r| r.len() > y.max(x))
-        .map(|r| (r[x], r[y]))
-        .collect()
+/// Redraws `dir/curves.png`: per chart, its title and column `y` of
+/// `train.csv` (`train`) or `eval.csv` against column 1 (env steps).
+pub(crate) fn plot_run(dir: &Path, charts: &[(&str, bool, usize)]) -> Result<(), JobError> {
+    let train = read_csv(dir, "train.csv")?;
+    let eval = read_csv(dir, "eval.csv")?;
+    let series: Vec<Series> = charts
+        .iter()
+        .map(|&(title, from_train, y)| Series {
+            title,
+            points: (if from_train { &train } else { &eval })
+                .iter()
+                .filter(|r| r.len() > y.max(1))
+                .map(|r| (r[1], r[y]))
+                .collect(),
+        })
+        .collect();
+    let path = dir.join("curves.png");
+    curves_png(&path, "environment steps", &series, 2)
+        .map_err(|message| JobError::Plot { path, message })
 }
 
 /// Redraws `curves.png` from the CSV files.
 pub fn plot(dir: &Path) -> Result<(), JobError> {
-    let train = read_csv(dir, "train.csv")?;
-    let eval = read_csv(dir, "eval.csv")?;
-    let charts = [
-        Series {
-            title: "mean return (last 100 episodes)",
-            points: col(&train, 1, 3),
-        },
-        Series {
-            title: "mean episode length (steps)",
-            points: col(&train, 1, 4),
-        },
-        Series {
-            title: "evaluation MPKPE (mm)",
-            points: col(&eval, 1, 2),
-        },
-        Series {
-            title: "evaluation fall rate",
-            points: col(&eval, 1, 3),
-        },
-    ];
-    let path = dir.join("curves.png");
-    curves_png(&path, "environment steps", &charts, 2)
-        .map_err(|message| JobError::Plot { path, message })
+    plot_run(
+        dir,
+        &[
+            ("mean return (last 100 episodes)", true, 3),
+            ("mean episode length (steps)", true, 4),
+            ("evaluation MPKPE (mm)", false, 2),
+            ("evaluation fall rate", false, 3),
+        ],
+    )
 }

@@ -20,9 +20,8 @@
 
 use super::config::DistillConfig;
 use super::student::{StepLog, Student};
-use crate::plot::{Series, curves_png};
 use crate::tracker::{
-    EvalSummary, JobError, Recording, col, csv_file, eval_summary, io, read_csv, rollout_poses,
+    EvalSummary, JobError, Recording, csv_file, eval_summary, io, plot_run, rollout_poses,
     write_checkpoint, write_eval,
 };
 use faer::Mat;
@@ -393,27 +392,13 @@ fn save(student: &Student, dir: &Path, iteration: usize, env_steps: u64) -> Resu
 
 /// Redraws `curves.png` from the CSV files.
 pub fn plot(dir: &Path) -> Result<(), JobError> {
-    let train = read_csv(dir, "train.csv")?;
-    let eval = read_csv(dir, "eval.csv")?;
-    let charts = [
-        Series {
-            title: "reconstruction |a* - a|^2 (action units^2)",
-            points: col(&train, 1, 3),
-        },
-        Series {
-            title: "KL(encoder || prior) (nats)",
-            points: col(&train, 1, 4),
-        },
-        Series {
-            title: "evaluation MPKPE (mm)",
-            points: col(&eval, 1, 2),
-        },
-        Series {
-            title: "evaluation fall rate",
-            points: col(&eval, 1, 3),
-        },
-    ];
-    let path = dir.join("curves.png");
-    curves_png(&path, "environment steps", &charts, 2)
-        .map_err(|message| JobError::Plot { path, message })
+    plot_run(
+        dir,
+        &[
+            ("reconstruction |a* - a|^2 (action units^2)", true, 3),
+            ("KL(encoder || prior) (nats)", true, 4),
+            ("evaluation MPKPE (mm)", false, 2),
+            ("evaluation fall rate", false, 3),
+        ],
+    )
 }
