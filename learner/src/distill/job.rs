@@ -234,7 +234,7 @@ pub fn distill(
         false,
         "iteration,env_steps,mean_mpkpe_mm,fall_rate,mean_episode_s",
     )?;
-    let control_dt = model_control_dt(&student_cfg);
+    let control_dt = student_cfg.arena.physics_dt * student_cfg.arena.decimation as f64;
     let eval_now = |m: &LatentModel, it: usize, steps: u64, record: Option<Recording<'_>>| {
         let mut ews = LatentWorkspace::default();
         let mut policy = |ob: &[f32], a: &mut [f32]| m.act_encoded(&mut ews, ob, ob.len(), a);
@@ -376,10 +376,6 @@ pub fn distill(
         first_eval,
         last_eval,
     })
-}
-
-fn model_control_dt(cfg: &TrackerConfig) -> f64 {
-    cfg.arena.physics_dt * cfg.arena.decimation as f64
 }
 
 fn save(student: &Student, dir: &Path, iteration: usize, env_steps: u64) -> Result<(), JobError> {

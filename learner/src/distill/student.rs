@@ -62,17 +62,9 @@ impl Student {
     }
 
     /// The loss of `obs` `[B, O]` (raw) against `labels` `[B, A]` with
-    /// fresh noise from `rng`, without a step (`recon`, `kl` only).
+    /// fresh noise from `rng`, without a step (`recon`, `kl` only); leaves
+    /// the pass in the workspace for the backward.
     pub fn loss<R: Rng + ?Sized>(
-        &mut self,
-        obs: MatRef<'_, f32>,
-        labels: MatRef<'_, f32>,
-        rng: &mut R,
-    ) -> StepLog {
-        self.forward(obs, labels, rng)
-    }
-
-    fn forward<R: Rng + ?Sized>(
         &mut self,
         obs: MatRef<'_, f32>,
         labels: MatRef<'_, f32>,
@@ -145,7 +137,7 @@ impl Student {
         kl_weight: f32,
         rng: &mut R,
     ) -> StepLog {
-        let log = self.forward(obs, labels, rng);
+        let log = self.loss(obs, labels, rng);
         let (m, ws) = (&mut self.model, &mut self.ws);
         let (b, d, p) = (obs.nrows(), m.latent_dim(), m.manifest.prop_dim);
         for net in [&mut m.encoder, &mut m.decoder, &mut m.prior] {
