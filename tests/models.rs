@@ -1,9 +1,10 @@
 //! The committed Stage I and II models (`models/`) load and still evaluate
 //! within the bounds `models/README.md` states, on the MuJoCo engine they
-//! were trained on: the teacher on 10 s windows of the built-in held-out
+//! were trained on: the teacher on 10 s windows of the built-in training and held-out
 //! chains, the d = 32 latent model on the same windows and in the thesis
 //! check. A change to the tracker, the arena or the networks that breaks
-//! them fails here.
+//! them fails here. Needs the `mujoco` feature (`scripts/test` has it).
+#![cfg(feature = "mujoco")]
 
 use serde_json::Value;
 use std::process::Command;
