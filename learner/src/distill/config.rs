@@ -39,8 +39,9 @@ pub struct DistillConfig {
     pub updates_per_iteration: usize,
     /// Samples per gradient step, drawn uniformly from the buffer. Default 1024.
     pub minibatch: usize,
-    /// Aggregated (observation, label) pairs kept, newest first out of
-    /// none: the oldest are overwritten. Default 200 000.
+    /// Aggregated (observation, label) pairs kept; beyond it the oldest
+    /// are overwritten. Default 200 000 (~190 MB for the G1 tracker; at
+    /// most 2^21).
     pub buffer: usize,
     /// Iterations at the start in which the teacher acts (its labels are
     /// the actions; the student only learns): a warm start. Default 0.
@@ -110,7 +111,7 @@ impl DistillConfig {
                 1 << 16,
             ),
             ("distill.minibatch", self.minibatch, 1 << 20),
-            ("distill.buffer", self.buffer, 1 << 24),
+            ("distill.buffer", self.buffer, 1 << 21),
         ] {
             if v == 0 || v > max {
                 return err(key, &v, "out of range (must be >= 1 and not absurd)");

@@ -281,14 +281,16 @@ impl LatentModel {
 }
 
 impl LatentManifest {
-    /// Sizes within reason (a manifest read from a file is input).
+    /// Sizes within reason (a manifest read from a file is input: at most
+    /// 4096 inputs and widths, 8 hidden layers, so that building the
+    /// networks it describes allocates at most ~64 MB a layer).
     pub fn validate(&self) -> Result<(), LatentLoadError> {
         let bad = |what: &str, v: usize| {
             LatentLoadError::Manifest(format!("{what} = {v} is out of range"))
         };
         for (what, v, max) in [
             ("latent_dim", self.latent_dim, 1024),
-            ("obs_dim", self.obs_dim, 1 << 16),
+            ("obs_dim", self.obs_dim, 4096),
             ("prop_dim", self.prop_dim, self.obs_dim),
             ("action_dim", self.action_dim, 1024),
         ] {
@@ -301,7 +303,7 @@ impl LatentManifest {
             ("decoder_hidden", &self.decoder_hidden),
             ("prior_hidden", &self.prior_hidden),
         ] {
-            if h.len() > 8 || h.iter().any(|&w| w == 0 || w > 8192) {
+            if h.len() > 8 || h.iter().any(|&w| w == 0 || w > 4096) {
                 return Err(LatentLoadError::Manifest(format!(
                     "{what} = {h:?} is out of range"
                 )));
