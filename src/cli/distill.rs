@@ -73,10 +73,11 @@ pub struct EvalDistillArgs {
     pub json: bool,
 }
 
-/// The teacher a run folder holds, and its configuration.
-pub fn load_teacher(dir: &Path) -> Result<(Teacher, Config)> {
+/// The teacher a run folder holds, and its configuration with
+/// `overrides` (`--set`, `--engine`) on top.
+pub fn load_teacher(dir: &Path, overrides: &[String]) -> Result<(Teacher, Config)> {
     let cfg_path = dir.join("config.toml");
-    let config = crate::config::load(Some(&cfg_path), &[])
+    let config = crate::config::load(Some(&cfg_path), overrides)
         .with_context(|| format!("teacher {}: reading {}", dir.display(), cfg_path.display()))?;
     let path = latest_checkpoint(dir)?;
     let tracker = config.tracker_config();
@@ -118,10 +119,11 @@ pub fn pack(run: &Path, out: &Path) -> Result<()> {
     Ok(())
 }
 
-pub fn train(args: DistillArgs, config: Config, seed: u64) -> Result<()> {
+/// `striker train distill`: the run's configuration is the teacher's with
+/// the command line's overrides on top (`--set distill.*`, `--engine`).
+pub fn train(args: DistillArgs, overrides: &[String], seed: u64) -> Result<()> {
     let model = g1();
-    let (teacher, mut run_config) = load_teacher(&args.teacher)?;
-    run_config.distill = config.distill;
+    let (teacher, mut run_config) = load_teacher(&args.teacher, overrides)?;
     if let Some(d) = args.latent_dim {
         run_config.distill.latent_dim = d;
     }
@@ -215,7 +217,7 @@ pub fn eval(args: EvalDistillArgs, _config: Config, overrides: &[String]) -> Res
             teacher_dir.display()
         );
     }
-    let (teacher, _) = load_teacher(&teacher_dir)?;
+    let (teacher, _) = load_teacher(&teacher_dir, &[])?;
     // The teacher on this run's engine and evaluation windows.
     let mut teacher_tracker = teacher.tracker.clone();
     teacher_tracker.arena = config.arena.clone();

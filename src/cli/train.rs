@@ -185,7 +185,7 @@ pub fn run(cmd: TrainCmd, config: Config, g: &super::Globals) -> Result<()> {
             };
             super::local::run(opts, config, g)
         }
-        TrainCmd::Distill { args } => super::distill::train(args, config, seed),
+        TrainCmd::Distill { args } => super::distill::train(args, &g.overrides, seed),
         TrainCmd::Pack { run, out } => super::distill::pack(&run, &out),
         TrainCmd::Cartpole { steps, json, .. } => classic(Classic::CartPole, steps, seed, json),
         TrainCmd::Pendulum { steps, json, .. } => classic(Classic::Pendulum, steps, seed, json),
