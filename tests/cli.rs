@@ -16,6 +16,21 @@ fn striker(args: &[&str]) -> (bool, String, String) {
     )
 }
 
+/// The files every training job's run folder has (`striker train tracker`,
+/// `striker train distill`); returns the number of replays.
+fn assert_run_folder(run: &std::path::Path) -> usize {
+    for f in [
+        "config.toml",
+        "train.csv",
+        "eval.csv",
+        "curves.png",
+        "checkpoints/latest.safetensors",
+    ] {
+        assert!(run.join(f).is_file(), "{f} missing in {}", run.display());
+    }
+    std::fs::read_dir(run.join("replays")).unwrap().count()
+}
+
 fn json(args: &[&str]) -> Value {
     let (ok, out, err) = striker(args);
     assert!(ok, "striker {args:?} failed: {err}");
@@ -276,16 +291,7 @@ fn train_tracker_writes_a_run_folder_resumes_and_evaluates() {
     let iterations = first["iterations"].as_u64().unwrap();
     assert!(iterations >= 1);
     assert_eq!(first["env_steps"].as_u64().unwrap(), iterations * 32);
-    for f in [
-        "config.toml",
-        "train.csv",
-        "eval.csv",
-        "curves.png",
-        "checkpoints/latest.safetensors",
-    ] {
-        assert!(run.join(f).is_file(), "{f} missing");
-    }
-    let replays = std::fs::read_dir(run.join("replays")).unwrap().count();
+    let replays = assert_run_folder(&run);
     assert_eq!(
         replays, 12,
         "one MCAP per training clip (mirrors included, held-out split left out)"
@@ -603,16 +609,7 @@ fn stage_two_runs_from_a_packed_teacher_and_evaluates_beside_it() {
     ]);
     let s = json(&args);
     assert_eq!(s["env_steps"], 48, "3 iterations of 2 x 8 steps");
-    for f in [
-        "config.toml",
-        "train.csv",
-        "eval.csv",
-        "curves.png",
-        "checkpoints/latest.safetensors",
-    ] {
-        assert!(student.join(f).is_file(), "{f} missing");
-    }
-    let replays = std::fs::read_dir(student.join("replays")).unwrap().count();
+    let replays = assert_run_folder(&student);
     assert_eq!(replays, 12, "one replay per training clip");
     let first = std::fs::read_dir(student.join("replays"))
         .unwrap()

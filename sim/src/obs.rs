@@ -42,7 +42,8 @@ pub struct ObsLayout {
 }
 
 impl ObsLayout {
-    fn push(&mut self, name: impl Into<String>, len: usize, unit: &'static str) {
+    /// Appends a field of `len` values after the last one.
+    pub fn push(&mut self, name: impl Into<String>, len: usize, unit: &'static str) {
         let offset = self.size();
         self.fields.push(ObsField {
             name: name.into(),

@@ -188,10 +188,6 @@ impl Student {
         log
     }
 
-    pub fn set_lr(&mut self, lr: f64) {
-        self.opt.iter_mut().for_each(|o| o.set_lr(lr));
-    }
-
     /// Model (with its manifest) and optimiser states.
     pub fn save(&self, ck: &mut Checkpoint) {
         let m = &self.model;

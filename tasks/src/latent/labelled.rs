@@ -15,7 +15,7 @@
 //! `prev_action` is the applied action less the offset it had then. The
 //! seat's policy part is the tracker's.
 
-use super::super::env::{ActionSpace, Env, Seat, Step};
+use crate::env::{Env, Seat, Step};
 use crate::policy::{AcWorkspace, Policy};
 use crate::tracker::{ActionOffset, TrackerConfig, TrackerEnv, TrackerError};
 use std::sync::Arc;
@@ -174,9 +174,5 @@ impl Env for TeacherLabelled {
 
     fn diagnostics(&self, seat: usize, out: &mut Vec<f64>) {
         self.inner.diagnostics(seat, out);
-    }
-
-    fn action_space(&self) -> ActionSpace {
-        self.inner.action_space()
     }
 }

@@ -207,13 +207,7 @@ impl TrackerEnv {
                 ("priv_root_height", 1, "m"),
                 ("priv_body_pos_error", 3 * links, "m"),
             ] {
-                let offset = layout.size();
-                layout.fields.push(ObsField {
-                    name: name.into(),
-                    offset,
-                    len,
-                    unit,
-                });
+                layout.push(name, len, unit);
             }
         }
         let obs_dim = layout.size();
