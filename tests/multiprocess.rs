@@ -6,8 +6,9 @@
 //! unaccounted after the drain, and chunks still waiting for a batch at the
 //! stop are rejected as `unused`), each actor's own count matching the
 //! learner's, and the learner's own deterministic evaluation of the final
-//! policy at least CartPole's "solved" line; and `striker train cartpole
-//! --actors 2` does the same all-in-one.
+//! policy at least CartPole's "solved" line; `striker train cartpole
+//! --actors 2` does the same all-in-one; and Stage II's online DAgger runs
+//! as `striker learner --task distill` with an actor process over Zenoh.
 //!
 //! Every wait is bounded (tests/common); the guards kill the children
 //! whatever happens.
@@ -316,4 +317,107 @@ fn train_cartpole_with_two_supervised_actors() {
     }
     assert!(Path::new(&run.join("actors/actor-1.log")).is_file());
     no_shared_memory_left(&prefix);
+}
+
+/// Stage II through the services: `striker learner --task distill` on
+/// Zenoh (loopback) and one `striker actor` process that runs the
+/// committed teacher beside its envs; the chunks carry the labels, the
+/// learner's own on-policy error of the student falls, every chunk is
+/// accounted.
+#[test]
+fn distill_through_a_learner_and_an_actor_process_over_zenoh() {
+    let start = Instant::now();
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let endpoint = format!("tcp/127.0.0.1:{}", common::free_port());
+    let teacher = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/tracker");
+    let mut learner = spawn_striker(
+        dir.path(),
+        "learner",
+        &[
+            "--seed",
+            "2",
+            "--set",
+            "learner.drain_s=60",
+            "--set",
+            "learner.eval_episodes=2",
+            "--set",
+            "learner.distill.num_envs=4",
+            "--set",
+            "learner.distill.steps_per_env=16",
+            "--set",
+            "learner.distill.updates_per_iteration=8",
+            "--set",
+            "learner.distill.minibatch=256",
+            "--set",
+            "learner.distill.learning_rate=0.001",
+            "learner",
+            "--task",
+            "distill",
+            "--teacher",
+            teacher.to_str().unwrap(),
+            "--clip-seconds",
+            "10",
+            "--listen",
+            &endpoint,
+            "--run-dir",
+            run.to_str().unwrap(),
+            "--max-updates",
+            "12",
+            "--json",
+        ],
+    );
+    let status = run.join("status.json");
+    wait_json(
+        &status,
+        START,
+        || learner.logs(),
+        |s| s["phase"] == "training",
+    );
+    let mut actor = spawn_striker(
+        dir.path(),
+        "actor",
+        &[
+            "--seed",
+            "2",
+            "actor",
+            "--envs",
+            "4",
+            "--id",
+            "0",
+            "--connect",
+            &endpoint,
+            "--json",
+        ],
+    );
+    wait_json(
+        &status,
+        TRAIN,
+        || all_logs(&[&actor, &learner]),
+        stopped_training,
+    );
+    actor.signal(libc::SIGTERM);
+    actor.wait_success(STOP);
+    learner.wait_success(STOP);
+    let r = common::read_json(&run.join("report.json")).expect("report.json");
+    assert_eq!(r["task"], "distill");
+    assert_eq!(r["updates"], 12, "{}", r["stop_reason"]);
+    let a = &r["accounting"];
+    assert_eq!(r["identity_holds"], true, "{}", r["identity_error"]);
+    assert_eq!(a["applied"], 12);
+    let err: Vec<f64> = r["curve"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|u| u["distill"]["on_policy_error"].as_f64().unwrap())
+        .collect();
+    println!(
+        "distill over zenoh: on-policy error {:.1} -> {:.2} in {:.0} s; final eval {}",
+        err[0],
+        err[11],
+        start.elapsed().as_secs_f64(),
+        r["final_eval"]
+    );
+    assert!(err[11] < err[0] / 3.0, "on-policy error {err:?}");
+    assert!(r["final_eval"]["episodes"] == 2, "{}", r["final_eval"]);
 }

@@ -12,11 +12,15 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use striker_proto::{PolicySnapshot, TrajectoryChunk};
-use striker_tasks::EnvMaker;
+use striker_tasks::latent::{
+    LatentArch, LatentModel, LatentWorkspace, apply_latent_snapshot, is_latent,
+    latent_from_snapshot,
+};
 use striker_tasks::policy::{
     Policy, PolicyArch, SnapshotError, apply_snapshot, policy_from_snapshot,
 };
 use striker_tasks::rollout::{Collector, Rollout, RolloutError, Segment, VecEnv, fill_chunk};
+use striker_tasks::{ActionSpace, EnvMaker};
 
 /// Why a worker cannot act.
 #[derive(Debug, thiserror::Error)]
@@ -37,6 +41,26 @@ pub enum WorkerError {
     Env(#[from] RolloutError),
 }
 
+/// What the worker acts with: an actor-critic (PPO's snapshots) or a
+/// latent model (a distillation learner's student, acting with its
+/// encoder's mean latent, or with the observations' teacher labels while
+/// the snapshot says `teacher_acting`).
+// One per worker: the variants' sizes do not matter.
+#[allow(clippy::large_enum_variant)]
+enum Acting {
+    Ppo(Policy, PolicyArch),
+    Latent(Box<(LatentModel, LatentWorkspace)>, LatentArch),
+}
+
+impl Acting {
+    fn steps_per_env(&self) -> usize {
+        match self {
+            Acting::Ppo(_, a) => a.steps_per_env,
+            Acting::Latent(_, a) => a.steps_per_env,
+        }
+    }
+}
+
 /// One actor run's envs, policy and chunk counter.
 pub struct RolloutWorker {
     pub actor_id: u32,
@@ -45,7 +69,7 @@ pub struct RolloutWorker {
     pub next_seq: u64,
     task_name: String,
     collector: Collector,
-    policy: Option<(Policy, PolicyArch, u64)>,
+    policy: Option<(Acting, u64)>,
     ro: Rollout,
     seg: Segment,
     chunk: TrajectoryChunk,
@@ -96,7 +120,7 @@ impl RolloutWorker {
 
     /// The version of the policy in use (`None` before the first snapshot).
     pub fn policy_version(&self) -> Option<u64> {
-        self.policy.as_ref().map(|p| p.2)
+        self.policy.as_ref().map(|p| p.1)
     }
 
     /// Environment steps so far.
@@ -113,41 +137,92 @@ impl RolloutWorker {
     /// the envs (task, observation size, action space). On error the
     /// previous policy stays.
     pub fn set_policy(&mut self, snap: &PolicySnapshot) -> Result<(), WorkerError> {
+        if is_latent(snap) {
+            return self.set_latent(snap);
+        }
         let arch = PolicyArch::from_snapshot(snap)?;
         let env = &self.collector.env;
-        let mismatch = |what, policy: String, envs: String| WorkerError::Mismatch {
-            actor_id: self.actor_id,
-            version: snap.version,
-            what,
-            policy,
-            envs,
-        };
-        if arch.task != self.task_name {
-            return Err(mismatch("task", arch.task.clone(), self.task_name.clone()));
-        }
+        self.check_task(snap.version, &arch.task)?;
         if arch.obs_dim != env.obs_dim() {
-            return Err(mismatch(
-                "obs_dim",
-                arch.obs_dim.to_string(),
-                env.obs_dim().to_string(),
-            ));
+            let (p, e) = (arch.obs_dim.to_string(), env.obs_dim().to_string());
+            return Err(self.mismatch(snap.version, "obs_dim", p, e));
         }
         if &arch.action_space != env.action_space() {
-            return Err(mismatch(
+            return Err(self.mismatch(
+                snap.version,
                 "action space",
                 format!("{:?}", arch.action_space),
                 format!("{:?}", env.action_space()),
             ));
         }
         match &mut self.policy {
-            Some((ac, old, version)) if *old == arch => {
+            Some((Acting::Ppo(ac, old), version)) if *old == arch => {
                 apply_snapshot(ac, snap)?;
                 *version = snap.version;
             }
             _ => {
                 let (ac, arch) = policy_from_snapshot(snap)?;
-                self.policy = Some((ac, arch, snap.version));
+                self.policy = Some((Acting::Ppo(ac, arch), snap.version));
             }
+        }
+        Ok(())
+    }
+
+    /// [`set_policy`](Self::set_policy) for a latent model: it reads the
+    /// leading `obs_dim` observations and writes every action.
+    fn set_latent(&mut self, snap: &PolicySnapshot) -> Result<(), WorkerError> {
+        let arch = LatentArch::from_snapshot(snap)?;
+        let env = &self.collector.env;
+        let m = &arch.manifest;
+        // The student reads a leading part of the observation (the
+        // teacher's policy observation; labels and privileged values follow).
+        self.check_task(snap.version, &arch.task)?;
+        if m.obs_dim > env.obs_dim() {
+            let (p, e) = (format!("at least {}", m.obs_dim), env.obs_dim().to_string());
+            return Err(self.mismatch(snap.version, "obs_dim", p, e));
+        }
+        let discrete = matches!(env.action_space(), ActionSpace::Discrete(_));
+        if m.action_dim != env.action_width() || discrete {
+            return Err(self.mismatch(
+                snap.version,
+                "action space",
+                format!("{} continuous actions", m.action_dim),
+                format!("{:?}", env.action_space()),
+            ));
+        }
+        match &mut self.policy {
+            Some((Acting::Latent(m, old), version)) if *old == arch => {
+                apply_latent_snapshot(&mut m.0, snap)?;
+                *version = snap.version;
+            }
+            _ => {
+                let (model, arch) = latent_from_snapshot(snap)?;
+                let acting = Acting::Latent(Box::new((model, LatentWorkspace::default())), arch);
+                self.policy = Some((acting, snap.version));
+            }
+        }
+        Ok(())
+    }
+
+    fn mismatch(
+        &self,
+        version: u64,
+        what: &'static str,
+        policy: String,
+        envs: String,
+    ) -> WorkerError {
+        WorkerError::Mismatch {
+            actor_id: self.actor_id,
+            version,
+            what,
+            policy,
+            envs,
+        }
+    }
+
+    fn check_task(&self, version: u64, task: &str) -> Result<(), WorkerError> {
+        if task != self.task_name {
+            return Err(self.mismatch(version, "task", task.to_string(), self.task_name.clone()));
         }
         Ok(())
     }
@@ -155,15 +230,42 @@ impl RolloutWorker {
     /// Steps every env `T` times (`T` from the snapshot) under the current
     /// policy and returns the chunk, numbered with the next seq.
     pub fn collect_chunk(&mut self) -> Result<&TrajectoryChunk, WorkerError> {
-        let Some((ac, arch, version)) = &mut self.policy else {
+        let Some((acting, version)) = &mut self.policy else {
             return Err(WorkerError::NoPolicy {
                 actor_id: self.actor_id,
             });
         };
-        // γ only scales the bootstrap inside the collector's rollout; the
-        // chunk carries the raw rewards and V(final) (the learner applies γ).
-        self.collector
-            .collect(ac, arch.steps_per_env, 1.0, &mut self.ro, &mut self.seg)?;
+        let steps = acting.steps_per_env();
+        match acting {
+            // γ only scales the bootstrap inside the collector's rollout;
+            // the chunk carries the raw rewards and V(final) (the learner
+            // applies γ).
+            Acting::Ppo(ac, _) => {
+                self.collector
+                    .collect(ac, steps, 1.0, &mut self.ro, &mut self.seg)?;
+            }
+            Acting::Latent(m, arch) => {
+                let (model, ws) = (&m.0, &mut m.1);
+                let width = self.collector.env.obs_dim();
+                let label_at = width - model.manifest.action_dim;
+                let forced = arch.teacher_acting;
+                let mut act = |obs: &[f32], a: &mut [f32]| {
+                    if forced {
+                        for (row, a) in obs.chunks(width).zip(a.chunks_mut(width - label_at)) {
+                            a.copy_from_slice(&row[label_at..]);
+                        }
+                    } else {
+                        model.act_encoded(ws, obs, width, a)
+                    }
+                };
+                self.collector.collect_deterministic(
+                    &mut act,
+                    steps,
+                    &mut self.ro,
+                    &mut self.seg,
+                )?;
+            }
+        }
         let n = self.env_ids.len();
         fill_chunk(&self.ro, &self.seg, 0..n, &mut self.chunk);
         let c = &mut self.chunk;

@@ -48,6 +48,9 @@ pub struct TrainOptions {
     pub eval_every: usize,
     /// Continue from `run_dir/checkpoints/latest.safetensors`.
     pub resume: bool,
+    /// Stop after this many environment steps, if sooner than `minutes`
+    /// (budgets that do not depend on the machine's load).
+    pub max_env_steps: Option<u64>,
 }
 
 /// Summary of one evaluation over the library.
@@ -224,7 +227,9 @@ pub fn train(
             )?;
             plot(&opts.run_dir)?;
         }
-        if start.elapsed().as_secs_f64() >= budget {
+        if start.elapsed().as_secs_f64() >= budget
+            || opts.max_env_steps.is_some_and(|m| trainer.env_steps >= m)
+        {
             break;
         }
     }

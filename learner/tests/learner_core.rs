@@ -30,7 +30,7 @@ fn workers(core: &LearnerCore, task: &str) -> Vec<RolloutWorker> {
 }
 
 fn all_bits(core: &LearnerCore) -> Vec<u32> {
-    let ac = core.policy();
+    let ac = core.trainer().actor_critic().expect("a PPO learner");
     let mut v: Vec<u32> = ac
         .policy
         .actor

@@ -49,8 +49,17 @@ pub struct LearnerArgs {
     #[arg(long)]
     pub resume: bool,
     /// The task (`learner.task`); [learner.ppo] starts from its preset.
-    #[arg(long, value_parser = ["cartpole", "pendulum", "duel", "tracker"])]
+    /// `distill` trains the latent model by online DAgger of `--teacher`
+    /// ([learner.distill]); its actors run the teacher.
+    #[arg(long, value_parser = ["cartpole", "pendulum", "duel", "tracker", "distill"])]
     pub task: Option<String>,
+    /// For `--task distill`: the teacher, a `striker train tracker` run
+    /// folder or model (its `config.toml` and latest checkpoint), e.g.
+    /// `models/tracker`. The checkpoint's path goes into the task spec as
+    /// given: every actor host needs the same file there (its digest is
+    /// checked).
+    #[arg(long)]
+    pub teacher: Option<PathBuf>,
     /// The tracker's clips (`learner.task_config.motions`): `builtin`, a
     /// LAFAN-style G1 CSV or a folder of them.
     #[arg(long)]
@@ -120,11 +129,27 @@ pub fn run(args: LearnerArgs, mut config: Config, seed: Option<u64>) -> Result<(
         if let Some(s) = args.clip_seconds {
             tc.insert("clip_seconds".into(), s.into());
         }
+    } else if lc.task == "distill" {
+        let Some(dir) = &args.teacher else {
+            bail!("--task distill needs --teacher RUN (a tracker run folder or model)");
+        };
+        let cfg_path = dir.join("config.toml");
+        let teacher = crate::config::load(Some(&cfg_path), &[]).with_context(|| {
+            format!("teacher {}: reading {}", dir.display(), cfg_path.display())
+        })?;
+        let tracking = distill_tracking(&teacher, &args, config.arena.engine)?;
+        let lc = &mut config.learner;
+        lc.task_config.insert("tracking".into(), tracking.into());
+        lc.task_config
+            .insert("teacher".into(), teacher_ref(dir, &teacher)?.into());
     } else if args.motions.is_some() || args.clip_seconds.is_some() {
         bail!(
             "--motions and --clip-seconds are tracker settings (the task is `{}`)",
             lc.task
         );
+    }
+    if args.teacher.is_some() && config.learner.task != "distill" {
+        bail!("--teacher is for --task distill");
     }
     let plan = transports::learner_plan(&mut config, &args)?;
     config.validate()?;
@@ -154,6 +179,44 @@ pub fn run(args: LearnerArgs, mut config: Config, seed: Option<u64>) -> Result<(
     drop(opened);
     let value = serde_json::to_value(&report)?;
     finish(&run_dir, &value, &report, args.json)
+}
+
+/// The `tracking` table of a `distill` spec: the teacher's `[tracker]` on
+/// its `[arena]`, on this run's engine, with the clips of `--motions` /
+/// `--clip-seconds` (default: the built-in clips the teacher's
+/// `tracker.train_clips` names).
+fn distill_tracking(
+    teacher: &Config,
+    args: &LearnerArgs,
+    engine: striker_sim::arena::EngineKind,
+) -> Result<toml::Table> {
+    let mut tracker = teacher.tracker_config();
+    tracker.arena.engine = engine;
+    let mut t = toml::Table::new();
+    t.insert("tracker".into(), toml::Value::try_from(tracker)?);
+    if let Some(m) = &args.motions {
+        t.insert("motions".into(), m.clone().into());
+    }
+    if let Some(s) = args.clip_seconds {
+        t.insert("clip_seconds".into(), s.into());
+    }
+    Ok(t)
+}
+
+/// The `teacher` table of a `distill` spec: the run's latest checkpoint
+/// and its `[ppo]` network widths (`teacher`: the run's configuration).
+fn teacher_ref(dir: &Path, teacher: &Config) -> Result<toml::Table> {
+    let path = striker_learner::tracker::latest_checkpoint(dir)?;
+    let p = &teacher.ppo;
+    let r = striker_tasks::registry::TeacherRef {
+        checkpoint: path.display().to_string(),
+        digest: None,
+        actor_hidden: p.actor_hidden.clone(),
+        critic_hidden: p.critic_hidden.clone(),
+        activation: p.activation.clone(),
+        normalize_observations: p.normalize_observations,
+    };
+    Ok(toml::Table::try_from(r)?)
 }
 
 /// Creates the run folder and writes the effective configuration.

@@ -47,6 +47,9 @@ pub enum TrainCmd {
         /// Wall-clock budget.
         #[arg(long, default_value_t = 60.0)]
         minutes: f64,
+        /// Stop after this many environment steps, if sooner.
+        #[arg(long)]
+        max_steps: Option<u64>,
         /// Run folder (default runs/tracker-SEED).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -193,6 +196,7 @@ pub fn run(cmd: TrainCmd, config: Config, g: &super::Globals) -> Result<()> {
             motions,
             clip_seconds,
             minutes,
+            max_steps,
             out,
             resume,
             eval_every,
@@ -221,6 +225,7 @@ pub fn run(cmd: TrainCmd, config: Config, g: &super::Globals) -> Result<()> {
                 seed,
                 eval_every,
                 resume,
+                max_env_steps: max_steps,
             };
             let pb = bar((minutes * 60.0) as u64, "s");
             let start = std::time::Instant::now();

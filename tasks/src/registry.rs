@@ -19,6 +19,11 @@
 //! | `pendulum` | 1 | `none` | none |
 //! | `duel` | 1 | `none` | none ([`crate::Duel`]: two seats) |
 //! | `tracker` | 1 | `rapier` or `mujoco` | `motions`, `clip_seconds`, `motions_digest`, `tracker` (the `[tracker]` table) |
+//! | `distill` | 1 | `rapier` or `mujoco` | `tracking` (a `tracker` table: the teacher's), `teacher` ([`TeacherRef`]: checkpoint path, digest, network widths) |
+//!
+//! A `distill` env is a [`TeacherLabelled`](crate::latent::TeacherLabelled)
+//! tracker: the actor hosting it runs the frozen teacher's forward pass,
+//! and its chunks carry the labels in the observations.
 
 use crate::classic::Classic;
 use crate::duel::Duel;
@@ -135,7 +140,7 @@ impl TaskRegistry {
         }
     }
 
-    /// `cartpole`, `pendulum`, `duel` and `tracker`.
+    /// `cartpole`, `pendulum`, `duel`, `tracker` and `distill`.
     pub fn builtin() -> Self {
         let mut r = Self::empty();
         for t in [
@@ -143,6 +148,7 @@ impl TaskRegistry {
             Box::new(ClassicTask(Classic::Pendulum)),
             Box::new(DuelTask),
             Box::new(TrackerTask),
+            Box::new(DistillTask),
         ] {
             r.register(t).expect("built-in names are distinct");
         }
@@ -442,6 +448,220 @@ impl EnvMaker for TrackerMaker {
         let seed = env_seed(seed, index);
         let env = TrackerEnv::new(&self.model, self.library.clone(), self.config.clone(), seed)
             .expect("the spec was built with these settings");
+        Box::new(env)
+    }
+}
+
+/// The frozen teacher of a `distill` spec: its checkpoint file (a path
+/// that every actor host must have), the file's digest, and the shape of
+/// its networks (its run's `[ppo]` keys of the same names).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TeacherRef {
+    pub checkpoint: String,
+    /// FNV-1a 64 of the checkpoint file, hex; filled in by `spec`, checked
+    /// by every build (an actor with another file refuses to start).
+    #[serde(default)]
+    pub digest: Option<String>,
+    pub actor_hidden: Vec<usize>,
+    pub critic_hidden: Vec<usize>,
+    #[serde(default = "elu")]
+    pub activation: String,
+    #[serde(default = "yes")]
+    pub normalize_observations: bool,
+}
+
+fn elu() -> String {
+    "elu".into()
+}
+fn yes() -> bool {
+    true
+}
+
+/// The distill task's config table: the teacher's tracker task and the teacher.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DistillTaskConfig {
+    /// The tracker the teacher was trained on (`[tracker]` with its
+    /// reference action offset; the env switches to the default offset).
+    tracking: TrackerTaskConfig,
+    teacher: TeacherRef,
+}
+
+/// The teacher's tracker config and the teacher of a `distill` spec.
+pub fn distill_parts(spec: &TaskSpec) -> Result<(TrackerConfig, TeacherRef), TaskError> {
+    let c = DistillTask::parse(&spec.config)?;
+    Ok((c.tracking.tracker, c.teacher))
+}
+
+/// Online DAgger's environments: [`TeacherLabelled`](crate::latent::TeacherLabelled)
+/// trackers, whose observations end with the frozen teacher's action.
+struct DistillTask;
+
+struct DistillMaker {
+    model: RobotModel,
+    library: Arc<MotionLibrary>,
+    config: TrackerConfig,
+    teacher: Arc<crate::policy::Policy>,
+}
+
+impl DistillTask {
+    fn error(key: &str, problem: impl ToString) -> TaskError {
+        TaskError::Config {
+            name: "distill".into(),
+            key: key.into(),
+            problem: problem.to_string(),
+        }
+    }
+
+    fn parse(config: &toml::Table) -> Result<DistillTaskConfig, TaskError> {
+        DistillTaskConfig::deserialize(config.clone())
+            .map_err(|e| Self::error("config", e.message()))
+    }
+
+    /// The teacher file's bytes and digest, checked against `want`.
+    fn teacher_file(t: &TeacherRef) -> Result<(Vec<u8>, String), TaskError> {
+        let bytes = std::fs::read(&t.checkpoint)
+            .map_err(|e| Self::error("teacher.checkpoint", format!("{}: {e}", t.checkpoint)))?;
+        let digest = format!("{:016x}", fnv1a(&bytes));
+        match &t.digest {
+            Some(d) if *d != digest => Err(Self::error(
+                "teacher.digest",
+                format!(
+                    "the spec says {d}, {} here hashes to {digest}",
+                    t.checkpoint
+                ),
+            )),
+            _ => Ok((bytes, digest)),
+        }
+    }
+
+    /// The teacher's policy for `tracker`'s observation.
+    fn teacher(
+        t: &TeacherRef,
+        bytes: &[u8],
+        model: &RobotModel,
+        library: Arc<MotionLibrary>,
+        tracker: &TrackerConfig,
+    ) -> Result<crate::policy::Policy, TaskError> {
+        let ck = striker_nn::Checkpoint::from_bytes(bytes, &t.checkpoint)
+            .map_err(|e| Self::error("teacher.checkpoint", e))?;
+        let probe = TrackerEnv::new(model, library, tracker.clone(), 0)
+            .map_err(|e| Self::error("tracking.tracker", e))?;
+        let net = crate::policy::NetSpec {
+            actor_hidden: t.actor_hidden.clone(),
+            critic_hidden: t.critic_hidden.clone(),
+            activation: t.activation.clone(),
+            normalize_observations: t.normalize_observations,
+            init_noise_std: 1.0,
+        };
+        if t.actor_hidden.len() > 8 || t.critic_hidden.len() > 8 {
+            return Err(Self::error("teacher", "more than 8 hidden layers"));
+        }
+        if let Some(w) = t
+            .actor_hidden
+            .iter()
+            .chain(&t.critic_hidden)
+            .find(|&&w| w == 0 || w > 4096)
+        {
+            return Err(Self::error(
+                "teacher",
+                format!("hidden width {w} (1..=4096)"),
+            ));
+        }
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
+        let mut policy = crate::policy::Policy::new(&net, &probe.seats()[0], &mut rng);
+        policy
+            .load(&ck)
+            .map_err(|e| Self::error("teacher.checkpoint", e))?;
+        Ok(policy)
+    }
+}
+
+impl Task for DistillTask {
+    fn name(&self) -> &'static str {
+        "distill"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+
+    fn spec(&self, config: &toml::Table, engine: EngineKind) -> Result<TaskSpec, TaskError> {
+        let mut c = Self::parse(config)?;
+        c.tracking.tracker.arena.engine = engine;
+        let model = striker_sim::robot::g1();
+        let (lib, digest) = TrackerTask::load(&c.tracking, &model)?;
+        c.tracking.motions_digest = Some(digest);
+        let (bytes, teacher_digest) = Self::teacher_file(&c.teacher)?;
+        Self::teacher(
+            &c.teacher,
+            &bytes,
+            &model,
+            Arc::new(lib),
+            &c.tracking.tracker,
+        )?;
+        c.teacher.digest = Some(teacher_digest);
+        let config = toml::Table::try_from(&c).map_err(|e| Self::error("config", e))?;
+        Ok(TaskSpec {
+            name: self.name().into(),
+            version: self.version(),
+            engine: engine.to_string(),
+            config,
+        })
+    }
+
+    fn build(&self, spec: &TaskSpec) -> Result<Box<dyn EnvMaker>, TaskError> {
+        let c = Self::parse(&spec.config)?;
+        for (key, missing) in [
+            (
+                "tracking.motions_digest",
+                c.tracking.motions_digest.is_none(),
+            ),
+            ("teacher.digest", c.teacher.digest.is_none()),
+        ] {
+            if missing {
+                return Err(Self::error(key, "missing (make specs with `Task::spec`)"));
+            }
+        }
+        if c.tracking.tracker.arena.engine.to_string() != spec.engine {
+            return Err(Self::error(
+                "tracking.tracker.arena.engine",
+                format!("the spec's engine is `{}`", spec.engine),
+            ));
+        }
+        let model = striker_sim::robot::g1();
+        let library = Arc::new(TrackerTask::load(&c.tracking, &model)?.0);
+        let (bytes, _) = Self::teacher_file(&c.teacher)?;
+        let config = c.tracking.tracker;
+        let teacher = Arc::new(Self::teacher(
+            &c.teacher,
+            &bytes,
+            &model,
+            library.clone(),
+            &config,
+        )?);
+        // Fail here, not in an actor's env thread.
+        crate::latent::TeacherLabelled::new(&model, library.clone(), &config, teacher.clone(), 0)
+            .map_err(|e| Self::error("tracking.tracker", e))?;
+        Ok(Box::new(DistillMaker {
+            model,
+            library,
+            config,
+            teacher,
+        }))
+    }
+}
+
+impl EnvMaker for DistillMaker {
+    fn env(&self, seed: u64, index: usize) -> Box<dyn Env> {
+        let env = crate::latent::TeacherLabelled::new(
+            &self.model,
+            self.library.clone(),
+            &self.config,
+            self.teacher.clone(),
+            env_seed(seed, index),
+        )
+        .expect("the spec was built with these settings");
         Box::new(env)
     }
 }

@@ -148,7 +148,10 @@ fn an_env_that_ends_the_episode_for_one_seat_only_is_a_bug() {
 #[test]
 fn specs_are_complete_hashed_and_checked() {
     let r = TaskRegistry::builtin();
-    assert_eq!(r.names(), ["cartpole", "duel", "pendulum", "tracker"]);
+    assert_eq!(
+        r.names(),
+        ["cartpole", "distill", "duel", "pendulum", "tracker"]
+    );
     let none = toml::Table::new();
     let cp = r.spec("cartpole", &none, EngineKind::Rapier).unwrap();
     let back = TaskSpec::from_toml(&cp.to_toml()).unwrap();

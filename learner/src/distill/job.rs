@@ -2,30 +2,29 @@
 //! teacher) into a [`LatentModel`], for a wall-clock budget. Each
 //! iteration, `num_envs` [`TeacherLabelled`] trackers step
 //! `steps_per_env` times with the student's actions (the teacher's during
-//! the teacher-forcing warm start), every visited observation joins the
-//! buffer with the teacher's label, the normaliser folds in the new
-//! observations, and the student takes `updates_per_iteration` gradient
-//! steps on minibatches drawn uniformly from the buffer.
+//! the teacher-forcing warm start), and [`Dagger::learn`] takes the
+//! visited observations with the teacher's labels (buffer, normaliser,
+//! `updates_per_iteration` gradient steps).
 //!
 //! The student acts with its encoder's mean latent. Run folder:
 //!
 //! | file | content |
 //! |---|---|
 //! | `config.toml` | the effective configuration (written by the caller) |
-//! | `train.csv` | per iteration: steps, wall, reconstruction, KL, KL weight, gradient norm, episodes and their termination fraction, mean episode length |
+//! | `train.csv` | per iteration: steps, wall, reconstruction, KL, KL weight, gradient norm, episodes and their termination fraction, mean episode length, teacher acting, the on-policy error before the update |
 //! | `eval.csv`, `eval_{iteration}.json` | the student tracking every training clip from its start (as `striker train tracker`'s) |
 //! | `curves.png` | reconstruction, KL, evaluation MPKPE and fall rate against env steps |
 //! | `checkpoints/latest.safetensors` | the model (manifest, encoder, decoder, prior, normaliser) and Adam states |
 //! | `replays/{clip}.mcap` | the final evaluation: the student (`g1`), the reference and the teacher's own rollout of the clip (`teacher`) |
 
 use super::config::DistillConfig;
-use super::student::{StepLog, Student};
+use super::dagger::Dagger;
+use super::student::Student;
 use crate::tracker::{
     EvalSummary, JobError, Recording, csv_file, eval_summary, io, plot_run, rollout_poses,
     write_checkpoint, write_eval,
 };
-use faer::Mat;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -75,6 +74,9 @@ pub struct DistillLog {
     pub kl: f64,
     pub kl_weight: f64,
     pub grad_norm: f64,
+    /// The student's deterministic error on this iteration's states
+    /// before learning from them ([`super::DaggerLog::on_policy_error`]).
+    pub on_policy_error: f64,
     /// Episodes that ended this iteration and the fraction of them terminated early.
     pub episodes: usize,
     pub terminated_fraction: f64,
@@ -108,67 +110,29 @@ pub fn student_tracker(teacher: &TrackerConfig) -> TrackerConfig {
     }
 }
 
-/// The student's manifest for `teacher` under `config`.
-pub fn manifest(config: &DistillConfig, teacher: &Teacher, action_dim: usize) -> LatentManifest {
+/// The student's manifest under `config` for a teacher (`teacher`: a run
+/// folder or model name, `digest` its checkpoint's) whose policy reads
+/// `obs_dim` observations and acts on `action_dim` joints at `action_scale`.
+pub fn manifest(
+    config: &DistillConfig,
+    obs_dim: usize,
+    action_dim: usize,
+    action_scale: f64,
+    teacher: &str,
+    digest: &str,
+) -> LatentManifest {
     LatentManifest {
         latent_dim: config.latent_dim,
-        obs_dim: teacher.policy.actor_obs_dim(),
+        obs_dim,
         prop_dim: striker_sim::obs::ObsLayout::proprio(action_dim).size(),
         action_dim,
         encoder_hidden: config.encoder_hidden.clone(),
         decoder_hidden: config.decoder_hidden.clone(),
         prior_hidden: config.prior_hidden.clone(),
         activation: config.activation.clone(),
-        action_scale: teacher.tracker.action_scale,
-        teacher: teacher.name.clone(),
-        teacher_digest: teacher.digest.clone(),
-    }
-}
-
-/// Aggregated (observation, label) pairs: a ring of fixed capacity.
-struct Buffer {
-    obs: Vec<f32>,
-    labels: Vec<f32>,
-    o: usize,
-    a: usize,
-    cap: usize,
-    len: usize,
-    head: usize,
-}
-
-impl Buffer {
-    fn new(cap: usize, o: usize, a: usize) -> Self {
-        Buffer {
-            obs: vec![0.0; cap * o],
-            labels: vec![0.0; cap * a],
-            o,
-            a,
-            cap,
-            len: 0,
-            head: 0,
-        }
-    }
-
-    fn push(&mut self, obs: &[f32], label: &[f32]) {
-        let (o, a, h) = (self.o, self.a, self.head);
-        self.obs[h * o..(h + 1) * o].copy_from_slice(obs);
-        self.labels[h * a..(h + 1) * a].copy_from_slice(label);
-        self.head = (h + 1) % self.cap;
-        self.len = (self.len + 1).min(self.cap);
-    }
-
-    fn sample(&self, rng: &mut ChaCha8Rng, n: usize, obs: &mut Mat<f32>, labels: &mut Mat<f32>) {
-        obs.resize_with(n, self.o, |_, _| 0.0);
-        labels.resize_with(n, self.a, |_, _| 0.0);
-        for r in 0..n {
-            let i = rng.random_range(0..self.len);
-            for j in 0..self.o {
-                obs[(r, j)] = self.obs[i * self.o + j];
-            }
-            for j in 0..self.a {
-                labels[(r, j)] = self.labels[i * self.a + j];
-            }
-        }
+        action_scale,
+        teacher: teacher.to_string(),
+        teacher_digest: digest.to_string(),
     }
 }
 
@@ -192,7 +156,14 @@ pub fn distill(
     let student_cfg = student_tracker(&teacher.tracker);
     let teacher_tracker = teacher.tracker.clone();
     let action_dim = model.num_joints();
-    let manifest = manifest(config, &teacher, action_dim);
+    let manifest = manifest(
+        config,
+        teacher.policy.actor_obs_dim(),
+        action_dim,
+        teacher.tracker.action_scale,
+        &teacher.name,
+        &teacher.digest,
+    );
     let shared = Arc::new(teacher.policy);
     let envs = (0..config.num_envs)
         .map(|i| {
@@ -211,23 +182,20 @@ pub fn distill(
     let mut vec = VecEnv::new(envs, config.env_threads);
     let (n, width) = (vec.num_lanes(), vec.obs_dim());
     let label_at = width - action_dim;
-    let o = manifest.obs_dim;
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
-    let mut student = Student::new(LatentModel::new(manifest, &mut rng), config.learning_rate);
-    let mut buffer = Buffer::new(config.buffer, o, action_dim);
+    let mut dagger = Dagger::new(LatentModel::new(manifest, &mut rng), config.clone());
     let mut obs = vec![0.0f32; n * width];
     let mut act = vec![0.0f32; n * action_dim];
     let mut step = VecStep::default();
     let mut ws = LatentWorkspace::default();
-    let (mut mb_obs, mut mb_lab) = (Mat::new(), Mat::new());
-    let mut fresh = Vec::with_capacity(n * config.steps_per_env * o);
+    let mut rows = Vec::with_capacity(n * config.steps_per_env * width);
     vec.reset(&mut obs);
     let csv_path = opts.run_dir.join("train.csv");
     let mut csv = csv_file(
         &csv_path,
         false,
         "iteration,env_steps,wall_s,recon,kl,kl_weight,grad_norm,episodes,terminated_fraction,\
-         mean_episode_s,teacher_acting",
+         mean_episode_s,teacher_acting,on_policy_error",
     )?;
     let mut eval_csv = csv_file(
         &opts.run_dir.join("eval.csv"),
@@ -248,13 +216,13 @@ pub fn distill(
             record,
         )
     };
-    let first_eval = eval_now(&student.model, 0, 0, None)?;
+    let first_eval = eval_now(dagger.model(), 0, 0, None)?;
     progress(DistillProgress::Eval(&first_eval));
     write_eval(&opts.run_dir, &mut eval_csv, &first_eval)?;
     let (mut iteration, mut env_steps) = (0usize, 0u64);
     loop {
-        let teacher_acting = iteration < config.teacher_forcing_iterations;
-        fresh.clear();
+        let teacher_acting = dagger.teacher_acting();
+        rows.clear();
         let (mut episodes, mut terminated, mut ep_steps) = (0usize, 0usize, 0usize);
         for _ in 0..config.steps_per_env {
             if teacher_acting {
@@ -262,12 +230,9 @@ pub fn distill(
                     a.copy_from_slice(&row[label_at..]);
                 }
             } else {
-                student.model.act_encoded(&mut ws, &obs, width, &mut act);
+                dagger.model().act_encoded(&mut ws, &obs, width, &mut act);
             }
-            for row in obs.chunks(width) {
-                buffer.push(&row[..o], &row[label_at..]);
-                fresh.extend_from_slice(&row[..o]);
-            }
+            rows.extend_from_slice(&obs);
             vec.step(&act, &mut obs, &mut step);
             for e in &step.episodes {
                 episodes += 1;
@@ -276,42 +241,17 @@ pub fn distill(
             }
         }
         env_steps += (n * config.steps_per_env) as u64;
-        let rows = fresh.len() / o;
-        student
-            .model
-            .obs_norm
-            .observe(faer::MatRef::from_row_major_slice(&fresh, rows, o));
-        let kl_weight = config.kl_weight_at(iteration);
-        let mut sum = StepLog::default();
-        for _ in 0..config.updates_per_iteration {
-            buffer.sample(&mut rng, config.minibatch, &mut mb_obs, &mut mb_lab);
-            let s = student.step(
-                mb_obs.as_ref(),
-                mb_lab.as_ref(),
-                kl_weight as f32,
-                config.max_grad_norm,
-                &mut rng,
-            );
-            if !(s.recon.is_finite() && s.grad_norm.is_finite()) {
-                return Err(JobError::Train(crate::ppo::TrainError::Update(format!(
-                    "distill iteration {iteration}: reconstruction {} / gradient norm {} not finite",
-                    s.recon, s.grad_norm
-                ))));
-            }
-            sum.recon += s.recon;
-            sum.kl += s.kl;
-            sum.grad_norm += s.grad_norm;
-        }
+        let d = dagger.learn(&rows, width, &mut rng)?;
         iteration += 1;
-        let u = config.updates_per_iteration as f64;
         let log = DistillLog {
             iteration,
             env_steps,
             wall_s: start.elapsed().as_secs_f64(),
-            recon: sum.recon / u,
-            kl: sum.kl / u,
-            kl_weight,
-            grad_norm: sum.grad_norm / u,
+            recon: d.recon,
+            kl: d.kl,
+            kl_weight: d.kl_weight,
+            grad_norm: d.grad_norm,
+            on_policy_error: d.on_policy_error,
             episodes,
             terminated_fraction: terminated as f64 / episodes.max(1) as f64,
             mean_episode_s: ep_steps as f64 * control_dt / episodes.max(1) as f64,
@@ -319,7 +259,7 @@ pub fn distill(
         };
         writeln!(
             csv,
-            "{},{},{:.3},{},{},{},{},{},{},{},{}",
+            "{},{},{:.3},{},{},{},{},{},{},{},{},{}",
             log.iteration,
             log.env_steps,
             log.wall_s,
@@ -330,7 +270,8 @@ pub fn distill(
             log.episodes,
             log.terminated_fraction,
             log.mean_episode_s,
-            log.teacher_acting as u8
+            log.teacher_acting as u8,
+            log.on_policy_error
         )
         .and_then(|_| csv.flush())
         .map_err(io(&csv_path))?;
@@ -341,10 +282,10 @@ pub fn distill(
             break;
         }
         if iteration % opts.eval_every.max(1) == 0 {
-            let e = eval_now(&student.model, iteration, env_steps, None)?;
+            let e = eval_now(dagger.model(), iteration, env_steps, None)?;
             progress(DistillProgress::Eval(&e));
             write_eval(&opts.run_dir, &mut eval_csv, &e)?;
-            save(&student, &ck_dir, iteration, env_steps)?;
+            save(&dagger.student, &ck_dir, iteration, env_steps)?;
         }
     }
     let replays = opts.run_dir.join("replays");
@@ -363,10 +304,10 @@ pub fn distill(
         dir: &replays,
         companion: Some((teacher_visual, &poses)),
     };
-    let last_eval = eval_now(&student.model, iteration, env_steps, Some(record))?;
+    let last_eval = eval_now(dagger.model(), iteration, env_steps, Some(record))?;
     progress(DistillProgress::Eval(&last_eval));
     write_eval(&opts.run_dir, &mut eval_csv, &last_eval)?;
-    save(&student, &ck_dir, iteration, env_steps)?;
+    save(&dagger.student, &ck_dir, iteration, env_steps)?;
     plot(&opts.run_dir)?;
     Ok(DistillSummary {
         run_dir: opts.run_dir.clone(),

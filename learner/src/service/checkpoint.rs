@@ -67,7 +67,7 @@ impl LearnerCore {
     /// Everything needed to continue bit-identically (see the module doc).
     pub fn save(&self) -> Checkpoint {
         let mut ck = Checkpoint::new();
-        self.ac.save(&mut ck);
+        self.trainer.save(&mut ck);
         ck.set_metadata("learner.version", self.version.to_string());
         ck.set_metadata("learner.run_id", format!("{:016x}", self.learner_run_id));
         let rng = RngState {
@@ -113,7 +113,7 @@ impl LearnerCore {
         let v = get(ck, "learner.run_id")?;
         let run_id = u64::from_str_radix(v, 16).map_err(|_| bad("learner.run_id", v))?;
         let mut core = LearnerCore::new(config, run_id)?;
-        core.ac.load(ck)?;
+        core.trainer.load(ck)?;
         let rng: RngState = parse(ck, "learner.rng")?;
         let seed = unhex(&rng.seed).ok_or_else(|| bad("learner.rng", &rng.seed))?;
         let word_pos: u128 = rng

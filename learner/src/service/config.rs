@@ -3,6 +3,7 @@
 //! task ([`task_preset`]).
 
 use crate::classic::preset;
+use crate::distill::{DistillConfig, DistillConfigError};
 use crate::ppo::{PpoConfig, PpoConfigError};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -98,6 +99,12 @@ pub struct LearnerServiceConfig {
     /// Updates kept in memory for the report's `curve` (the last ones;
     /// every update is in `updates.jsonl`). Default 1000.
     pub curve_in_memory: usize,
+    /// Online DAgger, for the task `distill` only (which it trains instead
+    /// of PPO): the student's shape, λ_prior, buffer and steps;
+    /// `distill.num_envs` / `distill.steps_per_env` are the batch and the
+    /// chunk length `T` (`env_threads` is the actors' business). Default:
+    /// the `[distill]` defaults.
+    pub distill: DistillConfig,
 }
 
 impl Default for LearnerServiceConfig {
@@ -123,6 +130,7 @@ impl Default for LearnerServiceConfig {
             run_idle_s: 60.0,
             max_chunk_envs: 256,
             curve_in_memory: 1000,
+            distill: DistillConfig::default(),
         }
     }
 }
@@ -132,6 +140,8 @@ impl Default for LearnerServiceConfig {
 pub enum LearnerConfigError {
     #[error(transparent)]
     Ppo(#[from] PpoConfigError),
+    #[error(transparent)]
+    Distill(#[from] DistillConfigError),
     #[error("learner config: `task`: {0}")]
     Task(#[from] TaskError),
     #[error("learner config: `{key}` = {value}: {reason}")]
@@ -152,6 +162,9 @@ impl LearnerServiceConfig {
     /// settings are checked by [`spec`](Self::spec)).
     pub fn validate(&self) -> Result<(), LearnerConfigError> {
         self.ppo.validate()?;
+        if self.is_distill() {
+            self.distill.validate()?;
+        }
         if self.queue_capacity == 0 {
             return Err(LearnerConfigError::Range {
                 key: "queue_capacity",
@@ -206,6 +219,29 @@ impl LearnerServiceConfig {
             });
         }
         Ok(())
+    }
+
+    /// The task is `distill`: trained by online DAgger, not PPO.
+    pub fn is_distill(&self) -> bool {
+        self.task == "distill"
+    }
+
+    /// Steps per chunk `T` the learner takes.
+    pub fn steps_per_env(&self) -> usize {
+        if self.is_distill() {
+            self.distill.steps_per_env
+        } else {
+            self.ppo.steps_per_env
+        }
+    }
+
+    /// Environments (summed over chunks) one update takes.
+    pub fn batch_envs(&self) -> usize {
+        if self.is_distill() {
+            self.distill.num_envs
+        } else {
+            self.ppo.num_envs
+        }
     }
 
     /// `run_dir/checkpoints/latest.safetensors`.

@@ -4,7 +4,7 @@
 //! fuzz target (`learner/fuzz`) feed it structs.
 //!
 //! ```text
-//! offer(chunk) ─▶ checks ─▶ pending (arrival order) ─▶ update() when Σ envs ≥ ppo.num_envs
+//! offer(chunk) ─▶ checks ─▶ pending (arrival order) ─▶ update() when Σ envs ≥ the batch
 //!                   │                                    │  assemble [T, ΣN] → GAE → PPO → version += 1
 //!                   ▼                                    ▼
 //!               rejected[reason]          pending chunks now > max_policy_lag old → rejected[stale]
@@ -37,22 +37,25 @@
 //! See [`super::accounting`] for the identities the counters keep.
 //!
 //! A batch takes pending chunks in arrival order until they hold at least
-//! `ppo.num_envs` environments; the update runs over all of their
-//! `T·ΣN` samples (the minibatch count stays `ppo.minibatches`).
+//! the batch's environments (`ppo.num_envs`, for `distill`
+//! `distill.num_envs`); the update runs over all of their `T·ΣN` samples
+//! (PPO's minibatch count stays `ppo.minibatches`). The [`Trainer`] is PPO,
+//! or online DAgger for the `distill` task ([`super::trainer`]).
 
 use super::accounting::{Accounting, Counters, RejectReason, RunAccounting, RunState};
-use super::batch::batch_returns;
 use super::config::{LearnerConfigError, LearnerServiceConfig};
 use super::returns::{claims_differ, follow};
-use crate::ppo::{ActorCritic, IterationLog, PpoConfig, TrainError, observe_rollout, ppo_update};
+use super::trainer::Trainer;
+use crate::distill::DaggerLog;
+use crate::ppo::{IterationLog, TrainError};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use std::collections::{HashMap, VecDeque};
 use striker_proto::codec::{ChunkHeader, DecodeLimits, HEADER_LEN, chunk_body_len};
 use striker_proto::{Heartbeat, Hello, PolicySnapshot, TrajectoryChunk};
-use striker_tasks::policy::{AcWorkspace, PolicyArch, TASK_SPEC_KEY, snapshot_of};
-use striker_tasks::rollout::{Rollout, push_recent, recent_means};
+use striker_tasks::policy::{PolicyArch, TASK_SPEC_KEY};
+use striker_tasks::rollout::{push_recent, recent_means};
 use striker_tasks::{EnvMaker, TaskRegistry, TaskSpec};
 
 /// Bytes of any one Hello string the learner takes (task, hostname,
@@ -151,6 +154,9 @@ pub struct UpdateReport {
     /// Pending chunks dropped as stale because the version moved on.
     pub dropped_stale: u64,
     pub counters: Counters,
+    /// A `distill` learner's figures (on-policy error before the update,
+    /// reconstruction, KL, buffer); `None` for PPO.
+    pub distill: Option<DaggerLog>,
 }
 
 /// Errors of building or updating the core.
@@ -169,8 +175,7 @@ pub struct LearnerCore {
     /// The task trained, as published with every snapshot.
     pub(super) spec: TaskSpec,
     pub(super) envs: Box<dyn EnvMaker>,
-    pub(super) ac: ActorCritic,
-    ws: AcWorkspace,
+    pub(super) trainer: Trainer,
     pub(super) rng: ChaCha8Rng,
     pub(super) version: u64,
     pub(super) learner_run_id: u64,
@@ -186,8 +191,6 @@ pub struct LearnerCore {
     retired_lines: VecDeque<RunAccounting>,
     clock_s: f64,
     last_sweep_s: f64,
-    ro: Rollout,
-    last_values: Vec<f32>,
 }
 
 impl LearnerCore {
@@ -211,17 +214,21 @@ impl LearnerCore {
             &config.task,
             &env.seats()[0],
             &config.ppo.net(),
-            config.ppo.steps_per_env,
+            config.steps_per_env(),
         );
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-        let ac = ActorCritic::new(&config.ppo, &arch.seat(), &mut rng);
+        let trainer = if config.is_distill() {
+            Trainer::dagger(&config.distill, &spec, env.as_ref(), &mut rng)
+                .map_err(LearnerConfigError::from)?
+        } else {
+            Trainer::ppo(&config.ppo, &arch, &mut rng)
+        };
         Ok(LearnerCore {
             config,
             arch,
             spec,
             envs,
-            ac,
-            ws: AcWorkspace::default(),
+            trainer,
             rng,
             version: 0,
             learner_run_id,
@@ -233,8 +240,6 @@ impl LearnerCore {
             retired_lines: VecDeque::new(),
             clock_s: 0.0,
             last_sweep_s: 0.0,
-            ro: Rollout::default(),
-            last_values: Vec::new(),
         })
     }
 
@@ -248,9 +253,9 @@ impl LearnerCore {
     pub fn learner_run_id(&self) -> u64 {
         self.learner_run_id
     }
-    /// The policy being trained.
-    pub fn policy(&self) -> &ActorCritic {
-        &self.ac
+    /// What is being trained (PPO's actor-critic or DAgger's student).
+    pub fn trainer(&self) -> &Trainer {
+        &self.trainer
     }
     pub fn arch(&self) -> &PolicyArch {
         &self.arch
@@ -301,12 +306,9 @@ impl LearnerCore {
     }
     /// The current policy as a snapshot.
     pub fn snapshot(&self) -> PolicySnapshot {
-        let mut s = snapshot_of(
-            &self.ac.policy,
-            &self.arch,
-            self.version,
-            self.learner_run_id,
-        );
+        let mut s = self
+            .trainer
+            .snapshot(&self.arch, self.version, self.learner_run_id);
         s.metadata.push((TASK_SPEC_KEY.into(), self.spec.to_toml()));
         s
     }
@@ -324,15 +326,15 @@ impl LearnerCore {
     }
 
     /// The decoder's limits for what this learner takes: chunks of exactly
-    /// `ppo.steps_per_env` steps, at most `max_chunk_envs` envs, the
+    /// `T` steps (`ppo.steps_per_env`, for `distill` `distill.steps_per_env`), at most `max_chunk_envs` envs, the
     /// policy's widths (so the largest message is that chunk with an
     /// episode ending on every step), Hello strings of
     /// [`MAX_HELLO_STRING`] bytes, no snapshot entries.
     pub fn decode_limits(&self) -> DecodeLimits {
         let a = &self.arch;
         let (obs, act) = (a.obs_dim as u32, a.action_space.dim() as u32);
-        let dist = self.ac.policy.actor.dist_width() as u32;
-        let steps = u32::try_from(self.config.ppo.steps_per_env).unwrap_or(u32::MAX);
+        let dist = self.trainer.dist_width() as u32;
+        let steps = u32::try_from(self.config.steps_per_env()).unwrap_or(u32::MAX);
         let envs = self.config.max_chunk_envs;
         let largest = ChunkHeader {
             steps,
@@ -340,7 +342,7 @@ impl LearnerCore {
             obs_dim: obs,
             action_dim: act,
             dist_dim: dist,
-            log_std_len: act,
+            log_std_len: self.trainer.log_std_len(&a.action_space) as u32,
             num_episodes: steps.saturating_mul(envs),
             ..ChunkHeader::default()
         };
@@ -754,12 +756,10 @@ impl LearnerCore {
         let a = &self.arch;
         let (t, n) = (c.steps as usize, c.num_envs());
         let (d, w) = (a.obs_dim, a.action_space.dim());
-        let p = self.ac.policy.actor.dist_width();
-        if t != self.config.ppo.steps_per_env {
-            return Err(format!(
-                "{t} steps, the learner takes {}",
-                self.config.ppo.steps_per_env
-            ));
+        let p = self.trainer.dist_width();
+        let steps = self.config.steps_per_env();
+        if t != steps {
+            return Err(format!("{t} steps, the learner takes {steps}"));
         }
         if n == 0 {
             return Err("no environments".into());
@@ -790,11 +790,7 @@ impl LearnerCore {
             }
         }
         let s = t * n;
-        let gaussian = matches!(
-            self.arch.action_space,
-            striker_tasks::ActionSpace::Box { .. }
-        );
-        let log_std = if gaussian { w } else { 0 };
+        let log_std = self.trainer.log_std_len(&self.arch.action_space);
         for (what, got, want) in [
             ("obs", c.obs.len(), s * d),
             ("actions", c.actions.len(), s * w),
@@ -826,44 +822,29 @@ impl LearnerCore {
         Ok(())
     }
 
-    /// Σ envs of the pending chunks reach `ppo.num_envs`.
+    /// Σ envs of the pending chunks reach the batch (`ppo.num_envs`, for
+    /// `distill` `distill.num_envs`).
     pub fn ready(&self) -> bool {
-        self.pending.iter().map(|c| c.num_envs()).sum::<usize>() >= self.config.ppo.num_envs
+        self.pending.iter().map(|c| c.num_envs()).sum::<usize>() >= self.config.batch_envs()
     }
 
-    /// Runs one PPO update over the next batch if the pending chunks make
-    /// one; `None` otherwise.
+    /// Runs one update (PPO, or DAgger for `distill`) over the next batch
+    /// if the pending chunks make one; `None` otherwise.
     pub fn update(&mut self) -> Result<Option<UpdateReport>, TrainError> {
         if !self.ready() {
             return Ok(None);
         }
         let mut envs = 0;
         let mut take = 0;
-        while envs < self.config.ppo.num_envs {
+        while envs < self.config.batch_envs() {
             envs += self.pending[take].num_envs();
             take += 1;
         }
         let batch: Vec<TrajectoryChunk> = self.pending.drain(..take).collect();
-        let refs: Vec<&TrajectoryChunk> = batch.iter().collect();
-        let ppo = PpoConfig {
-            num_envs: envs,
-            ..self.config.ppo.clone()
-        };
-        let mut log = IterationLog {
-            explained_variance: batch_returns(&refs, &ppo, &mut self.ro, &mut self.last_values),
-            ..IterationLog::default()
-        };
-        ppo_update(
-            &mut self.ac,
-            &mut self.ws,
-            &self.ro,
-            &ppo,
-            &mut self.rng,
-            &mut log,
-        )?;
-        // As the local trainer: the normaliser holds still over the batch
-        // and its update, and takes the batch in afterwards.
-        observe_rollout(&mut self.ac, &self.ro);
+        let mut log = IterationLog::default();
+        let distill =
+            self.trainer
+                .update(&batch, envs, &self.config.ppo, &mut self.rng, &mut log)?;
         let lags: Vec<u64> = batch
             .iter()
             .map(|c| self.version - c.policy_version)
@@ -879,7 +860,7 @@ impl LearnerCore {
                 r.applied += 1;
             }
         }
-        let samples = self.ro.len();
+        let samples: usize = batch.iter().map(|c| c.samples()).sum();
         self.version += 1;
         self.counters.applied += batch.len() as u64;
         self.counters.samples_applied += samples as u64;
@@ -892,7 +873,6 @@ impl LearnerCore {
         log.iteration = self.counters.updates as usize;
         log.env_steps = self.counters.samples_applied;
         (log.mean_return, log.mean_episode_length) = recent_means(&self.recent);
-        log.learning_rate = self.ac.actor_opt.lr();
         Ok(Some(UpdateReport {
             version,
             log,
@@ -902,6 +882,7 @@ impl LearnerCore {
             samples,
             dropped_stale,
             counters: self.counters.clone(),
+            distill,
         }))
     }
 }

@@ -9,6 +9,8 @@
 //!   bounded queue, snapshots on the policy channel, checkpoints, logs and
 //!   a [`StatusReport`].
 //! - [`batch`]: chunks → step-major rollouts, GAE exactly as the local trainer.
+//! - [`Trainer`]: PPO, or online DAgger for the `distill` task (the
+//!   actors run the teacher; labels ride in the chunks).
 //! - [`LearnerServiceConfig`] (the task as a spec of the `striker-tasks`
 //!   registry), [`task_preset`].
 
@@ -20,6 +22,7 @@ mod core;
 mod returns;
 mod run;
 mod status;
+mod trainer;
 
 pub use accounting::{
     Accounting, ControlCounts, Counters, EpisodeCounts, Partial, RejectCounts, RejectReason,
@@ -33,3 +36,4 @@ pub use core::{
 };
 pub use run::{LearnerReport, ServiceError, StopReason, run};
 pub use status::{ActorStatus, Phase, StatusBoard, StatusReport};
+pub use trainer::{PpoTrainer, Trainer};

@@ -75,7 +75,7 @@ use striker_nn::{Checkpoint, CheckpointError};
 use striker_proto::codec::{DecodeLimits, Encode, Message, decode_with};
 use striker_proto::transport::{Channel, Publisher, Subscriber, Transport, TransportError};
 use striker_proto::{Heartbeat, Hello, PolicySnapshot, Shutdown, TrajectoryChunk};
-use striker_tasks::policy::{EvalReport, evaluate};
+use striker_tasks::policy::EvalReport;
 
 /// How long one subscriber receive waits before the ingest thread checks
 /// whether to stop.
@@ -528,7 +528,7 @@ impl Service {
             .core
             .envs()
             .env(self.config.seed ^ 0x5eed_e7a1, usize::MAX);
-        Some(evaluate(&self.core.policy().policy, env.as_mut(), n))
+        Some(self.core.trainer().evaluate(env.as_mut(), n))
     }
 
     fn report(mut self, end: End) -> LearnerReport {

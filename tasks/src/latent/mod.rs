@@ -9,6 +9,8 @@
 //!   networks, the normaliser, their shapes and checkpoint format.
 //! - [`LatentPolicy`]: latent command (or a residual on a prior sample) →
 //!   frozen decoder → joint targets; the seam of every later stage.
+//! - [`latent_snapshot`] / [`latent_from_snapshot`]: the model as the
+//!   policy snapshot a distillation learner broadcasts.
 //! - [`TeacherLabelled`]: a tracker whose observation carries the frozen
 //!   teacher's action, for online DAgger (the learner's `distill` job).
 //!
@@ -17,9 +19,14 @@
 mod labelled;
 mod model;
 mod policy;
+mod snapshot;
 
 pub use labelled::{LabelError, TeacherLabelled};
 pub use model::{
     LOG_STD_MAX, LOG_STD_MIN, LatentLoadError, LatentManifest, LatentModel, LatentWorkspace,
 };
 pub use policy::LatentPolicy;
+pub use snapshot::{
+    LATENT_KIND, LatentArch, POLICY_KIND_KEY, apply_latent_snapshot, is_latent,
+    latent_from_snapshot, latent_snapshot,
+};

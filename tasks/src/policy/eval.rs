@@ -19,6 +19,16 @@ pub struct EvalReport {
 /// (Gaussian mean, most likely choice) and reports the undiscounted returns.
 pub fn evaluate(ac: &Policy, env: &mut dyn Env, episodes: usize) -> EvalReport {
     let mut ws = AcWorkspace::default();
+    let mut act = |o: &[f32], a: &mut [f32]| ac.act_deterministic(&mut ws, o, a);
+    evaluate_with(&mut act, env, episodes)
+}
+
+/// [`evaluate`] with any deterministic policy (`act`: observation → action).
+pub fn evaluate_with(
+    act: &mut dyn FnMut(&[f32], &mut [f32]),
+    env: &mut dyn Env,
+    episodes: usize,
+) -> EvalReport {
     let mut obs = vec![0.0; env.obs_dim()];
     let mut action = vec![0.0; env.action_space().dim()];
     let (mut returns, mut lengths) = (Vec::new(), Vec::new());
@@ -26,7 +36,7 @@ pub fn evaluate(ac: &Policy, env: &mut dyn Env, episodes: usize) -> EvalReport {
         env.reset(&mut obs);
         let (mut ret, mut len) = (0.0f64, 0usize);
         loop {
-            ac.act_deterministic(&mut ws, &obs, &mut action);
+            act(&obs, &mut action);
             let s = env.step_one(&action, &mut obs);
             ret += s.reward as f64;
             len += 1;

@@ -16,7 +16,7 @@ mod net;
 pub mod snapshot;
 
 pub use distribution::{Actor, ActorWorkspace, gather};
-pub use eval::{EvalReport, evaluate};
+pub use eval::{EvalReport, evaluate, evaluate_with};
 pub use net::{AcWorkspace, NetSpec, Policy};
 pub use snapshot::{
     PolicyArch, SnapshotError, TASK_SPEC_KEY, apply_snapshot, meta, policy_from_snapshot,

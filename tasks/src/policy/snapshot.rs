@@ -347,9 +347,38 @@ pub fn snapshot_of(
 /// no variance is negative. On error `ac` is unchanged. Optimiser states
 /// are not part of a snapshot and stay as they are.
 pub fn apply_snapshot(ac: &mut Policy, snap: &PolicySnapshot) -> Result<(), SnapshotError> {
-    let version = snap.version;
     let expected: Vec<(String, Vec<usize>)> =
         tensors(ac).into_iter().map(|(n, s, _)| (n, s)).collect();
+    let slices = checked_tensors(snap, &expected)?;
+    let count = match &ac.obs_norm {
+        None => 0,
+        Some(_) => meta_count(snap, "obs_norm.count")?,
+    };
+    // Everything checked: write.
+    let mut it = slices.into_iter();
+    for p in [ac.actor.params_mut(), ac.critic.params_mut()] {
+        let infos = p.tensors().to_vec();
+        for t in infos {
+            let src = it.next().expect("one slice per expected tensor");
+            p.values_mut()[t.range()].copy_from_slice(src);
+        }
+    }
+    if let Some(n) = &mut ac.obs_norm {
+        let (mean, var) = (it.next().expect("mean"), it.next().expect("var"));
+        n.set_statistics(mean, var, count);
+    }
+    Ok(())
+}
+
+/// The weights of each `expected` (name, shape), in that order, after
+/// checking that the snapshot lists every one once with that shape,
+/// nothing else, within its weights, every value finite and no
+/// `*.var` negative.
+pub fn checked_tensors<'a>(
+    snap: &'a PolicySnapshot,
+    expected: &[(String, Vec<usize>)],
+) -> Result<Vec<&'a [f32]>, SnapshotError> {
+    let version = snap.version;
     let mut ranges: Vec<Option<std::ops::Range<usize>>> = vec![None; expected.len()];
     for e in &snap.manifest {
         let Some(k) = expected.iter().position(|(n, _)| *n == e.name) else {
@@ -398,7 +427,7 @@ pub fn apply_snapshot(ac: &mut Policy, snap: &PolicySnapshot) -> Result<(), Snap
             });
         };
         let values = &snap.weights[r.clone()];
-        let is_var = name == "obs_norm.var";
+        let is_var = name.ends_with(".var");
         if let Some((index, &value)) = values
             .iter()
             .enumerate()
@@ -413,35 +442,19 @@ pub fn apply_snapshot(ac: &mut Policy, snap: &PolicySnapshot) -> Result<(), Snap
         }
         slices.push(values);
     }
-    let count = match &ac.obs_norm {
-        None => 0,
-        Some(_) => {
-            let v = meta(snap, "obs_norm.count").ok_or_else(|| SnapshotError::Metadata {
-                version,
-                key: "obs_norm.count".into(),
-                problem: "missing".into(),
-            })?;
-            v.parse::<u64>().map_err(|_| SnapshotError::Metadata {
-                version,
-                key: "obs_norm.count".into(),
-                problem: format!("`{v}` is not a count"),
-            })?
-        }
+    Ok(slices)
+}
+
+/// A snapshot metadata count (`obs_norm.count`).
+pub fn meta_count(snap: &PolicySnapshot, key: &str) -> Result<u64, SnapshotError> {
+    let err = |problem: String| SnapshotError::Metadata {
+        version: snap.version,
+        key: key.into(),
+        problem,
     };
-    // Everything checked: write.
-    let mut it = slices.into_iter();
-    for p in [ac.actor.params_mut(), ac.critic.params_mut()] {
-        let infos = p.tensors().to_vec();
-        for t in infos {
-            let src = it.next().expect("one slice per expected tensor");
-            p.values_mut()[t.range()].copy_from_slice(src);
-        }
-    }
-    if let Some(n) = &mut ac.obs_norm {
-        let (mean, var) = (it.next().expect("mean"), it.next().expect("var"));
-        n.set_statistics(mean, var, count);
-    }
-    Ok(())
+    let v = meta(snap, key).ok_or_else(|| err("missing".into()))?;
+    v.parse::<u64>()
+        .map_err(|_| err(format!("`{v}` is not a count")))
 }
 
 /// Builds the policy a snapshot describes ([`PolicyArch::from_snapshot`])

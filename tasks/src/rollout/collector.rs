@@ -136,19 +136,10 @@ impl Collector {
             ac.actor.dist_width(),
         );
         let total = n * steps;
-        ro.resize(total, d, a, p);
-        ro.old_log_std.clear();
+        self.prepare(steps, p, ro, seg);
         if let Actor::Gaussian(g) = &ac.actor {
             ro.old_log_std.extend_from_slice(g.log_std());
         }
-        seg.steps = steps;
-        seg.rewards.resize(total, 0.0);
-        seg.terminated.resize(total, false);
-        seg.truncated.resize(total, false);
-        seg.truncation_values.clear();
-        seg.truncation_values.resize(total, 0.0);
-        seg.last_values.resize(n, 0.0);
-        seg.episodes.clear();
         self.values.resize(n, 0.0);
         self.final_values.resize(n, 0.0);
         for t in 0..steps {
@@ -173,21 +164,8 @@ impl Collector {
             ro.val[rows.clone()].copy_from_slice(&self.values);
             log.time_inference_s += ti.elapsed().as_secs_f64();
 
-            let ts = Instant::now();
-            let acts = &ro.act[rows.start * a..rows.end * a];
-            self.env.step(acts, &mut self.obs, &mut self.step_out);
-            log.time_sim_s += ts.elapsed().as_secs_f64();
+            self.step_envs(t, ro, seg, &mut log)?;
             let s = &self.step_out;
-            check_env(&s.rewards, 1, "reward", t)?;
-            check_env(&self.obs, d, "observation", t)?;
-            for (i, &r) in s.rewards.iter().enumerate() {
-                let k = rows.start + i;
-                ro.rew[k] = r;
-                ro.done[k] = s.terminated[i] || s.truncated[i];
-                seg.rewards[k] = r;
-                seg.terminated[k] = s.terminated[i];
-                seg.truncated[k] = s.truncated[i];
-            }
             // Time-limit truncation: bootstrap with V(final observation).
             if s.truncated.iter().any(|&x| x) {
                 let ti = Instant::now();
@@ -203,11 +181,7 @@ impl Collector {
                 }
                 log.time_inference_s += ti.elapsed().as_secs_f64();
             }
-            for e in &s.episodes {
-                push_recent(&mut self.recent, e.ret, e.len);
-                seg.episodes.push(*e);
-                log.episodes += 1;
-            }
+            self.record_episodes(seg, &mut log);
         }
         self.env_steps += total as u64;
         let ti = Instant::now();
@@ -215,6 +189,98 @@ impl Collector {
         ac.load_obs(&mut self.ws, o);
         ac.value_of_loaded(&mut self.ws, &mut seg.last_values);
         log.time_inference_s += ti.elapsed().as_secs_f64();
+        Ok(log)
+    }
+
+    /// Steps the envs with the actions of row block `t` of `ro` and
+    /// records rewards and done flags (rows `t·N..(t+1)·N`).
+    fn step_envs(
+        &mut self,
+        t: usize,
+        ro: &mut Rollout,
+        seg: &mut Segment,
+        log: &mut CollectStats,
+    ) -> Result<(), RolloutError> {
+        let (n, d, a) = (
+            self.env.num_lanes(),
+            self.env.obs_dim(),
+            self.env.action_width(),
+        );
+        let rows = t * n..(t + 1) * n;
+        let ts = Instant::now();
+        let acts = &ro.act[rows.start * a..rows.end * a];
+        self.env.step(acts, &mut self.obs, &mut self.step_out);
+        log.time_sim_s += ts.elapsed().as_secs_f64();
+        let s = &self.step_out;
+        check_env(&s.rewards, 1, "reward", t)?;
+        check_env(&self.obs, d, "observation", t)?;
+        for (i, &r) in s.rewards.iter().enumerate() {
+            let k = rows.start + i;
+            ro.rew[k] = r;
+            ro.done[k] = s.terminated[i] || s.truncated[i];
+            seg.rewards[k] = r;
+            seg.terminated[k] = s.terminated[i];
+            seg.truncated[k] = s.truncated[i];
+        }
+        Ok(())
+    }
+
+    /// Sizes `ro` and `seg` for `steps` steps with `p` distribution parameters.
+    fn prepare(&mut self, steps: usize, p: usize, ro: &mut Rollout, seg: &mut Segment) {
+        let n = self.env.num_lanes();
+        let total = n * steps;
+        ro.resize(total, self.env.obs_dim(), self.env.action_width(), p);
+        ro.old_log_std.clear();
+        seg.steps = steps;
+        seg.rewards.resize(total, 0.0);
+        seg.terminated.resize(total, false);
+        seg.truncated.resize(total, false);
+        seg.truncation_values.clear();
+        seg.truncation_values.resize(total, 0.0);
+        seg.last_values.clear();
+        seg.last_values.resize(n, 0.0);
+        seg.episodes.clear();
+    }
+
+    fn record_episodes(&mut self, seg: &mut Segment, log: &mut CollectStats) {
+        for e in &self.step_out.episodes {
+            push_recent(&mut self.recent, e.ret, e.len);
+            seg.episodes.push(*e);
+            log.episodes += 1;
+        }
+    }
+
+    /// Steps every lane `steps` times under a deterministic policy
+    /// (`act`: observations `[N, obs]` → actions `[N, action]`, both
+    /// row-major), as [`collect`](Self::collect) but with no distribution,
+    /// log-probabilities or values (all zero, `dist_width` 0): what a
+    /// supervised learner (DAgger) needs.
+    pub fn collect_deterministic(
+        &mut self,
+        act: &mut dyn FnMut(&[f32], &mut [f32]),
+        steps: usize,
+        ro: &mut Rollout,
+        seg: &mut Segment,
+    ) -> Result<CollectStats, RolloutError> {
+        let mut log = CollectStats::default();
+        let (n, d, a) = (
+            self.env.num_lanes(),
+            self.env.obs_dim(),
+            self.env.action_width(),
+        );
+        self.prepare(steps, 0, ro, seg);
+        for t in 0..steps {
+            let rows = t * n..(t + 1) * n;
+            let ti = Instant::now();
+            ro.obs[rows.start * d..rows.end * d].copy_from_slice(&self.obs);
+            act(&self.obs, &mut ro.act[rows.start * a..rows.end * a]);
+            ro.logp[rows.clone()].fill(0.0);
+            ro.val[rows].fill(0.0);
+            log.time_inference_s += ti.elapsed().as_secs_f64();
+            self.step_envs(t, ro, seg, &mut log)?;
+            self.record_episodes(seg, &mut log);
+        }
+        self.env_steps += (n * steps) as u64;
         Ok(log)
     }
 }
