@@ -556,7 +556,7 @@ impl Env for BoxingEnv {
             .expect("targets are finite and sized by the env");
         let end = info.end.clone();
         let fallen: Vec<usize> = end.as_ref().map(|e| e.fallen.clone()).unwrap_or_default();
-        for r in 0..2 {
+        for (r, step) in steps.iter_mut().enumerate() {
             let fell = fallen.contains(&r) && !self.down[r];
             self.down[r] |= fell;
             let g = self.geometry(r);
@@ -581,7 +581,7 @@ impl Env for BoxingEnv {
                     _ => (true, false),
                 },
             };
-            steps[r] = Step {
+            *step = Step {
                 reward: t.weighted(&self.config.reward) as f32,
                 terminated,
                 truncated,
