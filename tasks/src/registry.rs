@@ -21,6 +21,10 @@
 //! | `tracker` | 1 | `rapier` or `mujoco` | `motions`, `clip_seconds`, `motions_digest`, `tracker` (the `[tracker]` table) |
 //! | `distill` | 1 | `rapier` or `mujoco` | `tracking` (a `tracker` table: the teacher's), `teacher` ([`TeacherRef`]: checkpoint path, digest, network widths) |
 //!
+//! | `boxing` | 1 | `rapier` or `mujoco` | `boxing` ([`BoxingConfig`](crate::boxing::BoxingConfig)), `action` (`raw` / `latent`), `opponent` (`standing` / `idle`), `latent` ([`ModelRef`]) |
+//!
+//! A `boxing` env is one learner seat (red) against a bound opponent (blue
+//! holding a zero action: the standing controller, or the default pose).
 //! A `distill` env is a [`TeacherLabelled`](crate::latent::TeacherLabelled)
 //! tracker: the actor hosting it runs the frozen teacher's forward pass,
 //! and its chunks carry the labels in the observations.
@@ -140,7 +144,7 @@ impl TaskRegistry {
         }
     }
 
-    /// `cartpole`, `pendulum`, `duel`, `tracker` and `distill`.
+    /// `cartpole`, `pendulum`, `duel`, `tracker`, `distill` and `boxing`.
     pub fn builtin() -> Self {
         let mut r = Self::empty();
         for t in [
@@ -149,6 +153,7 @@ impl TaskRegistry {
             Box::new(DuelTask),
             Box::new(TrackerTask),
             Box::new(DistillTask),
+            Box::new(BoxingTask),
         ] {
             r.register(t).expect("built-in names are distinct");
         }
@@ -452,6 +457,31 @@ impl EnvMaker for TrackerMaker {
     }
 }
 
+/// A file's bytes and FNV-1a 64 digest (hex), refused (naming `task` and
+/// `key.checkpoint` / `key.digest`) when it cannot be read or its digest
+/// is not `want`.
+fn checked_file(
+    task: &str,
+    key: &str,
+    path: &str,
+    want: Option<&str>,
+) -> Result<(Vec<u8>, String), TaskError> {
+    let err = |k: &str, problem: String| TaskError::Config {
+        name: task.into(),
+        key: format!("{key}.{k}"),
+        problem,
+    };
+    let bytes = std::fs::read(path).map_err(|e| err("checkpoint", format!("{path}: {e}")))?;
+    let digest = format!("{:016x}", fnv1a(&bytes));
+    match want {
+        Some(d) if d != digest => Err(err(
+            "digest",
+            format!("the spec says {d}, {path} here hashes to {digest}"),
+        )),
+        _ => Ok((bytes, digest)),
+    }
+}
+
 /// The frozen teacher of a `distill` spec: its checkpoint file (a path
 /// that every actor host must have), the file's digest, and the shape of
 /// its networks (its run's `[ppo]` keys of the same names).
@@ -519,21 +549,9 @@ impl DistillTask {
             .map_err(|e| Self::error("config", e.message()))
     }
 
-    /// The teacher file's bytes and digest, checked against `want`.
+    /// The teacher file's bytes and digest, checked against the spec's.
     fn teacher_file(t: &TeacherRef) -> Result<(Vec<u8>, String), TaskError> {
-        let bytes = std::fs::read(&t.checkpoint)
-            .map_err(|e| Self::error("teacher.checkpoint", format!("{}: {e}", t.checkpoint)))?;
-        let digest = format!("{:016x}", fnv1a(&bytes));
-        match &t.digest {
-            Some(d) if *d != digest => Err(Self::error(
-                "teacher.digest",
-                format!(
-                    "the spec says {d}, {} here hashes to {digest}",
-                    t.checkpoint
-                ),
-            )),
-            _ => Ok((bytes, digest)),
-        }
+        checked_file("distill", "teacher", &t.checkpoint, t.digest.as_deref())
     }
 
     /// The teacher's policy for `tracker`'s observation.
@@ -663,5 +681,176 @@ impl EnvMaker for DistillMaker {
         )
         .expect("the spec was built with these settings");
         Box::new(env)
+    }
+}
+
+/// A frozen model file a spec names: its path (every actor host needs
+/// the file there) and digest (filled in by `spec`, checked by `build`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelRef {
+    pub checkpoint: String,
+    #[serde(default)]
+    pub digest: Option<String>,
+}
+
+/// The boxing task's config table: the bout, the learner's corner (red)
+/// and the opponent (blue, bound to its controller).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BoxingTaskConfig {
+    #[serde(default)]
+    boxing: crate::boxing::BoxingConfig,
+    /// Red's actions: `raw` (29 PD targets) or `latent` (a residual on the
+    /// prior through the decoder of `latent`).
+    #[serde(default = "raw")]
+    action: String,
+    /// Blue: `standing` (the high-stiffness standing controller) or `idle`
+    /// (a raw corner holding the default pose on the nominal gains).
+    #[serde(default = "standing")]
+    opponent: String,
+    /// The Stage II latent model (`latent` action), a checkpoint file.
+    #[serde(default)]
+    latent: Option<ModelRef>,
+}
+
+fn raw() -> String {
+    "raw".into()
+}
+fn standing() -> String {
+    "standing".into()
+}
+
+/// One learner seat (red) against a bound opponent in a
+/// [`BoxingEnv`](crate::boxing::BoxingEnv).
+struct BoxingTask;
+
+struct BoxingMaker {
+    model: RobotModel,
+    config: crate::boxing::BoxingConfig,
+    red: crate::boxing::Corner,
+    blue: crate::boxing::Corner,
+}
+
+impl BoxingTask {
+    fn error(key: &str, problem: impl ToString) -> TaskError {
+        TaskError::Config {
+            name: "boxing".into(),
+            key: key.into(),
+            problem: problem.to_string(),
+        }
+    }
+
+    fn parse(config: &toml::Table) -> Result<BoxingTaskConfig, TaskError> {
+        BoxingTaskConfig::deserialize(config.clone())
+            .map_err(|e| Self::error("config", e.message()))
+    }
+
+    /// The corners, the latent model loaded (and its digest).
+    fn corners(
+        c: &BoxingTaskConfig,
+    ) -> Result<(crate::boxing::Corner, crate::boxing::Corner, Option<String>), TaskError> {
+        use crate::boxing::Corner;
+        let (red, digest) = match c.action.as_str() {
+            "raw" => (Corner::Raw, None),
+            "latent" => {
+                let Some(r) = &c.latent else {
+                    return Err(Self::error("latent", "the latent action needs a model"));
+                };
+                let (bytes, digest) =
+                    checked_file("boxing", "latent", &r.checkpoint, r.digest.as_deref())?;
+                let ck = striker_nn::Checkpoint::from_bytes(&bytes, &r.checkpoint)
+                    .map_err(|e| Self::error("latent.checkpoint", e))?;
+                let m = crate::latent::LatentModel::load(&ck)
+                    .map_err(|e| Self::error("latent.checkpoint", e))?;
+                (Corner::Latent(Arc::new(m)), Some(digest))
+            }
+            other => {
+                return Err(Self::error("action", format!("`{other}`: raw or latent")));
+            }
+        };
+        let blue = match c.opponent.as_str() {
+            "standing" => Corner::Standing,
+            "idle" => Corner::Raw,
+            other => {
+                return Err(Self::error(
+                    "opponent",
+                    format!("`{other}`: standing or idle"),
+                ));
+            }
+        };
+        Ok((red, blue, digest))
+    }
+}
+
+impl Task for BoxingTask {
+    fn name(&self) -> &'static str {
+        "boxing"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+
+    fn spec(&self, config: &toml::Table, engine: EngineKind) -> Result<TaskSpec, TaskError> {
+        let mut c = Self::parse(config)?;
+        c.boxing.arena.engine = engine;
+        c.boxing.validate().map_err(|e| Self::error("boxing", e))?;
+        let (_, _, digest) = Self::corners(&c)?;
+        if let (Some(r), Some(d)) = (&mut c.latent, digest) {
+            r.digest = Some(d);
+        }
+        let config = toml::Table::try_from(&c).map_err(|e| Self::error("config", e))?;
+        Ok(TaskSpec {
+            name: self.name().into(),
+            version: self.version(),
+            engine: engine.to_string(),
+            config,
+        })
+    }
+
+    fn build(&self, spec: &TaskSpec) -> Result<Box<dyn EnvMaker>, TaskError> {
+        let c = Self::parse(&spec.config)?;
+        if c.action == "latent" && c.latent.as_ref().is_none_or(|r| r.digest.is_none()) {
+            return Err(Self::error(
+                "latent.digest",
+                "missing (make specs with `Task::spec`)",
+            ));
+        }
+        if c.boxing.arena.engine.to_string() != spec.engine {
+            return Err(Self::error(
+                "boxing.arena.engine",
+                format!("the spec's engine is `{}`", spec.engine),
+            ));
+        }
+        let (red, blue, _) = Self::corners(&c)?;
+        let model = striker_sim::robot::g1();
+        // Fail here, not in an actor's env thread.
+        crate::boxing::BoxingEnv::new(&model, c.boxing.clone(), [red.clone(), blue.clone()], 0)
+            .map_err(|e| Self::error("boxing", e))?;
+        Ok(Box::new(BoxingMaker {
+            model,
+            config: c.boxing,
+            red,
+            blue,
+        }))
+    }
+}
+
+impl EnvMaker for BoxingMaker {
+    fn env(&self, seed: u64, index: usize) -> Box<dyn Env> {
+        let corners = [self.red.clone(), self.blue.clone()];
+        let env = crate::boxing::BoxingEnv::new(
+            &self.model,
+            self.config.clone(),
+            corners,
+            env_seed(seed, index),
+        )
+        .expect("the spec was built with these settings");
+        let blue = env.seats()[1].action_space.dim();
+        let hold = crate::ConstantAction(vec![0.0; blue]);
+        Box::new(crate::Controlled::new(
+            Box::new(env),
+            vec![None, Some(Box::new(hold))],
+        ))
     }
 }

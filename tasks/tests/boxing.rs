@@ -223,3 +223,49 @@ fn spawns_are_seeded_and_within_the_configured_ranges() {
     assert_eq!(run(5), run(5));
     assert_ne!(run(5), run(6));
 }
+
+#[test]
+fn the_boxing_task_builds_one_learner_seat_against_a_bound_opponent() {
+    use striker_sim::arena::EngineKind;
+    use striker_tasks::TaskRegistry;
+    let r = TaskRegistry::builtin();
+    let raw = r
+        .spec("boxing", &toml::Table::new(), EngineKind::Rapier)
+        .unwrap();
+    let mut env = r.build(&raw).unwrap().env(1, 0);
+    assert_eq!(env.seats().len(), 1);
+    assert_eq!((env.obs_dim(), env.action_dim()), (113, 29));
+    let mut obs = vec![0.0; 113];
+    env.reset(&mut obs);
+    let s = env.step_one(&[0.0; 29], &mut obs);
+    assert!(s.reward.is_finite() && !s.done());
+    // The latent action: the committed decoder, its digest in the spec.
+    let dir = tempfile::tempdir().unwrap();
+    let copy = dir.path().join("latent.safetensors");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../models/latent-d32/checkpoints/latest.safetensors"
+    );
+    std::fs::copy(path, &copy).unwrap();
+    let table: toml::Table = toml::from_str(&format!(
+        "action = \"latent\"\nlatent = {{ checkpoint = \"{}\" }}",
+        copy.display()
+    ))
+    .unwrap();
+    let spec = r.spec("boxing", &table, EngineKind::Rapier).unwrap();
+    assert_ne!(spec.hash(), raw.hash());
+    let env = r.build(&spec).unwrap().env(1, 0);
+    assert_eq!(env.action_dim(), 32);
+    let mut bytes = std::fs::read(&copy).unwrap();
+    let n = bytes.len();
+    bytes[n - 2] ^= 1;
+    std::fs::write(&copy, bytes).unwrap();
+    let e = r.build(&spec).err().unwrap().to_string();
+    assert!(e.contains("latent.digest"), "{e}");
+    let bad: toml::Table = toml::from_str("opponent = \"ghost\"").unwrap();
+    let e = r
+        .spec("boxing", &bad, EngineKind::Rapier)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("opponent") && e.contains("ghost"), "{e}");
+}

@@ -150,7 +150,9 @@ fn specs_are_complete_hashed_and_checked() {
     let r = TaskRegistry::builtin();
     assert_eq!(
         r.names(),
-        ["cartpole", "distill", "duel", "pendulum", "tracker"]
+        [
+            "boxing", "cartpole", "distill", "duel", "pendulum", "tracker"
+        ]
     );
     let none = toml::Table::new();
     let cp = r.spec("cartpole", &none, EngineKind::Rapier).unwrap();
