@@ -10,6 +10,8 @@
 //!   progress, evaluations, checkpoints, curves, replays.
 //! - [`distill`]: Stage II, DAgger of the tracker into the latent model
 //!   (`striker train distill`).
+//! - [`amp`]: the AMP discriminator (LSGAN targets, gradient penalty) and
+//!   its style reward (Stage IIIa).
 //! - [`service`]: the distributed learner ([`service::LearnerCore`],
 //!   [`service::run`]).
 //!
@@ -22,6 +24,7 @@
 //! assert!(report.eval.mean_return.is_finite());
 //! ```
 
+pub mod amp;
 pub mod classic;
 pub mod distill;
 pub mod plot;

@@ -6,6 +6,8 @@
 //! - [`Env`]: the multi-seat environment interface: seats with their own
 //!   observation and action spaces ([`Seat`]), one [`Step`] per seat, a
 //!   joint episode end. Every existing task has one seat; [`Duel`] has two.
+//! - [`amp`]: the AMP discriminator's features of a robot state, from the
+//!   arena or from clips replayed kinematically.
 //! - [`boxing`]: the two-seat boxing bout over the arena (raw, latent,
 //!   scripted or standing corners), per-seat reward terms and outcomes.
 //! - [`latent`]: Stage II's latent motion space (encoder, decoder, prior), the
@@ -40,6 +42,7 @@
 //! assert!(total >= 1.0 && total < 100.0);
 //! ```
 
+pub mod amp;
 pub mod boxing;
 pub mod classic;
 mod duel;

@@ -1,0 +1,210 @@
+//! The AMP discriminator `C(o_t, o_t+1)` (Peng et al. 2021, as RoboStriker
+//! uses it for style): an MLP on normalised transitions
+//! ([`striker_tasks::amp`] features), trained with least-squares GAN
+//! targets and a gradient penalty on the real transitions:
+//!
+//! ```text
+//! L = ½ mean_real (C − 1)² + ½ mean_fake (C + 1)² + w_gp · mean_real ‖∂C/∂x‖²
+//! r_style = max(0, 1 − ¼ (C − 1)²)
+//! ```
+//!
+//! `x` is the normalised input; the normaliser's statistics are the
+//! reference transitions' (fixed when the discriminator is made: the real
+//! distribution does not move). IsaacGymEnvs' AMP uses w_gp = 5.
+
+use faer::{Mat, MatRef};
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+use striker_nn::{
+    Activation, Adam, AdamConfig, Checkpoint, CheckpointError, Init, Mlp, MlpBuilder, MlpWorkspace,
+    RunningNorm,
+};
+
+/// The discriminator's settings (`[amp]`); every field documents its default.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AmpConfig {
+    /// Hidden widths. Default [256, 128] (IsaacGymEnvs: [1024, 512]).
+    pub hidden: Vec<usize>,
+    /// Adam learning rate. Default 1e-4.
+    pub learning_rate: f64,
+    /// w_gp, the gradient penalty's weight. Default 5 (IsaacGymEnvs).
+    pub grad_penalty: f64,
+    /// Real and fake transitions per gradient step. Default 256 each.
+    pub minibatch: usize,
+    /// Reward weights `R = w_task · r_task + w_style · r_style`. Default 0.8 / 0.2.
+    pub task_weight: f64,
+    pub style_weight: f64,
+}
+
+impl Default for AmpConfig {
+    fn default() -> Self {
+        AmpConfig {
+            hidden: vec![256, 128],
+            learning_rate: 1e-4,
+            grad_penalty: 5.0,
+            minibatch: 256,
+            task_weight: 0.8,
+            style_weight: 0.2,
+        }
+    }
+}
+
+/// One gradient step's figures.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct AmpLog {
+    /// The whole loss and its parts.
+    pub loss: f64,
+    pub real_loss: f64,
+    pub fake_loss: f64,
+    pub grad_penalty: f64,
+    /// Mean C on real and on fake transitions.
+    pub real_mean: f64,
+    pub fake_mean: f64,
+    /// Fraction classified right (C > 0 real, C < 0 fake).
+    pub accuracy: f64,
+}
+
+/// The discriminator, its normaliser and optimiser.
+pub struct Discriminator {
+    pub net: Mlp,
+    pub norm: RunningNorm,
+    pub opt: Adam,
+    pub config: AmpConfig,
+    ws_real: MlpWorkspace,
+    ws_fake: MlpWorkspace,
+    x_real: Mat<f32>,
+    x_fake: Mat<f32>,
+}
+
+impl Discriminator {
+    /// A fresh discriminator on `[B, dim]` transitions whose normaliser
+    /// holds the statistics of `reference` (row-major `[R, dim]`).
+    pub fn new<R: Rng + ?Sized>(
+        dim: usize,
+        reference: &[f32],
+        config: AmpConfig,
+        rng: &mut R,
+    ) -> Self {
+        let net = MlpBuilder::new(dim)
+            .name("disc")
+            .hidden(&config.hidden)
+            .activation(Activation::Relu)
+            .output(1)
+            .init(Init::Orthogonal { gain: 2f32.sqrt() })
+            .output_init(Init::Orthogonal { gain: 1.0 })
+            .build(rng);
+        let mut norm = RunningNorm::new(dim);
+        let rows = reference.len() / dim;
+        norm.observe(MatRef::from_row_major_slice(reference, rows, dim));
+        Discriminator {
+            opt: Adam::new(
+                AdamConfig::adam().with_lr(config.learning_rate),
+                net.params(),
+            ),
+            net,
+            norm,
+            config,
+            ws_real: MlpWorkspace::new(),
+            ws_fake: MlpWorkspace::new(),
+            x_real: Mat::new(),
+            x_fake: Mat::new(),
+        }
+    }
+
+    pub fn dim(&self) -> usize {
+        self.net.in_dim()
+    }
+
+    fn load(norm: &RunningNorm, rows: &[f32], dim: usize, x: &mut Mat<f32>) {
+        let b = rows.len() / dim;
+        x.resize_with(b, dim, |_, _| 0.0);
+        x.copy_from(MatRef::from_row_major_slice(rows, b, dim));
+        norm.normalize(x.as_mut());
+    }
+
+    /// `C` of each transition (row-major `[B, dim]`).
+    pub fn logits(&mut self, rows: &[f32]) -> Vec<f32> {
+        let d = self.dim();
+        Self::load(&self.norm, rows, d, &mut self.x_fake);
+        let out = self.net.forward(&mut self.ws_fake, self.x_fake.as_ref());
+        (0..out.nrows()).map(|i| out[(i, 0)]).collect()
+    }
+
+    /// `r_style = max(0, 1 − ¼ (C − 1)²)` of each transition.
+    pub fn style_reward(&mut self, rows: &[f32]) -> Vec<f32> {
+        self.logits(rows)
+            .into_iter()
+            .map(|c| (1.0 - 0.25 * (c - 1.0).powi(2)).max(0.0))
+            .collect()
+    }
+
+    /// The loss of `real` against `fake` (row-major `[B, dim]` each) and
+    /// its gradient in the network's gradient buffer (overwritten).
+    pub fn gradient(&mut self, real: &[f32], fake: &[f32]) -> AmpLog {
+        let d = self.dim();
+        Self::load(&self.norm, real, d, &mut self.x_real);
+        Self::load(&self.norm, fake, d, &mut self.x_fake);
+        let (br, bf) = (self.x_real.nrows(), self.x_fake.nrows());
+        self.net.params_mut().zero_grad();
+        let mut log = AmpLog::default();
+        let mut correct = 0usize;
+        let out = self.net.forward(&mut self.ws_real, self.x_real.as_ref());
+        let d_real = Mat::from_fn(br, 1, |i, _| (out[(i, 0)] - 1.0) / br as f32);
+        for i in 0..br {
+            let c = out[(i, 0)] as f64;
+            log.real_loss += 0.5 * (c - 1.0).powi(2) / br as f64;
+            log.real_mean += c / br as f64;
+            correct += (c > 0.0) as usize;
+        }
+        let coef = (self.config.grad_penalty / br as f64) as f32;
+        log.grad_penalty = self
+            .net
+            .input_grad_penalty_backward(&mut self.ws_real, coef) as f64;
+        self.net.backward(&mut self.ws_real, d_real.as_ref());
+        let out = self.net.forward(&mut self.ws_fake, self.x_fake.as_ref());
+        let d_fake = Mat::from_fn(bf, 1, |i, _| (out[(i, 0)] + 1.0) / bf as f32);
+        for i in 0..bf {
+            let c = out[(i, 0)] as f64;
+            log.fake_loss += 0.5 * (c + 1.0).powi(2) / bf as f64;
+            log.fake_mean += c / bf as f64;
+            correct += (c < 0.0) as usize;
+        }
+        self.net.backward(&mut self.ws_fake, d_fake.as_ref());
+        log.loss = log.real_loss + log.fake_loss + log.grad_penalty;
+        log.accuracy = correct as f64 / (br + bf) as f64;
+        log
+    }
+
+    /// One Adam step on the loss of `real` against `fake`.
+    pub fn step(&mut self, real: &[f32], fake: &[f32]) -> AmpLog {
+        let log = self.gradient(real, fake);
+        self.opt.step(self.net.params_mut());
+        log
+    }
+
+    /// Network, normaliser and optimiser state under `disc.*`, `disc_norm.*`, `adam.disc`.
+    pub fn save(&self, ck: &mut Checkpoint) {
+        ck.add_params(self.net.params());
+        ck.add_norm("disc_norm", &self.norm);
+        ck.add_adam("adam.disc", &self.opt, self.net.params());
+    }
+
+    /// Restores what [`save`](Self::save) wrote into a discriminator of the same shape.
+    pub fn restore(&mut self, ck: &Checkpoint) -> Result<(), CheckpointError> {
+        ck.load_params(self.net.params_mut())?;
+        ck.load_norm("disc_norm", &mut self.norm)?;
+        ck.load_adam("adam.disc", &mut self.opt, self.net.params())
+    }
+}
+
+/// `n` rows drawn uniformly (with replacement) from row-major `[R, dim]` `rows`.
+pub fn sample_rows<R: Rng + ?Sized>(rows: &[f32], dim: usize, n: usize, rng: &mut R) -> Vec<f32> {
+    let r = rows.len() / dim;
+    let mut out = Vec::with_capacity(n * dim);
+    for _ in 0..n {
+        let i = rng.random_range(0..r);
+        out.extend_from_slice(&rows[i * dim..(i + 1) * dim]);
+    }
+    out
+}
