@@ -155,6 +155,13 @@ impl RolloutWorker {
                 format!("{:?}", env.action_space()),
             ));
         }
+        if arch.extras_dim != env.seat().extras_dim {
+            let (p, e) = (
+                arch.extras_dim.to_string(),
+                env.seat().extras_dim.to_string(),
+            );
+            return Err(self.mismatch(snap.version, "extras_dim", p, e));
+        }
         match &mut self.policy {
             Some((Acting::Ppo(ac, old), version)) if *old == arch => {
                 apply_snapshot(ac, snap)?;

@@ -14,7 +14,7 @@
 //! | match results, reservoir samples | league (kinds reserved, layouts to come) | `striker/league/...` |
 
 /// Version of the byte layout. A decoder refuses any other version.
-pub const SCHEMA_VERSION: u16 = 2;
+pub const SCHEMA_VERSION: u16 = 3;
 
 /// What a message is; the `kind` field of every header.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -85,6 +85,12 @@ pub struct TrajectoryChunk {
     pub rewards: Vec<f32>,
     /// `V(final observation)` on truncated steps, 0 elsewhere `[T·N]`.
     pub truncation_values: Vec<f32>,
+    /// Floats of extras per sample (0: none).
+    pub extras_dim: u32,
+    /// Per-sample values of the transition that the learner uses besides
+    /// the observation (the task's, e.g. AMP features of `(s_t, s_t+1)`)
+    /// `[T·N, extras_dim]`.
+    pub extras: Vec<f32>,
     /// The episode ended by a terminal state after this step `[T·N]`.
     pub terminated: Vec<bool>,
     /// The episode was cut by a time limit after this step `[T·N]`.

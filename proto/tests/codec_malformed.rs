@@ -90,12 +90,12 @@ fn wrong_magic_version_and_kind_are_refused() {
             err.kind,
             K::WrongVersion {
                 found: 1,
-                expected: 2
+                expected: 3
             }
         );
         assert_eq!(
             err.to_string(),
-            "message: field header.schema_version at byte 4: schema version 1, this decoder reads version 2"
+            "message: field header.schema_version at byte 4: schema version 1, this decoder reads version 3"
         );
         let mut b = bytes.clone();
         put_u16(&mut b, 6, 99);
@@ -200,7 +200,9 @@ fn chunk_header_claims_are_checked_against_limits_and_the_input() {
         }
     );
     assert_eq!(with(72, 4).kind, K::InvalidFlag { value: 4 });
-    assert_eq!(with(76, 1).kind, K::NonZeroPadding { value: 1 });
+    assert_eq!(with(76, u32::MAX).field, "chunk_header.extras_dim");
+    // One extra float a sample more than the arrays hold.
+    assert!(matches!(with(76, 3).kind, K::Truncated { .. }));
     // Sizes beyond 64 bits under limits that allow anything.
     let open = DecodeLimits {
         max_envs: u32::MAX,

@@ -119,6 +119,8 @@ impl ChunkShape {
             values: floats(s, 0.5),
             rewards: floats(s, 0.6),
             truncation_values: vec![0.0; s],
+            extras_dim: 0,
+            extras: Vec::new(),
             terminated: (0..s).map(|i| i % 101 == 100).collect(),
             truncated: (0..s).map(|i| i % 211 == 210).collect(),
             last_values: floats(n, 0.7),
@@ -139,6 +141,7 @@ impl ChunkShape {
             + 2 * pad8(4 * s * act) // actions, dist
             + pad8(4 * act) // log_std
             + 4 * pad8(4 * s) // log_probs, values, rewards, truncation_values
+            // extras: none
             + 2 * pad8(s) // terminated, truncated
             + 8 * self.episodes as usize
     }

@@ -18,6 +18,10 @@
 //! action in `Raw` units (for a latent seat: the decoder's output), so a
 //! decoder reads what it was trained on.
 //!
+//! **Extras** ([`Env::extras`]) per seat: the AMP features
+//! ([`crate::amp`]) of the step's transition `(s_t, s_t+1)`, 154 values,
+//! for a style discriminator.
+//!
 //! **Bout end**: the arena's rules: a knockdown (any non-foot body on the
 //! ground) ends it with a winner, both down is a draw, the clock
 //! (`arena.bout.max_seconds`) a draw. Knockdowns terminate both seats'
@@ -44,6 +48,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 use striker_sim::arena::{Arena, ArenaConfig, ArenaError, BoutEnd, BoutResult, Controller, Hit};
+use striker_sim::metrics::distance_and_facing;
 use striker_sim::obs::ObsLayout;
 use striker_sim::physics::RobotState;
 use striker_sim::robot::RobotModel;
@@ -323,6 +328,11 @@ pub struct BoxingEnv {
     obs: Vec<f32>,
     /// Both seats' current observations (what the last reset/step wrote).
     last_obs: Vec<f32>,
+    amp: crate::amp::AmpLinks,
+    /// Each seat's AMP features of the current state, and of the last
+    /// step's transition.
+    amp_state: [Vec<f32>; 2],
+    amp_transition: [Vec<f32>; 2],
     targets: [Vec<f64>; 2],
 }
 
@@ -343,6 +353,12 @@ impl BoxingEnv {
         let joints = model.num_joints();
         let obs_dim = boxing_obs_dim(joints, arena.rules().num_fists());
         let mut latent = [None, None];
+        let amp = crate::amp::AmpLinks::default_for(model).map_err(|_| BoxingError::Config {
+            key: "arena.bout",
+            value: "fist/foot links".into(),
+            reason: "the AMP features need the G1's wrists and ankles",
+        })?;
+        let extras = 2 * amp.state_dim();
         let seats = [0, 1].map(|i| {
             let name = ["red", "blue"][i];
             let space = match &corners[i] {
@@ -362,7 +378,7 @@ impl BoxingEnv {
                     }
                 }
             };
-            Seat::new(name, obs_dim, space)
+            Seat::new(name, obs_dim, space).with_extras_dim(extras)
         });
         for (i, c) in corners.iter().enumerate() {
             if let Corner::Latent(m) = c {
@@ -388,6 +404,9 @@ impl BoxingEnv {
             down: [false; 2],
             obs: Vec::new(),
             last_obs: vec![0.0; 2 * obs_dim],
+            amp_state: [Vec::new(), Vec::new()],
+            amp_transition: [vec![0.0; extras], vec![0.0; extras]],
+            amp,
             targets: [vec![0.0; joints], vec![0.0; joints]],
         };
         for r in 0..2 {
@@ -420,6 +439,18 @@ impl BoxingEnv {
         self.corners[seat].name()
     }
 
+    /// Seat `r`'s AMP features of the current state into `amp_state[r]`.
+    fn write_amp_state(&mut self, r: usize) {
+        let s = &mut self.amp_state[r];
+        s.clear();
+        self.amp.write(
+            self.arena.state(r),
+            self.arena.link_poses(r),
+            self.arena.default_joint_pos(),
+            s,
+        );
+    }
+
     /// Spawn states: distance and headings drawn from the config.
     fn spawn(&mut self) -> Vec<RobotState> {
         let [lo, hi] = self.config.spawn_distance;
@@ -445,23 +476,17 @@ impl BoxingEnv {
         states
     }
 
-    /// The geometry of seat `r` against the other.
+    /// The geometry of seat `r` against the other (distance and facing as
+    /// the bout metrics measure them: [`distance_and_facing`]).
     pub fn geometry(&self, r: usize) -> Geometry {
+        let (ego_links, opp_links) = (self.arena.link_poses(r), self.arena.link_poses(1 - r));
+        let (distance, facing) = distance_and_facing(&ego_links[0], &opp_links[0]);
         let (ego, opp) = (self.arena.state(r), self.arena.state(1 - r));
         let mut to = opp.root_pos - ego.root_pos;
         to.z = 0.0;
-        let distance = to.norm();
-        let dir = if distance > 1e-9 {
-            to / distance
-        } else {
-            Vector3::x()
-        };
-        let mut heading = ego.root_quat * Vector3::x();
-        heading.z = 0.0;
-        let facing = heading.try_normalize(1e-9).map_or(0.0, |h| h.dot(&dir));
+        let dir = to.try_normalize(1e-9).unwrap_or_else(Vector3::zeros);
         let rules = self.arena.rules();
-        let target = rules.target_position(self.arena.link_poses(1 - r));
-        let ego_links = self.arena.link_poses(r);
+        let target = rules.target_position(opp_links);
         let fist_distance = (0..rules.num_fists())
             .map(|k| (rules.fist_position(ego_links, k) - target).norm())
             .fold(f64::INFINITY, f64::min);
@@ -537,6 +562,9 @@ impl Env for BoxingEnv {
         self.terms = [Terms::default(); 2];
         self.episode = [Terms::default(); 2];
         self.down = [false; 2];
+        for r in 0..2 {
+            self.write_amp_state(r);
+        }
         self.write_obs(obs);
     }
 
@@ -554,6 +582,12 @@ impl Env for BoxingEnv {
             .arena
             .step(&[&self.targets[0], &self.targets[1]])
             .expect("targets are finite and sized by the env");
+        for r in 0..2 {
+            let d = self.amp_state[r].len();
+            self.amp_transition[r][..d].copy_from_slice(&self.amp_state[r]);
+            self.write_amp_state(r);
+            self.amp_transition[r][d..].copy_from_slice(&self.amp_state[r]);
+        }
         let end = info.end.clone();
         let fallen: Vec<usize> = end.as_ref().map(|e| e.fallen.clone()).unwrap_or_default();
         for (r, step) in steps.iter_mut().enumerate() {
@@ -592,5 +626,9 @@ impl Env for BoxingEnv {
 
     fn diagnostics(&self, seat: usize, out: &mut Vec<f64>) {
         out.extend(self.terms[seat].values());
+    }
+
+    fn extras(&self, seat: usize, out: &mut [f32]) {
+        out.copy_from_slice(&self.amp_transition[seat]);
     }
 }

@@ -68,6 +68,9 @@ pub struct Seat {
     pub actor_obs_dim: usize,
     /// This seat's valid actions.
     pub action_space: ActionSpace,
+    /// Floats of per-step extras the env reports for this seat
+    /// ([`Env::extras`], e.g. AMP transition features); 0 for none.
+    pub extras_dim: usize,
 }
 
 impl Seat {
@@ -78,7 +81,14 @@ impl Seat {
             obs_dim,
             actor_obs_dim: obs_dim,
             action_space,
+            extras_dim: 0,
         }
+    }
+
+    /// The same seat with `dim` floats of per-step extras ([`Env::extras`]).
+    pub fn with_extras_dim(mut self, dim: usize) -> Self {
+        self.extras_dim = dim;
+        self
     }
 
     /// The same seat whose policy acts on the first `dim` observation
@@ -137,6 +147,12 @@ pub trait Env: Send {
     /// Appends per-step diagnostics of the last step for `seat` (for
     /// logs, e.g. the tracker's unweighted reward terms); none by default.
     fn diagnostics(&self, _seat: usize, _out: &mut Vec<f64>) {}
+
+    /// Writes seat `seat`'s extras of the last step (`extras_dim` floats:
+    /// values of the transition the learner uses besides the observation,
+    /// e.g. AMP features of `(s_t, s_t+1)`). Called after `step`, before
+    /// any reset; nothing by default (`extras_dim` 0).
+    fn extras(&self, _seat: usize, _out: &mut [f32]) {}
 
     /// Length of the observation buffer: the seats' sizes summed.
     fn obs_dim(&self) -> usize {

@@ -111,6 +111,14 @@ impl Controlled {
         }
     }
 
+    /// The inner seat of free seat `seat`.
+    fn inner_seat(&self, seat: usize) -> usize {
+        (0..self.controllers.len())
+            .filter(|&i| self.controllers[i].is_none())
+            .nth(seat)
+            .expect("a free seat")
+    }
+
     /// The wrapped env.
     pub fn inner(&self) -> &dyn Env {
         self.env.as_ref()
@@ -173,10 +181,10 @@ impl Env for Controlled {
     }
 
     fn diagnostics(&self, seat: usize, out: &mut Vec<f64>) {
-        let inner = (0..self.controllers.len())
-            .filter(|&i| self.controllers[i].is_none())
-            .nth(seat)
-            .expect("a free seat");
-        self.env.diagnostics(inner, out);
+        self.env.diagnostics(self.inner_seat(seat), out);
+    }
+
+    fn extras(&self, seat: usize, out: &mut [f32]) {
+        self.env.extras(self.inner_seat(seat), out);
     }
 }

@@ -269,3 +269,34 @@ fn the_boxing_task_builds_one_learner_seat_against_a_bound_opponent() {
         .to_string();
     assert!(e.contains("opponent") && e.contains("ghost"), "{e}");
 }
+
+#[test]
+fn each_step_reports_the_amp_transition_through_the_vec_env() {
+    use striker_tasks::rollout::{VecEnv, VecStep};
+    let envs: Vec<Box<dyn Env>> = (0..2)
+        .map(|i| {
+            Box::new(BoxingEnv::new(&g1(), config(1.0), [Corner::Raw, Corner::Raw], i).unwrap())
+                as Box<dyn Env>
+        })
+        .collect();
+    let mut v = VecEnv::new(envs, 2);
+    let x = v.seat().extras_dim;
+    assert_eq!(x, 2 * (2 * 29 + 7 + 12));
+    let mut obs = vec![0.0; v.num_lanes() * v.obs_dim()];
+    v.reset(&mut obs);
+    let mut out = VecStep::default();
+    let actions = vec![0.3; v.num_lanes() * 29];
+    v.step(&actions, &mut obs, &mut out);
+    let first = out.extras.clone();
+    assert_eq!(first.len(), 4 * x);
+    v.step(&actions, &mut obs, &mut out);
+    for lane in 0..4 {
+        let (a, b) = (
+            &first[lane * x..(lane + 1) * x],
+            &out.extras[lane * x..(lane + 1) * x],
+        );
+        // The state a transition ends in is the next one's start.
+        assert_eq!(&a[x / 2..], &b[..x / 2], "lane {lane}");
+        assert_ne!(&b[..x / 2], &b[x / 2..], "the robot moved");
+    }
+}

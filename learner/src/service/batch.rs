@@ -36,6 +36,9 @@ pub fn assemble(
     let n_all: usize = chunks.iter().map(|c| c.num_envs()).sum();
     let total = t_len * n_all;
     ro.resize(total, d, a, p);
+    let x = first.extras_dim as usize;
+    ro.extras_dim = x;
+    ro.extras.resize(total * x, 0.0);
     last_values.clear();
     let mut offset = 0;
     for c in chunks {
@@ -51,6 +54,8 @@ pub fn assemble(
                 .copy_from_slice(&c.dist[src.start * p..src.end * p]);
             ro.logp[dst.clone()].copy_from_slice(&c.log_probs[src.clone()]);
             ro.val[dst.clone()].copy_from_slice(&c.values[src.clone()]);
+            ro.extras[dst.start * x..dst.end * x]
+                .copy_from_slice(&c.extras[src.start * x..src.end * x]);
             for (k, j) in dst.zip(src) {
                 ro.rew[k] = c.rewards[j];
                 if c.truncated[j] {

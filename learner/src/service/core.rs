@@ -343,6 +343,7 @@ impl LearnerCore {
             action_dim: act,
             dist_dim: dist,
             log_std_len: self.trainer.log_std_len(&a.action_space) as u32,
+            extras_dim: a.extras_dim as u32,
             num_episodes: steps.saturating_mul(envs),
             ..ChunkHeader::default()
         };
@@ -353,7 +354,7 @@ impl LearnerCore {
             max_message_bytes: chunk.max(hello),
             max_envs: envs,
             max_steps: steps,
-            max_dims: obs.max(act).max(dist),
+            max_dims: obs.max(act).max(dist).max(a.extras_dim as u32),
             max_entries: 0,
             max_string_bytes: MAX_HELLO_STRING,
             max_rank: 0,
@@ -780,10 +781,12 @@ impl LearnerCore {
                 t * n
             ));
         }
+        let x = self.arch.extras_dim;
         for (what, got, want) in [
             ("obs_dim", c.obs_dim as usize, d),
             ("action_dim", c.action_dim as usize, w),
             ("dist_dim", c.dist_dim as usize, p),
+            ("extras_dim", c.extras_dim as usize, x),
         ] {
             if got != want {
                 return Err(format!("{what} {got}, the policy has {want}"));
@@ -800,6 +803,7 @@ impl LearnerCore {
             ("values", c.values.len(), s),
             ("rewards", c.rewards.len(), s),
             ("truncation_values", c.truncation_values.len(), s),
+            ("extras", c.extras.len(), s * x),
             ("terminated", c.terminated.len(), s),
             ("truncated", c.truncated.len(), s),
             ("last_values", c.last_values.len(), n),
@@ -912,6 +916,7 @@ fn check_finite(c: &TrajectoryChunk) -> Result<(), String> {
         ("values", &c.values),
         ("rewards", &c.rewards),
         ("truncation_values", &c.truncation_values),
+        ("extras", &c.extras),
         ("last_values", &c.last_values),
         ("episodes", &episodes),
     ] {

@@ -28,8 +28,8 @@ pub struct ChunkHeader {
     pub num_episodes: u32,
     /// No flags are defined: must be 0.
     pub flags: u32,
-    /// Must be 0.
-    pub reserved: u32,
+    /// Floats of per-sample extras (e.g. AMP transition features), 0 for none.
+    pub extras_dim: u32,
 }
 
 /// Size of [`ChunkHeader`].
@@ -69,7 +69,7 @@ impl Elem {
 }
 
 /// The arrays after the [`ChunkHeader`], in wire order.
-pub(crate) const ARRAYS: [(&str, Elem); 13] = [
+pub(crate) const ARRAYS: [(&str, Elem); 14] = [
     ("env_ids", Elem::U32),
     ("obs", Elem::F32),
     ("actions", Elem::F32),
@@ -79,6 +79,7 @@ pub(crate) const ARRAYS: [(&str, Elem); 13] = [
     ("values", Elem::F32),
     ("rewards", Elem::F32),
     ("truncation_values", Elem::F32),
+    ("extras", Elem::F32),
     ("terminated", Elem::Flag),
     ("truncated", Elem::Flag),
     ("last_values", Elem::F32),
@@ -87,7 +88,7 @@ pub(crate) const ARRAYS: [(&str, Elem); 13] = [
 
 /// The element counts of [`ARRAYS`] that a chunk of this header has;
 /// `None` on 64-bit overflow.
-pub(crate) fn counts(h: &ChunkHeader) -> Option<[u64; 13]> {
+pub(crate) fn counts(h: &ChunkHeader) -> Option<[u64; 14]> {
     let n = h.num_envs as u64;
     let s = (h.steps as u64).checked_mul(n)?;
     let per_sample = |dim: u32| s.checked_mul(dim as u64);
@@ -101,6 +102,7 @@ pub(crate) fn counts(h: &ChunkHeader) -> Option<[u64; 13]> {
         s,
         s,
         s,
+        per_sample(h.extras_dim)?,
         s,
         s,
         n,
@@ -141,12 +143,12 @@ impl TrajectoryChunk {
             log_std_len: self.log_std.len() as u32,
             num_episodes: self.episodes.len() as u32,
             flags: 0,
-            reserved: 0,
+            extras_dim: self.extras_dim,
         }
     }
 
     /// The element counts of [`ARRAYS`] this chunk holds.
-    fn lens(&self) -> [usize; 13] {
+    fn lens(&self) -> [usize; 14] {
         [
             self.env_ids.len(),
             self.obs.len(),
@@ -157,6 +159,7 @@ impl TrajectoryChunk {
             self.values.len(),
             self.rewards.len(),
             self.truncation_values.len(),
+            self.extras.len(),
             self.terminated.len(),
             self.truncated.len(),
             self.last_values.len(),
@@ -193,6 +196,7 @@ impl Encode for TrajectoryChunk {
             &self.values,
             &self.rewards,
             &self.truncation_values,
+            &self.extras,
         ] {
             w.padded(v);
         }

@@ -8,14 +8,14 @@ use super::chunk::{ARRAYS, ChunkHeader, Elem, body_len, counts};
 use super::error::{DecodeError, DecodeErrorKind};
 use super::header::{DecodeLimits, HEADER_LEN, check_header};
 use super::view::{VIEW_ALIGN, view_chunk_with};
-use super::wire::{Reader, check_finite, check_zero};
+use super::wire::{Reader, check_finite};
 use crate::messages::{MessageKind, TrajectoryChunk};
 
 /// A validated chunk's header and the bytes of each of its [`ARRAYS`]
 /// (any alignment).
 pub(crate) struct ChunkParts<'a> {
     pub header: ChunkHeader,
-    pub arrays: [&'a [u8]; 13],
+    pub arrays: [&'a [u8]; 14],
 }
 
 /// Validates a whole chunk message.
@@ -44,7 +44,7 @@ pub(crate) fn parse_chunk<'a>(
         return Err(r.err(kind, "body", HEADER_LEN + needed as usize));
     }
     let counts = counts(&h).expect("checked by body_len");
-    let mut arrays = [&[][..]; 13];
+    let mut arrays = [&[][..]; 14];
     for (out, ((field, elem), count)) in arrays.iter_mut().zip(ARRAYS.into_iter().zip(counts)) {
         let start = r.pos();
         *out = match elem {
@@ -72,12 +72,6 @@ fn check_chunk_header(
         let kind = DecodeErrorKind::InvalidFlag { value: h.flags };
         return Err(r.err(kind, "chunk_header.flags", at(56)));
     }
-    check_zero(
-        r,
-        &h.reserved.to_ne_bytes(),
-        "chunk_header.reserved",
-        at(60),
-    )?;
     let counts = [
         ("chunk_header.steps", at(4), h.steps, limits.max_steps, true),
         (
@@ -105,6 +99,13 @@ fn check_chunk_header(
             "chunk_header.dist_dim",
             at(44),
             h.dist_dim,
+            limits.max_dims,
+            false,
+        ),
+        (
+            "chunk_header.extras_dim",
+            at(60),
+            h.extras_dim,
             limits.max_dims,
             false,
         ),

@@ -29,8 +29,8 @@
 //! [`ChunkHeader`] at 16..80: `actor_id` u32, `steps` T u32, `run_id` u64,
 //! `seq` u64, `policy_version` u64, `num_envs` N u32, `obs_dim` u32,
 //! `action_dim` u32, `dist_dim` u32, `log_std_len` u32 (0 or
-//! `action_dim`), `num_episodes` E u32 (≤ T·N), `flags` u32 (0), reserved
-//! u32 (0). T, N ≥ 1. Then, with S = T·N, each array padded to 8:
+//! `action_dim`), `num_episodes` E u32 (≤ T·N), `flags` u32 (0),
+//! `extras_dim` u32. T, N ≥ 1. Then, with S = T·N, each array padded to 8:
 //!
 //! | array | type | elements |
 //! |---|---|---|
@@ -40,6 +40,7 @@
 //! | dist | f32 | S·dist_dim |
 //! | log_std | f32 | log_std_len |
 //! | log_probs, values, rewards, truncation_values | f32 | S each |
+//! | extras | f32 | S·extras_dim |
 //! | terminated, truncated | u8 (0/1) | S each |
 //! | last_values | f32 | N |
 //! | episodes | ([`EpisodeRecord`]: f32 return, u32 length) | E |

@@ -26,6 +26,7 @@ pub struct ChunkView<'a> {
     pub obs_dim: u32,
     pub action_dim: u32,
     pub dist_dim: u32,
+    pub extras_dim: u32,
     /// `[N]`.
     pub env_ids: &'a [u32],
     /// `[T·N, obs_dim]`.
@@ -41,6 +42,8 @@ pub struct ChunkView<'a> {
     pub values: &'a [f32],
     pub rewards: &'a [f32],
     pub truncation_values: &'a [f32],
+    /// `[T·N, extras_dim]`.
+    pub extras: &'a [f32],
     /// `[T·N]`, each 0 or 1.
     pub terminated: &'a [u8],
     pub truncated: &'a [u8],
@@ -74,6 +77,7 @@ impl ChunkView<'_> {
             obs_dim: self.obs_dim,
             action_dim: self.action_dim,
             dist_dim: self.dist_dim,
+            extras_dim: self.extras_dim,
             obs: self.obs.to_vec(),
             actions: self.actions.to_vec(),
             dist: self.dist.to_vec(),
@@ -82,6 +86,7 @@ impl ChunkView<'_> {
             values: self.values.to_vec(),
             rewards: self.rewards.to_vec(),
             truncation_values: self.truncation_values.to_vec(),
+            extras: self.extras.to_vec(),
             terminated: flags(self.terminated),
             truncated: flags(self.truncated),
             last_values: self.last_values.to_vec(),
@@ -129,6 +134,7 @@ pub fn view_chunk_with<'a>(
         values,
         rewards,
         truncation_values,
+        extras,
         terminated,
         truncated,
         last_values,
@@ -146,6 +152,7 @@ pub fn view_chunk_with<'a>(
         obs_dim: h.obs_dim,
         action_dim: h.action_dim,
         dist_dim: h.dist_dim,
+        extras_dim: h.extras_dim,
         env_ids: bytemuck::try_cast_slice(env_ids).map_err(|_| misaligned(address))?,
         obs: cast(obs)?,
         actions: cast(actions)?,
@@ -155,6 +162,7 @@ pub fn view_chunk_with<'a>(
         values: cast(values)?,
         rewards: cast(rewards)?,
         truncation_values: cast(truncation_values)?,
+        extras: cast(extras)?,
         terminated,
         truncated,
         last_values: cast(last_values)?,

@@ -55,6 +55,8 @@ pub fn chunk_of(
         values: floats(s, 4.0),
         rewards: floats(s, 0.1),
         truncation_values: floats(s, 0.2),
+        extras_dim: 2,
+        extras: floats(s * 2, 0.7),
         terminated: (0..s).map(|i| i % 4 == 1).collect(),
         truncated: (0..s).map(|i| i % 5 == 3).collect(),
         last_values: floats(env_ids.len(), 3.3),

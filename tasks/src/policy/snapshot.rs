@@ -89,6 +89,8 @@ pub struct PolicyArch {
     pub normalize_observations: bool,
     /// Steps per chunk `T` (the learner's `ppo.steps_per_env`).
     pub steps_per_env: usize,
+    /// Floats of per-step extras the seat's env reports (the chunks' width).
+    pub extras_dim: usize,
 }
 
 fn widths(w: &[usize]) -> String {
@@ -111,6 +113,7 @@ impl PolicyArch {
             activation: net.activation.clone(),
             normalize_observations: net.normalize_observations,
             steps_per_env,
+            extras_dim: seat.extras_dim,
         }
     }
 
@@ -132,6 +135,7 @@ impl PolicyArch {
     pub fn seat(&self) -> Seat {
         Seat::new(&self.task, self.obs_dim, self.action_space.clone())
             .with_actor_obs_dim(self.actor_obs_dim)
+            .with_extras_dim(self.extras_dim)
     }
 
     /// The snapshot metadata entries.
@@ -169,6 +173,7 @@ impl PolicyArch {
                 self.normalize_observations.to_string(),
             ),
             ("steps_per_env".into(), self.steps_per_env.to_string()),
+            ("extras_dim".into(), self.extras_dim.to_string()),
             (
                 "architecture".into(),
                 format!(
@@ -267,6 +272,10 @@ impl PolicyArch {
             activation,
             normalize_observations,
             steps_per_env: int("steps_per_env")?,
+            extras_dim: match meta(snap, "extras_dim") {
+                None => 0,
+                Some(_) => int("extras_dim")?,
+            },
         })
     }
 }

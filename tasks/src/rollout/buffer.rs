@@ -19,6 +19,10 @@ pub struct Rollout {
     pub rew: Vec<f32>,
     /// The episode ended after this step (terminated or truncated).
     pub done: Vec<bool>,
+    /// Floats of extras per sample, and the extras `[T·N, extras_dim]`
+    /// (the env's [`Env::extras`](crate::Env::extras) of each step).
+    pub extras_dim: usize,
+    pub extras: Vec<f32>,
     pub adv: Vec<f32>,
     pub ret: Vec<f32>,
     /// Gaussian log-std at collection (state-independent): `[A]` for the

@@ -43,6 +43,9 @@ pub fn fill_chunk(ro: &Rollout, seg: &Segment, envs: Range<usize>, c: &mut Traje
     }
     c.terminated.clear();
     c.truncated.clear();
+    c.extras.clear();
+    let x = ro.extras_dim;
+    c.extras_dim = x as u32;
     for t in 0..t_len {
         let rows = t * n_all + envs.start..t * n_all + envs.end;
         c.obs
@@ -58,6 +61,8 @@ pub fn fill_chunk(ro: &Rollout, seg: &Segment, envs: Range<usize>, c: &mut Traje
             .extend_from_slice(&seg.truncation_values[rows.clone()]);
         c.terminated
             .extend_from_slice(&seg.terminated[rows.clone()]);
+        c.extras
+            .extend_from_slice(&ro.extras[rows.start * x..rows.end * x]);
         c.truncated.extend_from_slice(&seg.truncated[rows]);
     }
     c.log_std.clear();

@@ -214,6 +214,9 @@ impl Collector {
         let s = &self.step_out;
         check_env(&s.rewards, 1, "reward", t)?;
         check_env(&self.obs, d, "observation", t)?;
+        let x = ro.extras_dim;
+        check_env(&s.extras, x.max(1), "extras", t)?;
+        ro.extras[rows.start * x..rows.end * x].copy_from_slice(&s.extras);
         for (i, &r) in s.rewards.iter().enumerate() {
             let k = rows.start + i;
             ro.rew[k] = r;
@@ -230,6 +233,8 @@ impl Collector {
         let n = self.env.num_lanes();
         let total = n * steps;
         ro.resize(total, self.env.obs_dim(), self.env.action_width(), p);
+        ro.extras_dim = self.env.seat().extras_dim;
+        ro.extras.resize(total * ro.extras_dim, 0.0);
         ro.old_log_std.clear();
         seg.steps = steps;
         seg.rewards.resize(total, 0.0);

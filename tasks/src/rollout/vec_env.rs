@@ -32,6 +32,8 @@ pub struct VecStep {
     pub truncated: Vec<bool>,
     /// `[N, obs]`: the last observation of lanes whose episode ended.
     pub final_obs: Vec<f32>,
+    /// `[N, extras_dim]`: each lane's extras of this step ([`Env::extras`]).
+    pub extras: Vec<f32>,
     pub episodes: Vec<Episode>,
 }
 
@@ -78,6 +80,7 @@ impl VecEnv {
                     s.action_space, first.action_space,
                     "env {i} seat {k}: action space"
                 );
+                assert_eq!(s.extras_dim, first.extras_dim, "env {i} seat {k}: extras");
             }
         }
         VecEnv {
@@ -151,11 +154,22 @@ impl VecEnv {
         out.terminated.resize(n, false);
         out.truncated.resize(n, false);
         out.final_obs.resize(n * self.obs_dim, 0.0);
+        let x = self.seat.extras_dim;
+        out.extras.resize(n * x, 0.0);
         let per = self.slots.len().div_ceil(self.threads);
-        let work = |slots: &mut [Slot], acts: &[f32], obs: &mut [f32], fin: &mut [f32]| {
+        let work = |slots: &mut [Slot],
+                    acts: &[f32],
+                    obs: &mut [f32],
+                    fin: &mut [f32],
+                    extras: &mut [f32]| {
             for (k, slot) in slots.iter_mut().enumerate() {
                 let o = &mut obs[k * d..(k + 1) * d];
                 slot.env.step(&acts[k * a..(k + 1) * a], o, &mut slot.steps);
+                if x > 0 {
+                    for (i, e) in extras[k * s * x..(k + 1) * s * x].chunks_mut(x).enumerate() {
+                        slot.env.extras(i, e);
+                    }
+                }
                 let done = slot.steps[0].done();
                 assert!(
                     slot.steps.iter().all(|st| st.done() == done),
@@ -177,17 +191,30 @@ impl VecEnv {
             }
         };
         if self.threads == 1 || self.slots.len() == 1 {
-            work(&mut self.slots, actions, obs, &mut out.final_obs);
+            work(
+                &mut self.slots,
+                actions,
+                obs,
+                &mut out.final_obs,
+                &mut out.extras,
+            );
         } else {
+            let parts = self.slots.len().div_ceil(per);
+            let extras: Vec<&mut [f32]> = if x > 0 {
+                out.extras.chunks_mut(per * s * x).collect()
+            } else {
+                (0..parts).map(|_| <&mut [f32]>::default()).collect()
+            };
             std::thread::scope(|scope| {
                 let chunks = self
                     .slots
                     .chunks_mut(per)
                     .zip(actions.chunks(per * a))
                     .zip(obs.chunks_mut(per * d))
-                    .zip(out.final_obs.chunks_mut(per * d));
-                for (((slots, acts), o), fin) in chunks {
-                    scope.spawn(move || work(slots, acts, o, fin));
+                    .zip(out.final_obs.chunks_mut(per * d))
+                    .zip(extras);
+                for ((((slots, acts), o), fin), ex) in chunks {
+                    scope.spawn(move || work(slots, acts, o, fin, ex));
                 }
             });
         }
