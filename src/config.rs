@@ -13,10 +13,12 @@ use striker_actor::ActorConfig;
 use striker_learner::distill::DistillConfig;
 use striker_learner::ppo::PpoConfig;
 use striker_learner::service::{LearnerServiceConfig, task_preset};
+use striker_learner::warmup::WarmupConfig;
 use striker_proto::transport::{TransportConfig, TransportKind};
 use striker_sim::arena::ArenaConfig;
 use striker_sim::record::RecorderConfig;
 use striker_tasks::TaskRegistry;
+use striker_tasks::boxing::BoxingConfig;
 use striker_tasks::tracker::TrackerConfig;
 
 /// The default configuration, embedded in the binary.
@@ -31,6 +33,10 @@ pub struct Config {
     pub ppo: PpoConfig,
     /// Stage II: `striker train distill`.
     pub distill: DistillConfig,
+    /// The boxing bout (spawn, reward weights; its arena is `[arena]`).
+    pub boxing: BoxingConfig,
+    /// Stage IIIa: `striker train warmup`.
+    pub warmup: WarmupConfig,
     /// `striker learner` and the learner of `striker train ... --actors N`.
     pub learner: LearnerServiceConfig,
     /// `striker actor` (and the actors `striker train --actors` spawns).
@@ -54,6 +60,8 @@ impl Default for Config {
                 ..PpoConfig::default()
             },
             distill: DistillConfig::default(),
+            boxing: BoxingConfig::default(),
+            warmup: WarmupConfig::default(),
             learner: LearnerServiceConfig::default(),
             actor: ActorConfig::default(),
             transport: TransportConfig {
@@ -201,6 +209,13 @@ impl Config {
         t
     }
 
+    /// The bout's config: the `[boxing]` table on the `[arena]` one.
+    pub fn boxing_config(&self) -> BoxingConfig {
+        let mut b = self.boxing.clone();
+        b.arena = self.arena.clone();
+        b
+    }
+
     /// Checks every section's ranges and names (the Zenoh section's files
     /// are checked when a transport opens).
     pub fn validate(&self) -> Result<()> {
@@ -208,6 +223,8 @@ impl Config {
         self.tracker.validate()?;
         self.ppo.validate()?;
         self.distill.validate()?;
+        self.boxing_config().validate()?;
+        self.warmup.validate()?;
         self.learner.validate()?;
         let registry = TaskRegistry::builtin();
         registry.get(&self.learner.task)?;
@@ -233,6 +250,8 @@ mod tests {
         assert_eq!(from_file.tracker, code.tracker);
         assert_eq!(from_file.ppo, code.ppo);
         assert_eq!(from_file.distill, code.distill);
+        assert_eq!(from_file.boxing, code.boxing);
+        assert_eq!(from_file.warmup, code.warmup);
         assert_eq!(from_file.learner, code.learner);
         assert_eq!(from_file.actor, code.actor);
         assert_eq!(from_file.transport, code.transport);

@@ -28,7 +28,7 @@ fn assert_run_folder(run: &std::path::Path) -> usize {
     ] {
         assert!(run.join(f).is_file(), "{f} missing in {}", run.display());
     }
-    std::fs::read_dir(run.join("replays")).unwrap().count()
+    std::fs::read_dir(run.join("replays")).map_or(0, |d| d.count())
 }
 
 fn json(args: &[&str]) -> Value {
@@ -655,4 +655,45 @@ fn stage_two_runs_from_a_packed_teacher_and_evaluates_beside_it() {
     std::fs::remove_dir_all(&packed).unwrap();
     let (ok, _, err) = striker(&["eval", "distill", student.to_str().unwrap()]);
     assert!(!ok && err.contains("teacher"), "{err}");
+}
+
+#[test]
+fn train_warmup_runs_a_variant_and_reports_its_bouts() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("w");
+    let latent = concat!(env!("CARGO_MANIFEST_DIR"), "/models/latent-d32");
+    let v = json(&[
+        "--set",
+        "warmup.ppo.num_envs=4",
+        "--set",
+        "warmup.ppo.steps_per_env=16",
+        "--set",
+        "warmup.eval_bouts=2",
+        "--set",
+        "arena.bout.max_seconds=2.0",
+        "train",
+        "warmup",
+        "--variant",
+        "latent",
+        "--latent",
+        latent,
+        "--max-steps",
+        "128",
+        "--out",
+        run.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["variant"], "latent");
+    assert_eq!(v["env_steps"], 128);
+    assert_eq!(v["last_eval"]["bouts"], 2);
+    assert_run_folder(&run);
+    let (ok, _, err) = striker(&[
+        "train",
+        "warmup",
+        "--variant",
+        "latent",
+        "--latent",
+        "/nonexistent",
+    ]);
+    assert!(!ok && err.contains("/nonexistent"), "{err}");
 }

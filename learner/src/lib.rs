@@ -12,6 +12,8 @@
 //!   (`striker train distill`).
 //! - [`amp`]: the AMP discriminator (LSGAN targets, gradient penalty) and
 //!   its style reward (Stage IIIa).
+//! - [`warmup`]: Stage IIIa, the warmup against the standing opponent
+//!   (`striker train warmup`), four variants.
 //! - [`service`]: the distributed learner ([`service::LearnerCore`],
 //!   [`service::run`]).
 //!
@@ -31,3 +33,4 @@ pub mod plot;
 pub mod ppo;
 pub mod service;
 pub mod tracker;
+pub mod warmup;

@@ -12,6 +12,7 @@ mod status;
 mod supervise;
 mod train;
 mod transports;
+mod warmup;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};

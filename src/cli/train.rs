@@ -68,6 +68,13 @@ pub enum TrainCmd {
         #[command(flatten)]
         args: super::distill::DistillArgs,
     },
+    /// Stage IIIa: PPO of the red corner against the standing opponent
+    /// (latent residual or raw actions, with or without the AMP style
+    /// reward); writes a run folder.
+    Warmup {
+        #[command(flatten)]
+        args: super::warmup::WarmupArgs,
+    },
     /// Copies a tracker or distillation run's `config.toml`, `clips.json`
     /// and latest networks (without optimiser states) into a folder that
     /// the commands read like the run, e.g. `models/tracker`.
@@ -189,6 +196,7 @@ pub fn run(cmd: TrainCmd, config: Config, g: &super::Globals) -> Result<()> {
             super::local::run(opts, config, g)
         }
         TrainCmd::Distill { args } => super::distill::train(args, &g.overrides, seed),
+        TrainCmd::Warmup { args } => super::warmup::train(args, config, seed),
         TrainCmd::Pack { run, out } => super::distill::pack(&run, &out),
         TrainCmd::Cartpole { steps, json, .. } => classic(Classic::CartPole, steps, seed, json),
         TrainCmd::Pendulum { steps, json, .. } => classic(Classic::Pendulum, steps, seed, json),

@@ -22,6 +22,11 @@
 //! ([`crate::amp`]) of the step's transition `(s_t, s_t+1)`, 154 values,
 //! for a style discriminator.
 //!
+//! **Diagnostics** ([`Env::diagnostics`]) per seat, [`DIAGNOSTICS`]: the
+//! last step's unweighted terms, then running totals since the env was
+//! made (terms, steps, bouts ended, wins, losses, draws): a trainer that
+//! reads them between iterations gets its rates from the differences.
+//!
 //! **Bout end**: the arena's rules: a knockdown (any non-foot body on the
 //! ground) ends it with a winner, both down is a draw, the clock
 //! (`arena.bout.max_seconds`) a draw. Knockdowns terminate both seats'
@@ -262,6 +267,29 @@ impl Terms {
     }
 }
 
+/// [`Env::diagnostics`]' values per seat (module docs).
+pub const DIAGNOSTICS: [&str; 19] = [
+    "facing",
+    "approach",
+    "strike",
+    "hits",
+    "hits_taken",
+    "fall",
+    "outcome",
+    "total_facing",
+    "total_approach",
+    "total_strike",
+    "total_hits",
+    "total_hits_taken",
+    "total_falls",
+    "total_outcome",
+    "total_steps",
+    "total_bouts",
+    "total_wins",
+    "total_losses",
+    "total_draws",
+];
+
 /// Where a seat stands relative to its opponent (horizontal plane).
 #[derive(Clone, Copy, Debug)]
 pub struct Geometry {
@@ -324,6 +352,8 @@ pub struct BoxingEnv {
     terms: [Terms; 2],
     /// Episode sums of the unweighted terms.
     episode: [Terms; 2],
+    /// Since construction: term sums, then steps, bouts, wins, losses, draws.
+    totals: [[f64; 12]; 2],
     down: [bool; 2],
     obs: Vec<f32>,
     /// Both seats' current observations (what the last reset/step wrote).
@@ -401,6 +431,7 @@ impl BoxingEnv {
             prev_action: [vec![0.0; joints], vec![0.0; joints]],
             terms: [Terms::default(); 2],
             episode: [Terms::default(); 2],
+            totals: [[0.0; 12]; 2],
             down: [false; 2],
             obs: Vec::new(),
             last_obs: vec![0.0; 2 * obs_dim],
@@ -596,6 +627,19 @@ impl Env for BoxingEnv {
             let g = self.geometry(r);
             let t = seat_terms(r, &g, &info.hits, fell, end.as_ref(), &self.config.reward);
             self.terms[r] = t;
+            let tot = &mut self.totals[r];
+            for (acc, v) in tot.iter_mut().zip(t.values()) {
+                *acc += v;
+            }
+            tot[7] += 1.0;
+            if let Some(e) = &end {
+                tot[8] += 1.0;
+                tot[9 + match e.result(r) {
+                    BoutResult::Win => 0,
+                    BoutResult::Loss => 1,
+                    BoutResult::Draw => 2,
+                }] += 1.0;
+            }
             let e = &mut self.episode[r];
             for (acc, v) in [
                 (&mut e.facing, t.facing),
@@ -626,6 +670,7 @@ impl Env for BoxingEnv {
 
     fn diagnostics(&self, seat: usize, out: &mut Vec<f64>) {
         out.extend(self.terms[seat].values());
+        out.extend(self.totals[seat]);
     }
 
     fn extras(&self, seat: usize, out: &mut [f32]) {

@@ -106,6 +106,17 @@ impl Trainer {
 
     /// One collect → returns → update iteration.
     pub fn iterate(&mut self) -> Result<IterationLog, TrainError> {
+        self.iterate_shaped(&mut |_, _| Ok(()))
+    }
+
+    /// [`iterate`](Self::iterate) with `shape` run on the collected
+    /// rollout before the returns: it may rewrite `ro.rew` (e.g. add a
+    /// style reward from `ro.extras`; `seg` holds the raw rewards, `ro.rew`
+    /// has `γ·V(final)` added on truncated steps).
+    pub fn iterate_shaped(
+        &mut self,
+        shape: &mut dyn FnMut(&mut Rollout, &Segment) -> Result<(), TrainError>,
+    ) -> Result<IterationLog, TrainError> {
         let start = Instant::now();
         let mut log = IterationLog::default();
         let c = &self.config;
@@ -117,6 +128,7 @@ impl Trainer {
             &mut self.seg,
         )?;
         log.add_collection(&stats);
+        shape(&mut self.ro, &self.seg)?;
         self.env_steps += self.ro.len() as u64;
         log.explained_variance = compute_returns(&mut self.ro, &self.seg.last_values, c);
         let t = Instant::now();

@@ -1,0 +1,560 @@
+//! Stage IIIa, the warmup (`striker train warmup`): PPO of the red corner
+//! of the boxing bout ([`striker_tasks::boxing`]) against the standing
+//! opponent, in one of the paper's four variants:
+//!
+//! | variant | action | reward |
+//! |---|---|---|
+//! | `latent` | residual `Δz` on the frozen Stage II prior, through its decoder | `w_task · r_task + w_style · r_style` |
+//! | `latent-no-amp` | the same | `r_task` |
+//! | `raw` | 29 PD targets | `r_task` |
+//! | `raw-amp` | 29 PD targets | `w_task · r_task + w_style · r_style` |
+//!
+//! `r_style` comes from the AMP discriminator ([`crate::amp`]) on each
+//! step's transition features (the env's extras), trained each iteration
+//! on the built-in clips (real) against the rollout's transitions (fake).
+//!
+//! Run folder:
+//!
+//! | file | content |
+//! |---|---|
+//! | `config.toml` | the effective configuration (written by the caller) |
+//! | `train.csv` | per iteration: env steps, wall, mean return, hits and falls per minute, bouts won / ended, style reward, discriminator accuracy, PPO figures |
+//! | `eval.csv`, `eval_{iteration}.json` | bouts against the standing opponent with the deterministic policy ([`BoutEval`]) |
+//! | `curves.png` | hits and falls per minute, style reward, evaluation η_hit and BOS against env steps |
+//! | `checkpoints/latest.safetensors` | policy (and Adam states), discriminator; metadata `warmup.variant` |
+
+use crate::amp::{AmpConfig, Discriminator, sample_rows};
+use crate::ppo::{PpoConfig, TrainError, Trainer};
+use crate::tracker::{JobError, csv_file, io, plot_run, write_checkpoint};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+use striker_nn::Checkpoint;
+use striker_sim::arena::BoutResult;
+use striker_sim::motion::MotionLibrary;
+use striker_sim::robot::RobotModel;
+use striker_tasks::amp::AmpLinks;
+use striker_tasks::boxing::{BoxingConfig, BoxingEnv, Corner, DIAGNOSTICS};
+use striker_tasks::latent::LatentModel;
+use striker_tasks::policy::{AcWorkspace, Policy};
+use striker_tasks::rollout::VecEnv;
+use striker_tasks::{ConstantAction, Controlled, Env};
+
+/// The four variants (module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Variant {
+    Latent,
+    LatentNoAmp,
+    Raw,
+    RawAmp,
+}
+
+impl Variant {
+    pub const ALL: [Variant; 4] = [
+        Variant::Latent,
+        Variant::LatentNoAmp,
+        Variant::Raw,
+        Variant::RawAmp,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Variant::Latent => "latent",
+            Variant::LatentNoAmp => "latent-no-amp",
+            Variant::Raw => "raw",
+            Variant::RawAmp => "raw-amp",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|v| v.name() == s)
+    }
+
+    pub fn latent(self) -> bool {
+        matches!(self, Variant::Latent | Variant::LatentNoAmp)
+    }
+
+    pub fn amp(self) -> bool {
+        matches!(self, Variant::Latent | Variant::RawAmp)
+    }
+}
+
+/// `[warmup]`; every field documents its default.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WarmupConfig {
+    /// PPO of the residual (or raw) policy. Default: 32 envs × 32 steps,
+    /// [256, 128] ELU networks, observation normalisation, initial noise 0.5.
+    pub ppo: PpoConfig,
+    /// The discriminator and the reward weights (0.8 task / 0.2 style).
+    pub amp: AmpConfig,
+    /// Discriminator steps per iteration. Default 4.
+    pub disc_updates: usize,
+    /// Domain randomisation during training (the `[arena.randomization]`
+    /// ranges); evaluations run without it. Default true.
+    pub randomize: bool,
+    /// Bouts per evaluation. Default 20.
+    pub eval_bouts: usize,
+}
+
+impl Default for WarmupConfig {
+    fn default() -> Self {
+        WarmupConfig {
+            ppo: PpoConfig {
+                num_envs: 32,
+                steps_per_env: 32,
+                env_threads: 2,
+                actor_hidden: vec![256, 128],
+                critic_hidden: vec![256, 128],
+                activation: "elu".into(),
+                normalize_observations: true,
+                init_noise_std: 0.5,
+                learning_rate: 3e-4,
+                entropy_coef: 0.005,
+                lr_min: 1e-5,
+                ..PpoConfig::default()
+            },
+            amp: AmpConfig::default(),
+            disc_updates: 4,
+            randomize: true,
+            eval_bouts: 20,
+        }
+    }
+}
+
+impl WarmupConfig {
+    pub fn validate(&self) -> Result<(), JobError> {
+        self.ppo
+            .validate()
+            .map_err(|e| JobError::Config(format!("warmup.{e}")))?;
+        let a = &self.amp;
+        let bad = |key: &str, v: String| Err(JobError::Config(format!("warmup.{key} = {v}")));
+        if a.hidden.is_empty() || a.hidden.len() > 8 || a.hidden.iter().any(|&w| w == 0 || w > 4096)
+        {
+            return bad("amp.hidden", format!("{:?}", a.hidden));
+        }
+        for (key, v) in [
+            ("amp.learning_rate", a.learning_rate),
+            ("amp.grad_penalty", a.grad_penalty),
+            ("amp.task_weight", a.task_weight),
+            ("amp.style_weight", a.style_weight),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return bad(key, v.to_string());
+            }
+        }
+        if a.minibatch == 0 || a.minibatch > 1 << 16 {
+            return bad("amp.minibatch", a.minibatch.to_string());
+        }
+        if self.eval_bouts == 0 || self.eval_bouts > 100_000 {
+            return bad("eval_bouts", self.eval_bouts.to_string());
+        }
+        Ok(())
+    }
+}
+
+/// What a warmup job is told.
+#[derive(Clone, Debug)]
+pub struct WarmupOptions {
+    pub run_dir: PathBuf,
+    pub minutes: f64,
+    pub max_env_steps: Option<u64>,
+    pub seed: u64,
+    /// Iterations between evaluations and checkpoints.
+    pub eval_every: usize,
+}
+
+/// Bouts of the deterministic policy against the standing opponent.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct BoutEval {
+    pub iteration: usize,
+    pub env_steps: u64,
+    pub bouts: usize,
+    pub wins: usize,
+    pub draws: usize,
+    pub losses: usize,
+    /// Hits landed per bout and per minute.
+    pub hits_per_bout: f64,
+    pub hits_per_minute: f64,
+    /// η_hit = attempts landed / attempts, over all bouts.
+    pub landing_rate: f64,
+    /// ER, BOS and TS_τ, means over bouts.
+    pub engagement_rate: f64,
+    pub base_stability: f64,
+    pub torque_smoothness: f64,
+    /// Bouts in which red went down.
+    pub falls: usize,
+    pub mean_bout_s: f64,
+}
+
+/// One iteration's log line.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct WarmupLog {
+    pub iteration: usize,
+    pub env_steps: u64,
+    pub wall_s: f64,
+    pub mean_return: f64,
+    pub hits_per_minute: f64,
+    pub falls_per_minute: f64,
+    pub bouts: f64,
+    pub wins: f64,
+    pub style_reward: f64,
+    pub disc_accuracy: f64,
+    pub approx_kl: f64,
+    pub learning_rate: f64,
+    pub steps_per_s: f64,
+}
+
+pub enum WarmupProgress<'a> {
+    Iteration(&'a WarmupLog),
+    Eval(&'a BoutEval),
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct WarmupSummary {
+    pub run_dir: PathBuf,
+    pub variant: Variant,
+    pub iterations: usize,
+    pub env_steps: u64,
+    pub wall_s: f64,
+    pub first_eval: BoutEval,
+    pub last_eval: BoutEval,
+}
+
+/// The red corner of `variant` (`latent` needs the model).
+fn red_corner(variant: Variant, latent: &Option<Arc<LatentModel>>) -> Result<Corner, JobError> {
+    if variant.latent() {
+        let m = latent.clone().ok_or_else(|| {
+            JobError::Config(format!("variant {} needs a latent model", variant.name()))
+        })?;
+        Ok(Corner::Latent(m))
+    } else {
+        Ok(Corner::Raw)
+    }
+}
+
+/// Red in `corner` against the standing opponent, blue bound to a zero action.
+pub fn versus_standing(
+    model: &RobotModel,
+    config: &BoxingConfig,
+    corner: Corner,
+    seed: u64,
+) -> Result<Controlled, JobError> {
+    let env = BoxingEnv::new(model, config.clone(), [corner, Corner::Standing], seed)
+        .map_err(|e| JobError::Config(e.to_string()))?;
+    let blue = env.seats()[1].action_space.dim();
+    Ok(Controlled::new(
+        Box::new(env),
+        vec![None, Some(Box::new(ConstantAction(vec![0.0; blue])))],
+    ))
+}
+
+/// `bouts` bouts of `policy`'s deterministic actions against the standing
+/// opponent (spawns from seeds `1_000_000 + k`, no domain randomisation).
+pub fn evaluate_bouts(
+    model: &RobotModel,
+    config: &BoxingConfig,
+    corner: &Corner,
+    policy: &Policy,
+    bouts: usize,
+) -> Result<BoutEval, JobError> {
+    let mut cfg = config.clone();
+    cfg.arena.randomization.enabled = false;
+    let mut ws = AcWorkspace::default();
+    let mut e = BoutEval {
+        bouts,
+        ..BoutEval::default()
+    };
+    let (mut attempts, mut landed, mut hits, mut seconds) = (0u64, 0u64, 0u64, 0.0);
+    for k in 0..bouts {
+        let seed = 1_000_000 + k as u64;
+        let mut env = BoxingEnv::new(model, cfg.clone(), [corner.clone(), Corner::Standing], seed)
+            .map_err(|e| JobError::Config(e.to_string()))?;
+        let (w, a) = (env.seats()[0].obs_dim, env.seats()[0].action_space.dim());
+        let mut obs = vec![0.0; env.obs_dim()];
+        // Red's action, then blue's (ignored: the standing controller).
+        let mut act = vec![0.0; env.action_dim()];
+        let mut steps = [striker_tasks::Step::default(); 2];
+        env.reset(&mut obs);
+        loop {
+            policy.act_deterministic(&mut ws, &obs[..w], &mut act[..a]);
+            env.step(&act, &mut obs, &mut steps);
+            if steps[0].done() {
+                break;
+            }
+        }
+        let boxing = &env;
+        let m = boxing.arena().metrics(0);
+        let end = boxing.arena().end().expect("the bout ended").clone();
+        match end.result(0) {
+            BoutResult::Win => e.wins += 1,
+            BoutResult::Draw => e.draws += 1,
+            BoutResult::Loss => e.losses += 1,
+        }
+        e.falls += end.fallen.contains(&0) as usize;
+        attempts += m.attempts as u64;
+        landed += m.landed as u64;
+        hits += m.hits as u64;
+        seconds += end.time;
+        e.engagement_rate += m.engagement_rate / bouts as f64;
+        e.base_stability += m.base_stability / bouts as f64;
+        e.torque_smoothness += m.torque_smoothness / bouts as f64;
+    }
+    e.hits_per_bout = hits as f64 / bouts as f64;
+    e.hits_per_minute = hits as f64 / (seconds / 60.0).max(1e-9);
+    e.landing_rate = if attempts > 0 {
+        landed as f64 / attempts as f64
+    } else {
+        0.0
+    };
+    e.mean_bout_s = seconds / bouts as f64;
+    Ok(e)
+}
+
+/// Running totals of a [`VecEnv`] of `versus_standing` envs, red's
+/// ([`DIAGNOSTICS`]' `total_*` values summed over envs).
+fn totals(env: &VecEnv) -> Vec<f64> {
+    let first = DIAGNOSTICS
+        .iter()
+        .position(|n| n.starts_with("total_"))
+        .expect("totals");
+    let mut sum = vec![0.0; DIAGNOSTICS.len() - first];
+    let mut d = Vec::new();
+    for i in 0..env.num_lanes() {
+        d.clear();
+        env.env(i).diagnostics(0, &mut d);
+        for (s, v) in sum.iter_mut().zip(&d[first..]) {
+            *s += v;
+        }
+    }
+    sum
+}
+
+fn total(name: &str, t: &[f64]) -> f64 {
+    let first = DIAGNOSTICS
+        .iter()
+        .position(|n| n.starts_with("total_"))
+        .expect("totals");
+    let i = DIAGNOSTICS
+        .iter()
+        .position(|n| *n == name)
+        .expect("a total")
+        - first;
+    t[i]
+}
+
+/// Trains `variant` until `minutes` pass or `max_env_steps` (whole iterations).
+#[allow(clippy::too_many_arguments)]
+pub fn train(
+    model: &RobotModel,
+    boxing: &BoxingConfig,
+    config: &WarmupConfig,
+    variant: Variant,
+    latent: Option<Arc<LatentModel>>,
+    opts: &WarmupOptions,
+    mut progress: impl FnMut(WarmupProgress<'_>),
+) -> Result<WarmupSummary, JobError> {
+    config.validate()?;
+    let start = Instant::now();
+    let corner = red_corner(variant, &latent)?;
+    let mut train_cfg = boxing.clone();
+    train_cfg.arena.randomization.enabled = config.randomize;
+    let ppo = &config.ppo;
+    let envs = (0..ppo.num_envs)
+        .map(|i| {
+            let seed = striker_tasks::registry::env_seed(opts.seed, i);
+            versus_standing(model, &train_cfg, corner.clone(), seed)
+                .map(|e| Box::new(e) as Box<dyn Env>)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let vec = VecEnv::new(envs, ppo.env_threads);
+    let extras = vec.seat().extras_dim;
+    let mut trainer = Trainer::new(ppo.clone(), vec, opts.seed)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(opts.seed ^ 0x0061_6d70);
+    let mut disc = if variant.amp() {
+        let links = AmpLinks::default_for(model).map_err(JobError::Config)?;
+        let reference = links.library_transitions(model, &MotionLibrary::builtin(model));
+        Some((
+            Discriminator::new(extras, &reference, config.amp.clone(), &mut rng),
+            reference,
+        ))
+    } else {
+        None
+    };
+    let ck_dir = opts.run_dir.join("checkpoints");
+    std::fs::create_dir_all(&ck_dir).map_err(io(&ck_dir))?;
+    let csv_path = opts.run_dir.join("train.csv");
+    let mut csv = csv_file(
+        &csv_path,
+        false,
+        "iteration,env_steps,wall_s,mean_return,hits_per_minute,falls_per_minute,bouts,wins,\
+         style_reward,disc_accuracy,approx_kl,learning_rate,steps_per_s",
+    )?;
+    let eval_path = opts.run_dir.join("eval.csv");
+    let mut eval_csv = csv_file(
+        &eval_path,
+        false,
+        "iteration,env_steps,landing_rate,hits_per_minute,win_rate,fall_rate,base_stability,\
+         engagement_rate,torque_smoothness,mean_bout_s",
+    )?;
+    let control_dt = boxing.arena.physics_dt * boxing.arena.decimation as f64;
+    let evaluate = |t: &Trainer, csv: &mut dyn Write| -> Result<BoutEval, JobError> {
+        let mut e = evaluate_bouts(model, boxing, &corner, &t.ac.policy, config.eval_bouts)?;
+        (e.iteration, e.env_steps) = (t.iteration, t.env_steps);
+        let n = e.bouts as f64;
+        writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{}",
+            e.iteration,
+            e.env_steps,
+            e.landing_rate,
+            e.hits_per_minute,
+            e.wins as f64 / n,
+            e.falls as f64 / n,
+            e.base_stability,
+            e.engagement_rate,
+            e.torque_smoothness,
+            e.mean_bout_s
+        )
+        .and_then(|_| csv.flush())
+        .map_err(io(&eval_path))?;
+        let json = opts.run_dir.join(format!("eval_{:06}.json", e.iteration));
+        std::fs::write(&json, serde_json::to_string_pretty(&e).expect("plain data"))
+            .map_err(io(&json))?;
+        Ok(e)
+    };
+    let first_eval = evaluate(&trainer, &mut eval_csv)?;
+    progress(WarmupProgress::Eval(&first_eval));
+    let (task_w, style_w) = (
+        config.amp.task_weight as f32,
+        config.amp.style_weight as f32,
+    );
+    let mut before = totals(trainer.env());
+    loop {
+        let (mut style_sum, mut acc_sum, mut style_n) = (0.0f64, 0.0f64, 0usize);
+        let log = trainer.iterate_shaped(&mut |ro, seg| {
+            let Some((d, reference)) = &mut disc else {
+                return Ok(());
+            };
+            let style = d.style_reward(&ro.extras);
+            for (k, s) in style.iter().enumerate() {
+                // ro.rew = r + γ·V(final) on truncated steps: keep the bootstrap.
+                let boot = ro.rew[k] - seg.rewards[k];
+                ro.rew[k] = task_w * seg.rewards[k] + style_w * s + boot;
+            }
+            style_sum += style.iter().map(|&s| s as f64).sum::<f64>();
+            style_n += style.len();
+            let mb = d.config.minibatch;
+            for _ in 0..config.disc_updates {
+                let real = sample_rows(reference, extras, mb, &mut rng);
+                let fake = sample_rows(&ro.extras, extras, mb, &mut rng);
+                let l = d.step(&real, &fake);
+                if !l.loss.is_finite() {
+                    return Err(TrainError::Update(format!("discriminator loss {}", l.loss)));
+                }
+                acc_sum += l.accuracy;
+            }
+            Ok(())
+        })?;
+        let now = totals(trainer.env());
+        let delta: Vec<f64> = now.iter().zip(&before).map(|(a, b)| a - b).collect();
+        before = now;
+        let minutes = total("total_steps", &delta) * control_dt / 60.0;
+        let w = WarmupLog {
+            iteration: log.iteration,
+            env_steps: log.env_steps,
+            wall_s: start.elapsed().as_secs_f64(),
+            mean_return: log.mean_return,
+            hits_per_minute: total("total_hits", &delta) / minutes.max(1e-9),
+            falls_per_minute: total("total_falls", &delta) / minutes.max(1e-9),
+            bouts: total("total_bouts", &delta),
+            wins: total("total_wins", &delta),
+            style_reward: style_sum / style_n.max(1) as f64,
+            disc_accuracy: acc_sum / config.disc_updates.max(1) as f64,
+            approx_kl: log.approx_kl,
+            learning_rate: log.learning_rate,
+            steps_per_s: log.steps_per_s,
+        };
+        writeln!(
+            csv,
+            "{},{},{:.3},{},{},{},{},{},{},{},{},{},{}",
+            w.iteration,
+            w.env_steps,
+            w.wall_s,
+            w.mean_return,
+            w.hits_per_minute,
+            w.falls_per_minute,
+            w.bouts,
+            w.wins,
+            w.style_reward,
+            w.disc_accuracy,
+            w.approx_kl,
+            w.learning_rate,
+            w.steps_per_s
+        )
+        .and_then(|_| csv.flush())
+        .map_err(io(&csv_path))?;
+        progress(WarmupProgress::Iteration(&w));
+        let done = start.elapsed().as_secs_f64() >= opts.minutes * 60.0
+            || opts.max_env_steps.is_some_and(|m| trainer.env_steps >= m);
+        if done {
+            break;
+        }
+        if trainer.iteration % opts.eval_every.max(1) == 0 {
+            let e = evaluate(&trainer, &mut eval_csv)?;
+            progress(WarmupProgress::Eval(&e));
+            save(&trainer, disc.as_ref().map(|d| &d.0), variant, &ck_dir)?;
+            plot(&opts.run_dir)?;
+        }
+    }
+    let last_eval = evaluate(&trainer, &mut eval_csv)?;
+    progress(WarmupProgress::Eval(&last_eval));
+    save(&trainer, disc.as_ref().map(|d| &d.0), variant, &ck_dir)?;
+    plot(&opts.run_dir)?;
+    Ok(WarmupSummary {
+        run_dir: opts.run_dir.clone(),
+        variant,
+        iterations: trainer.iteration,
+        env_steps: trainer.env_steps,
+        wall_s: start.elapsed().as_secs_f64(),
+        first_eval,
+        last_eval,
+    })
+}
+
+fn save(
+    trainer: &Trainer,
+    disc: Option<&Discriminator>,
+    variant: Variant,
+    dir: &std::path::Path,
+) -> Result<(), JobError> {
+    let mut ck = Checkpoint::new();
+    trainer.ac.save(&mut ck);
+    if let Some(d) = disc {
+        d.save(&mut ck);
+    }
+    ck.set_metadata("warmup.variant", variant.name());
+    ck.set_metadata("run.iteration", trainer.iteration.to_string());
+    ck.set_metadata("run.env_steps", trainer.env_steps.to_string());
+    write_checkpoint(&ck, dir, trainer.iteration)
+}
+
+/// Redraws `curves.png` from the CSV files.
+pub fn plot(dir: &std::path::Path) -> Result<(), JobError> {
+    plot_run(
+        dir,
+        &[
+            ("hits per minute (training)", true, 4),
+            ("falls per minute (training)", true, 5),
+            ("style reward (training)", true, 8),
+            ("evaluation landing rate", false, 2),
+            ("evaluation BOS", false, 6),
+            ("evaluation falls per bout", false, 5),
+        ],
+    )
+}
