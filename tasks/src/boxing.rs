@@ -252,6 +252,25 @@ impl Terms {
         ]
     }
 
+    /// Adds `o` term by term.
+    pub fn add(&mut self, o: &Terms) {
+        let v = o.values();
+        for (acc, x) in [
+            &mut self.facing,
+            &mut self.approach,
+            &mut self.strike,
+            &mut self.hits,
+            &mut self.hits_taken,
+            &mut self.fall,
+            &mut self.outcome,
+        ]
+        .into_iter()
+        .zip(v)
+        {
+            *acc += x;
+        }
+    }
+
     /// `Σ weight · term`.
     pub fn weighted(&self, w: &BoxingReward) -> f64 {
         let ws = [
@@ -640,18 +659,7 @@ impl Env for BoxingEnv {
                     BoutResult::Draw => 2,
                 }] += 1.0;
             }
-            let e = &mut self.episode[r];
-            for (acc, v) in [
-                (&mut e.facing, t.facing),
-                (&mut e.approach, t.approach),
-                (&mut e.strike, t.strike),
-                (&mut e.hits, t.hits),
-                (&mut e.hits_taken, t.hits_taken),
-                (&mut e.fall, t.fall),
-                (&mut e.outcome, t.outcome),
-            ] {
-                *acc += v;
-            }
+            self.episode[r].add(&t);
             let (terminated, truncated) = match &end {
                 None => (false, false),
                 Some(e) => match e.reason {

@@ -210,6 +210,25 @@ impl TaskRegistry {
     }
 }
 
+/// The spec of `task` on `engine` whose config table is `c` (every default written).
+fn spec_of<T: Serialize>(
+    task: &dyn Task,
+    engine: EngineKind,
+    c: &T,
+) -> Result<TaskSpec, TaskError> {
+    let config = toml::Table::try_from(c).map_err(|e| TaskError::Config {
+        name: task.name().into(),
+        key: "config".into(),
+        problem: e.to_string(),
+    })?;
+    Ok(TaskSpec {
+        name: task.name().into(),
+        version: task.version(),
+        engine: engine.to_string(),
+        config,
+    })
+}
+
 fn no_config(name: &str, config: &toml::Table) -> Result<(), TaskError> {
     match config.keys().next() {
         None => Ok(()),
@@ -409,13 +428,7 @@ impl Task for TrackerTask {
         c.tracker.arena.engine = engine;
         let (_, digest) = Self::load(&c, &striker_sim::robot::g1())?;
         c.motions_digest = Some(digest);
-        let config = toml::Table::try_from(&c).map_err(|e| Self::config_error("config", e))?;
-        Ok(TaskSpec {
-            name: self.name().into(),
-            version: self.version(),
-            engine: engine.to_string(),
-            config,
-        })
+        spec_of(self, engine, &c)
     }
 
     fn build(&self, spec: &TaskSpec) -> Result<Box<dyn EnvMaker>, TaskError> {
@@ -619,13 +632,7 @@ impl Task for DistillTask {
             &c.tracking.tracker,
         )?;
         c.teacher.digest = Some(teacher_digest);
-        let config = toml::Table::try_from(&c).map_err(|e| Self::error("config", e))?;
-        Ok(TaskSpec {
-            name: self.name().into(),
-            version: self.version(),
-            engine: engine.to_string(),
-            config,
-        })
+        spec_of(self, engine, &c)
     }
 
     fn build(&self, spec: &TaskSpec) -> Result<Box<dyn EnvMaker>, TaskError> {
@@ -799,13 +806,7 @@ impl Task for BoxingTask {
         if let (Some(r), Some(d)) = (&mut c.latent, digest) {
             r.digest = Some(d);
         }
-        let config = toml::Table::try_from(&c).map_err(|e| Self::error("config", e))?;
-        Ok(TaskSpec {
-            name: self.name().into(),
-            version: self.version(),
-            engine: engine.to_string(),
-            config,
-        })
+        spec_of(self, engine, &c)
     }
 
     fn build(&self, spec: &TaskSpec) -> Result<Box<dyn EnvMaker>, TaskError> {
