@@ -687,6 +687,29 @@ fn train_warmup_runs_a_variant_and_reports_its_bouts() {
     assert_eq!(v["env_steps"], 128);
     assert_eq!(v["last_eval"]["bouts"], 2);
     assert_run_folder(&run);
+    // The trained red against the standing opponent, the first bout recorded.
+    let mcap = dir.path().join("bout.mcap");
+    let e = json(&[
+        "--set",
+        "arena.bout.max_seconds=2.0",
+        "eval",
+        "bout",
+        "--red",
+        run.to_str().unwrap(),
+        "--bouts",
+        "2",
+        "--record",
+        mcap.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(e["bouts"], 2);
+    let outcomes = ["wins", "draws", "losses"].map(|k| e[k].as_u64().unwrap());
+    assert_eq!(outcomes.iter().sum::<u64>(), 2, "{e}");
+    // The same policy and seeds as the run's last evaluation.
+    assert_eq!(e["landing_rate"], v["last_eval"]["landing_rate"]);
+    assert_eq!(e["mean_bout_s"], v["last_eval"]["mean_bout_s"]);
+    let r = json(&["replay", mcap.to_str().unwrap(), "--json"]);
+    assert!(r.to_string().contains("/tf"), "{r}");
     let (ok, _, err) = striker(&[
         "train",
         "warmup",

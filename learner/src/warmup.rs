@@ -36,6 +36,7 @@ use std::time::Instant;
 use striker_nn::Checkpoint;
 use striker_sim::arena::BoutResult;
 use striker_sim::motion::MotionLibrary;
+use striker_sim::record::{Recorder, RobotVisual};
 use striker_sim::robot::RobotModel;
 use striker_tasks::amp::AmpLinks;
 use striker_tasks::boxing::{BoxingConfig, BoxingEnv, Corner, DIAGNOSTICS};
@@ -167,6 +168,9 @@ pub struct WarmupOptions {
     pub seed: u64,
     /// Iterations between evaluations and checkpoints.
     pub eval_every: usize,
+    /// Where the latent model came from (a run folder or model), for the
+    /// checkpoint's `warmup.latent` (a latent policy acts only through it).
+    pub latent_source: Option<String>,
 }
 
 /// Bouts of the deterministic policy against the standing opponent.
@@ -254,14 +258,52 @@ pub fn versus_standing(
     ))
 }
 
+/// A warmup checkpoint's policy (networks shaped by `ppo`), its variant and
+/// red's corner (for a latent variant, with the model the checkpoint's
+/// `warmup.latent` names).
+pub fn load_warmup(
+    model: &RobotModel,
+    boxing: &BoxingConfig,
+    ppo: &PpoConfig,
+    path: &std::path::Path,
+) -> Result<(Policy, Variant, Corner), JobError> {
+    let ck = Checkpoint::load(path)?;
+    let bad = |what: &str| JobError::Config(format!("{}: {what}", path.display()));
+    let variant = ck
+        .metadata("warmup.variant")
+        .and_then(Variant::parse)
+        .ok_or_else(|| bad("not a warmup checkpoint (no `warmup.variant`)"))?;
+    let latent = if variant.latent() {
+        let src = ck
+            .metadata("warmup.latent")
+            .ok_or_else(|| bad("a latent policy without `warmup.latent`"))?;
+        let lp = crate::tracker::latest_checkpoint(std::path::Path::new(src))?;
+        let m = LatentModel::load(&Checkpoint::load(&lp)?)
+            .map_err(|e| bad(&format!("the latent model `{src}`: {e}")))?;
+        Some(Arc::new(m))
+    } else {
+        None
+    };
+    let corner = red_corner(variant, &latent)?;
+    let probe = BoxingEnv::new(model, boxing.clone(), [corner.clone(), Corner::Standing], 0)
+        .map_err(|e| JobError::Config(e.to_string()))?;
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let mut policy = Policy::new(&ppo.net(), &probe.seats()[0], &mut rng);
+    policy.load(&ck)?;
+    Ok((policy, variant, corner))
+}
+
 /// `bouts` bouts of `policy`'s deterministic actions against the standing
-/// opponent (spawns from seeds `1_000_000 + k`, no domain randomisation).
+/// opponent (spawns from seeds `1_000_000 + k`, no domain randomisation);
+/// `record`: an MCAP of the first bout (both robots, per-step metrics,
+/// hits and the end as events).
 pub fn evaluate_bouts(
     model: &RobotModel,
     config: &BoxingConfig,
     corner: &Corner,
     policy: &Policy,
     bouts: usize,
+    record: Option<&std::path::Path>,
 ) -> Result<BoutEval, JobError> {
     let mut cfg = config.clone();
     cfg.arena.randomization.enabled = false;
@@ -281,12 +323,46 @@ pub fn evaluate_bouts(
         let mut act = vec![0.0; env.action_dim()];
         let mut steps = [striker_tasks::Step::default(); 2];
         env.reset(&mut obs);
+        let mut rec = match record.filter(|_| k == 0) {
+            Some(path) => Some(Recorder::create(path, model, &RobotVisual::bout_pair())?),
+            None => None,
+        };
         loop {
             policy.act_deterministic(&mut ws, &obs[..w], &mut act[..a]);
+            let hits_before = env.arena().metrics(0).hits + env.arena().metrics(1).hits;
             env.step(&act, &mut obs, &mut steps);
+            if let Some(rec) = rec.as_mut() {
+                let ar = env.arena();
+                let time = ar.time();
+                rec.write_frame(time, &[ar.link_poses(0), ar.link_poses(1)])?;
+                let terms: Vec<_> = (0..2).map(|r| *env.terms(r)).collect();
+                let metrics: Vec<_> = (0..2).map(|r| ar.metrics(r)).collect();
+                let value = serde_json::json!({ "terms": terms, "robots": metrics });
+                rec.write_metrics(time, &value)?;
+                let hits = ar.metrics(0).hits + ar.metrics(1).hits;
+                if hits > hits_before {
+                    rec.write_event(
+                        time,
+                        &format!(
+                            "hits: red {}, blue {}",
+                            ar.metrics(0).hits,
+                            ar.metrics(1).hits
+                        ),
+                    )?;
+                }
+                if let Some(e) = ar.end() {
+                    rec.write_event(
+                        time,
+                        &format!("bout over: {:?}, winner {:?}", e.reason, e.winner),
+                    )?;
+                }
+            }
             if steps[0].done() {
                 break;
             }
+        }
+        if let Some(rec) = rec {
+            rec.finish()?;
         }
         let boxing = &env;
         let m = boxing.arena().metrics(0);
@@ -404,7 +480,14 @@ pub fn train(
     )?;
     let control_dt = boxing.arena.physics_dt * boxing.arena.decimation as f64;
     let evaluate = |t: &Trainer, csv: &mut dyn Write| -> Result<BoutEval, JobError> {
-        let mut e = evaluate_bouts(model, boxing, &corner, &t.ac.policy, config.eval_bouts)?;
+        let mut e = evaluate_bouts(
+            model,
+            boxing,
+            &corner,
+            &t.ac.policy,
+            config.eval_bouts,
+            None,
+        )?;
         (e.iteration, e.env_steps) = (t.iteration, t.env_steps);
         let n = e.bouts as f64;
         writeln!(
@@ -508,13 +591,25 @@ pub fn train(
         if trainer.iteration % opts.eval_every.max(1) == 0 {
             let e = evaluate(&trainer, &mut eval_csv)?;
             progress(WarmupProgress::Eval(&e));
-            save(&trainer, disc.as_ref().map(|d| &d.0), variant, &ck_dir)?;
+            save(
+                &trainer,
+                disc.as_ref().map(|d| &d.0),
+                variant,
+                opts,
+                &ck_dir,
+            )?;
             plot(&opts.run_dir)?;
         }
     }
     let last_eval = evaluate(&trainer, &mut eval_csv)?;
     progress(WarmupProgress::Eval(&last_eval));
-    save(&trainer, disc.as_ref().map(|d| &d.0), variant, &ck_dir)?;
+    save(
+        &trainer,
+        disc.as_ref().map(|d| &d.0),
+        variant,
+        opts,
+        &ck_dir,
+    )?;
     plot(&opts.run_dir)?;
     Ok(WarmupSummary {
         run_dir: opts.run_dir.clone(),
@@ -531,6 +626,7 @@ fn save(
     trainer: &Trainer,
     disc: Option<&Discriminator>,
     variant: Variant,
+    opts: &WarmupOptions,
     dir: &std::path::Path,
 ) -> Result<(), JobError> {
     let mut ck = Checkpoint::new();
@@ -539,6 +635,9 @@ fn save(
         d.save(&mut ck);
     }
     ck.set_metadata("warmup.variant", variant.name());
+    if let (true, Some(src)) = (variant.latent(), &opts.latent_source) {
+        ck.set_metadata("warmup.latent", src.clone());
+    }
     ck.set_metadata("run.iteration", trainer.iteration.to_string());
     ck.set_metadata("run.env_steps", trainer.env_steps.to_string());
     write_checkpoint(&ck, dir, trainer.iteration)

@@ -31,6 +31,7 @@ fn run(variant: Variant, dir: PathBuf) -> PathBuf {
         max_env_steps: Some(256),
         seed: 4,
         eval_every: 2,
+        latent_source: Some("models/latent-d32".into()),
     };
     let s = train(&g1(), &boxing, &cfg, variant, Some(latent()), &opts, |_| {}).unwrap();
     assert_eq!((s.iterations, s.env_steps), (4, 256));

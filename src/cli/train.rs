@@ -150,6 +150,13 @@ pub enum EvalCmd {
         #[command(flatten)]
         args: super::distill::EvalDistillArgs,
     },
+    /// Bouts of a warmup policy (red) against the standing opponent: win /
+    /// draw / loss, hits per minute, η_hit, ER, BOS, TS_τ, falls; an MCAP
+    /// of the first bout with `--record`.
+    Bout {
+        #[command(flatten)]
+        args: super::warmup::EvalBoutArgs,
+    },
 }
 
 /// The motion library named on the command line; `builtin` is the part
@@ -327,6 +334,7 @@ fn classic(task: Classic, steps: u64, seed: u64, json: bool) -> Result<()> {
 pub fn eval(cmd: EvalCmd, config: Config, overrides: &[String]) -> Result<()> {
     let (run, motions, seconds, windows, window_s, json) = match cmd {
         EvalCmd::Distill { args } => return super::distill::eval(args, config, overrides),
+        EvalCmd::Bout { args } => return super::warmup::eval_bout(args, overrides),
         EvalCmd::Tracker {
             run,
             motions,

@@ -66,6 +66,7 @@ pub fn train(args: WarmupArgs, config: Config, seed: u64) -> Result<()> {
         max_env_steps: args.max_steps,
         seed,
         eval_every: args.eval_every,
+        latent_source: Some(args.latent.display().to_string()),
     };
     let pb = bar((args.minutes * 60.0) as u64, "s");
     let start = std::time::Instant::now();
@@ -127,5 +128,84 @@ pub fn train(args: WarmupArgs, config: Config, seed: u64) -> Result<()> {
         b.bouts,
         summary.run_dir.display()
     );
+    Ok(())
+}
+
+#[derive(clap::Args, Debug)]
+pub struct EvalBoutArgs {
+    /// The red corner: a `striker train warmup` run folder (its
+    /// `config.toml` and latest checkpoint).
+    #[arg(long)]
+    pub red: PathBuf,
+    /// The blue corner: `standing` (the high-stiffness standing controller).
+    #[arg(long, default_value = "standing", value_parser = ["standing"])]
+    pub blue: String,
+    /// Bouts (seeded spawns, no domain randomisation).
+    #[arg(long, default_value_t = 20)]
+    pub bouts: usize,
+    /// An MCAP of the first bout (Foxglove).
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `striker eval bout`: a warmup policy's bouts against the standing opponent.
+pub fn eval_bout(args: EvalBoutArgs, overrides: &[String]) -> Result<()> {
+    let cfg_path = args.red.join("config.toml");
+    let config = crate::config::load(Some(&cfg_path), overrides).with_context(|| {
+        format!(
+            "--red {}: reading {}",
+            args.red.display(),
+            cfg_path.display()
+        )
+    })?;
+    let path = latest_checkpoint(&args.red)?;
+    let model = g1();
+    let boxing = config.boxing_config();
+    let (policy, variant, corner) = warmup::load_warmup(&model, &boxing, &config.warmup.ppo, &path)
+        .with_context(|| format!("--red {}", args.red.display()))?;
+    if args.bouts == 0 {
+        bail!("--bouts must be at least 1");
+    }
+    let e = warmup::evaluate_bouts(
+        &model,
+        &boxing,
+        &corner,
+        &policy,
+        args.bouts,
+        args.record.as_deref(),
+    )?;
+    if args.json {
+        return super::print_json(&e);
+    }
+    let n = e.bouts as f64;
+    println!(
+        "red: {} ({}) vs blue: {}",
+        args.red.display(),
+        variant.name(),
+        args.blue
+    );
+    println!(
+        "| bouts | win | draw | loss | hits/min | eta_hit | ER | BOS | TS_tau (N m) | red falls | mean bout (s) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    println!(
+        "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.3} | {:.3} | {:.3} | {:.2} | {:.2} | {:.1} |",
+        e.bouts,
+        e.wins as f64 / n,
+        e.draws as f64 / n,
+        e.losses as f64 / n,
+        e.hits_per_minute,
+        e.landing_rate,
+        e.engagement_rate,
+        e.base_stability,
+        e.torque_smoothness,
+        e.falls as f64 / n,
+        e.mean_bout_s
+    );
+    if let Some(r) = &args.record {
+        println!("first bout recorded to {}", r.display());
+    }
     Ok(())
 }
