@@ -598,7 +598,6 @@ pub fn train(
                 opts,
                 &ck_dir,
             )?;
-            plot(&opts.run_dir)?;
         }
     }
     let last_eval = evaluate(&trainer, &mut eval_csv)?;
@@ -610,7 +609,6 @@ pub fn train(
         opts,
         &ck_dir,
     )?;
-    plot(&opts.run_dir)?;
     Ok(WarmupSummary {
         run_dir: opts.run_dir.clone(),
         variant,
@@ -622,6 +620,7 @@ pub fn train(
     })
 }
 
+/// The checkpoint (and the curves, redrawn).
 fn save(
     trainer: &Trainer,
     disc: Option<&Discriminator>,
@@ -640,7 +639,8 @@ fn save(
     }
     ck.set_metadata("run.iteration", trainer.iteration.to_string());
     ck.set_metadata("run.env_steps", trainer.env_steps.to_string());
-    write_checkpoint(&ck, dir, trainer.iteration)
+    write_checkpoint(&ck, dir, trainer.iteration)?;
+    plot(&opts.run_dir)
 }
 
 /// Redraws `curves.png` from the CSV files.
