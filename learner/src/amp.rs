@@ -208,3 +208,87 @@ pub fn sample_rows<R: Rng + ?Sized>(rows: &[f32], dim: usize, n: usize, rng: &mu
     }
     out
 }
+
+/// What one [`AmpShaper::shape`] did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct ShapeLog {
+    /// Mean style reward over the rollout's transitions.
+    pub style_reward: f64,
+    /// Mean discriminator accuracy over the iteration's steps.
+    pub disc_accuracy: f64,
+    pub disc_loss: f64,
+}
+
+/// The style reward of a rollout and the discriminator's training on it:
+/// the reference transitions (the built-in clips replayed kinematically)
+/// against the rollout's (its extras).
+pub struct AmpShaper {
+    pub disc: Discriminator,
+    reference: Vec<f32>,
+    disc_updates: usize,
+}
+
+impl AmpShaper {
+    /// A fresh discriminator on `model`'s transitions of the built-in clips.
+    pub fn new<R: Rng + ?Sized>(
+        model: &striker_sim::robot::RobotModel,
+        config: AmpConfig,
+        disc_updates: usize,
+        rng: &mut R,
+    ) -> Result<Self, String> {
+        let links = striker_tasks::amp::AmpLinks::default_for(model)?;
+        let lib = striker_sim::motion::MotionLibrary::builtin(model);
+        let reference = links.library_transitions(model, &lib);
+        let dim = 2 * links.state_dim();
+        Ok(AmpShaper {
+            disc: Discriminator::new(dim, &reference, config, rng),
+            reference,
+            disc_updates,
+        })
+    }
+
+    /// Transition width.
+    pub fn dim(&self) -> usize {
+        self.disc.dim()
+    }
+
+    /// `rew ← w_task · raw + w_style · r_style + (rew − raw)` (what `rew`
+    /// has besides the raw reward, the truncation bootstrap, is kept) for
+    /// the rollout's transitions `extras` `[S, dim]`; then
+    /// `disc_updates` discriminator steps against them.
+    pub fn shape(
+        &mut self,
+        rew: &mut [f32],
+        raw: &[f32],
+        extras: &[f32],
+        rng: &mut rand_chacha::ChaCha8Rng,
+    ) -> Result<ShapeLog, crate::ppo::TrainError> {
+        let (wt, ws) = (
+            self.disc.config.task_weight as f32,
+            self.disc.config.style_weight as f32,
+        );
+        let style = self.disc.style_reward(extras);
+        for ((r, &x), &s) in rew.iter_mut().zip(raw).zip(&style) {
+            *r = wt * x + ws * s + (*r - x);
+        }
+        let mut log = ShapeLog {
+            style_reward: style.iter().map(|&s| s as f64).sum::<f64>() / style.len().max(1) as f64,
+            ..ShapeLog::default()
+        };
+        let (d, mb) = (self.dim(), self.disc.config.minibatch);
+        for _ in 0..self.disc_updates {
+            let real = sample_rows(&self.reference, d, mb, rng);
+            let fake = sample_rows(extras, d, mb, rng);
+            let l = self.disc.step(&real, &fake);
+            if !l.loss.is_finite() {
+                return Err(crate::ppo::TrainError::Update(format!(
+                    "discriminator loss {}",
+                    l.loss
+                )));
+            }
+            log.disc_accuracy += l.accuracy / self.disc_updates as f64;
+            log.disc_loss += l.loss / self.disc_updates as f64;
+        }
+        Ok(log)
+    }
+}

@@ -23,8 +23,8 @@
 //! | `curves.png` | hits and falls per minute, style reward, evaluation η_hit and BOS against env steps |
 //! | `checkpoints/latest.safetensors` | policy (and Adam states), discriminator; metadata `warmup.variant` |
 
-use crate::amp::{AmpConfig, Discriminator, sample_rows};
-use crate::ppo::{PpoConfig, TrainError, Trainer};
+use crate::amp::{AmpConfig, AmpShaper, Discriminator, ShapeLog};
+use crate::ppo::{PpoConfig, Trainer};
 use crate::tracker::{JobError, csv_file, io, plot_run, write_checkpoint};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -35,10 +35,8 @@ use std::sync::Arc;
 use std::time::Instant;
 use striker_nn::Checkpoint;
 use striker_sim::arena::BoutResult;
-use striker_sim::motion::MotionLibrary;
 use striker_sim::record::{Recorder, RobotVisual};
 use striker_sim::robot::RobotModel;
-use striker_tasks::amp::AmpLinks;
 use striker_tasks::boxing::{BoxingConfig, BoxingEnv, Corner, DIAGNOSTICS};
 use striker_tasks::latent::LatentModel;
 use striker_tasks::policy::{AcWorkspace, Policy};
@@ -452,13 +450,16 @@ pub fn train(
     let extras = vec.seat().extras_dim;
     let mut trainer = Trainer::new(ppo.clone(), vec, opts.seed)?;
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed ^ 0x0061_6d70);
-    let mut disc = if variant.amp() {
-        let links = AmpLinks::default_for(model).map_err(JobError::Config)?;
-        let reference = links.library_transitions(model, &MotionLibrary::builtin(model));
-        Some((
-            Discriminator::new(extras, &reference, config.amp.clone(), &mut rng),
-            reference,
-        ))
+    let mut amp = if variant.amp() {
+        let shaper = AmpShaper::new(model, config.amp.clone(), config.disc_updates, &mut rng)
+            .map_err(JobError::Config)?;
+        if shaper.dim() != extras {
+            return Err(JobError::Config(format!(
+                "the env reports {extras} extras, the discriminator reads {}",
+                shaper.dim()
+            )));
+        }
+        Some(shaper)
     } else {
         None
     };
@@ -513,34 +514,12 @@ pub fn train(
     };
     let first_eval = evaluate(&trainer, &mut eval_csv)?;
     progress(WarmupProgress::Eval(&first_eval));
-    let (task_w, style_w) = (
-        config.amp.task_weight as f32,
-        config.amp.style_weight as f32,
-    );
     let mut before = totals(trainer.env());
     loop {
-        let (mut style_sum, mut acc_sum, mut style_n) = (0.0f64, 0.0f64, 0usize);
+        let mut shaped = ShapeLog::default();
         let log = trainer.iterate_shaped(&mut |ro, seg| {
-            let Some((d, reference)) = &mut disc else {
-                return Ok(());
-            };
-            let style = d.style_reward(&ro.extras);
-            for (k, s) in style.iter().enumerate() {
-                // ro.rew = r + γ·V(final) on truncated steps: keep the bootstrap.
-                let boot = ro.rew[k] - seg.rewards[k];
-                ro.rew[k] = task_w * seg.rewards[k] + style_w * s + boot;
-            }
-            style_sum += style.iter().map(|&s| s as f64).sum::<f64>();
-            style_n += style.len();
-            let mb = d.config.minibatch;
-            for _ in 0..config.disc_updates {
-                let real = sample_rows(reference, extras, mb, &mut rng);
-                let fake = sample_rows(&ro.extras, extras, mb, &mut rng);
-                let l = d.step(&real, &fake);
-                if !l.loss.is_finite() {
-                    return Err(TrainError::Update(format!("discriminator loss {}", l.loss)));
-                }
-                acc_sum += l.accuracy;
+            if let Some(a) = &mut amp {
+                shaped = a.shape(&mut ro.rew, &seg.rewards, &ro.extras, &mut rng)?;
             }
             Ok(())
         })?;
@@ -557,8 +536,8 @@ pub fn train(
             falls_per_minute: total("total_falls", &delta) / minutes.max(1e-9),
             bouts: total("total_bouts", &delta),
             wins: total("total_wins", &delta),
-            style_reward: style_sum / style_n.max(1) as f64,
-            disc_accuracy: acc_sum / config.disc_updates.max(1) as f64,
+            style_reward: shaped.style_reward,
+            disc_accuracy: shaped.disc_accuracy,
             approx_kl: log.approx_kl,
             learning_rate: log.learning_rate,
             steps_per_s: log.steps_per_s,
@@ -593,7 +572,7 @@ pub fn train(
             progress(WarmupProgress::Eval(&e));
             save(
                 &trainer,
-                disc.as_ref().map(|d| &d.0),
+                amp.as_ref().map(|a| &a.disc),
                 variant,
                 opts,
                 &ck_dir,
@@ -604,7 +583,7 @@ pub fn train(
     progress(WarmupProgress::Eval(&last_eval));
     save(
         &trainer,
-        disc.as_ref().map(|d| &d.0),
+        amp.as_ref().map(|a| &a.disc),
         variant,
         opts,
         &ck_dir,

@@ -88,6 +88,24 @@ pub fn assemble(
     }
 }
 
+/// The chunks' raw rewards in [`assemble`]'s sample order `[T·ΣN]` (no
+/// bootstrap added).
+pub fn raw_rewards(chunks: &[&TrajectoryChunk]) -> Vec<f32> {
+    let t_len = chunks.first().map_or(0, |c| c.steps as usize);
+    let n_all: usize = chunks.iter().map(|c| c.num_envs()).sum();
+    let mut out = vec![0.0; t_len * n_all];
+    let mut offset = 0;
+    for c in chunks {
+        let n = c.num_envs();
+        for t in 0..t_len {
+            out[t * n_all + offset..t * n_all + offset + n]
+                .copy_from_slice(&c.rewards[t * n..(t + 1) * n]);
+        }
+        offset += n;
+    }
+    out
+}
+
 /// [`assemble`] then [`compute_returns`]; returns the explained variance.
 pub fn batch_returns(
     chunks: &[&TrajectoryChunk],
@@ -95,7 +113,20 @@ pub fn batch_returns(
     ro: &mut Rollout,
     last_values: &mut Vec<f32>,
 ) -> f64 {
+    batch_returns_shaped(chunks, c, ro, last_values, &mut |_, _| {})
+}
+
+/// [`batch_returns`] with `shape(ro, raw rewards)` run between the two
+/// (it may rewrite `ro.rew`, e.g. add a style reward from `ro.extras`).
+pub fn batch_returns_shaped(
+    chunks: &[&TrajectoryChunk],
+    c: &PpoConfig,
+    ro: &mut Rollout,
+    last_values: &mut Vec<f32>,
+    shape: &mut dyn FnMut(&mut Rollout, &[f32]),
+) -> f64 {
     assemble(chunks, c.gamma, ro, last_values);
+    shape(ro, &raw_rewards(chunks));
     compute_returns(ro, last_values, c)
 }
 
