@@ -76,6 +76,7 @@ impl Default for Config {
 /// `--set` may add them (and the tables under them).
 const OPTIONAL_KEYS: &[&str] = &[
     "learner.target_return",
+    "learner.amp",
     "transport.zenoh.tls",
     "transport.zenoh.user",
     "transport.zenoh.password",

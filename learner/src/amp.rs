@@ -8,9 +8,12 @@
 //! r_style = max(0, 1 − ¼ (C − 1)²)
 //! ```
 //!
-//! `x` is the normalised input; the normaliser's statistics are the
-//! reference transitions' (fixed when the discriminator is made: the real
-//! distribution does not move). IsaacGymEnvs' AMP uses w_gp = 5.
+//! `x` is the normalised input, clipped to ±[`INPUT_CLIP`] (rl_games'
+//! running normaliser does the same: a feature the reference barely moves,
+//! a wrist the clips hold still, would otherwise blow up by 1/ε); the
+//! normaliser's statistics are the reference transitions' (fixed when the
+//! discriminator is made: the real distribution does not move).
+//! IsaacGymEnvs' AMP uses w_gp = 5.
 
 use faer::{Mat, MatRef};
 use rand::Rng;
@@ -19,6 +22,9 @@ use striker_nn::{
     Activation, Adam, AdamConfig, Checkpoint, CheckpointError, Init, Mlp, MlpBuilder, MlpWorkspace,
     RunningNorm,
 };
+
+/// Normalised inputs are clipped to ±this.
+pub const INPUT_CLIP: f32 = 5.0;
 
 /// The discriminator's settings (`[amp]`); every field documents its default.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -32,6 +38,8 @@ pub struct AmpConfig {
     pub grad_penalty: f64,
     /// Real and fake transitions per gradient step. Default 256 each.
     pub minibatch: usize,
+    /// Discriminator steps per PPO iteration. Default 4.
+    pub disc_updates: usize,
     /// Reward weights `R = w_task · r_task + w_style · r_style`. Default 0.8 / 0.2.
     pub task_weight: f64,
     pub style_weight: f64,
@@ -44,6 +52,7 @@ impl Default for AmpConfig {
             learning_rate: 1e-4,
             grad_penalty: 5.0,
             minibatch: 256,
+            disc_updates: 4,
             task_weight: 0.8,
             style_weight: 0.2,
         }
@@ -121,6 +130,11 @@ impl Discriminator {
         x.resize_with(b, dim, |_, _| 0.0);
         x.copy_from(MatRef::from_row_major_slice(rows, b, dim));
         norm.normalize(x.as_mut());
+        for j in 0..dim {
+            for v in x.as_mut().col_mut(j).iter_mut() {
+                *v = v.clamp(-INPUT_CLIP, INPUT_CLIP);
+            }
+        }
     }
 
     /// `C` of each transition (row-major `[B, dim]`).
@@ -225,7 +239,6 @@ pub struct ShapeLog {
 pub struct AmpShaper {
     pub disc: Discriminator,
     reference: Vec<f32>,
-    disc_updates: usize,
 }
 
 impl AmpShaper {
@@ -233,7 +246,6 @@ impl AmpShaper {
     pub fn new<R: Rng + ?Sized>(
         model: &striker_sim::robot::RobotModel,
         config: AmpConfig,
-        disc_updates: usize,
         rng: &mut R,
     ) -> Result<Self, String> {
         let links = striker_tasks::amp::AmpLinks::default_for(model)?;
@@ -243,7 +255,6 @@ impl AmpShaper {
         Ok(AmpShaper {
             disc: Discriminator::new(dim, &reference, config, rng),
             reference,
-            disc_updates,
         })
     }
 
@@ -255,7 +266,7 @@ impl AmpShaper {
     /// `rew ← w_task · raw + w_style · r_style + (rew − raw)` (what `rew`
     /// has besides the raw reward, the truncation bootstrap, is kept) for
     /// the rollout's transitions `extras` `[S, dim]`; then
-    /// `disc_updates` discriminator steps against them.
+    /// `amp.disc_updates` discriminator steps against them.
     pub fn shape(
         &mut self,
         rew: &mut [f32],
@@ -275,8 +286,12 @@ impl AmpShaper {
             style_reward: style.iter().map(|&s| s as f64).sum::<f64>() / style.len().max(1) as f64,
             ..ShapeLog::default()
         };
-        let (d, mb) = (self.dim(), self.disc.config.minibatch);
-        for _ in 0..self.disc_updates {
+        let (d, mb, k) = (
+            self.dim(),
+            self.disc.config.minibatch,
+            self.disc.config.disc_updates,
+        );
+        for _ in 0..k {
             let real = sample_rows(&self.reference, d, mb, rng);
             let fake = sample_rows(extras, d, mb, rng);
             let l = self.disc.step(&real, &fake);
@@ -286,8 +301,8 @@ impl AmpShaper {
                     l.loss
                 )));
             }
-            log.disc_accuracy += l.accuracy / self.disc_updates as f64;
-            log.disc_loss += l.loss / self.disc_updates as f64;
+            log.disc_accuracy += l.accuracy / k as f64;
+            log.disc_loss += l.loss / k as f64;
         }
         Ok(log)
     }

@@ -90,10 +90,9 @@ pub struct WarmupConfig {
     /// PPO of the residual (or raw) policy. Default: 32 envs × 32 steps,
     /// [256, 128] ELU networks, observation normalisation, initial noise 0.5.
     pub ppo: PpoConfig,
-    /// The discriminator and the reward weights (0.8 task / 0.2 style).
+    /// The discriminator, its steps per iteration and the reward weights
+    /// (0.8 task / 0.2 style).
     pub amp: AmpConfig,
-    /// Discriminator steps per iteration. Default 4.
-    pub disc_updates: usize,
     /// Domain randomisation during training (the `[arena.randomization]`
     /// ranges); evaluations run without it. Default true.
     pub randomize: bool,
@@ -119,7 +118,6 @@ impl Default for WarmupConfig {
                 ..PpoConfig::default()
             },
             amp: AmpConfig::default(),
-            disc_updates: 4,
             randomize: true,
             eval_bouts: 20,
         }
@@ -149,6 +147,9 @@ impl WarmupConfig {
         }
         if a.minibatch == 0 || a.minibatch > 1 << 16 {
             return bad("amp.minibatch", a.minibatch.to_string());
+        }
+        if a.disc_updates > 1 << 12 {
+            return bad("amp.disc_updates", a.disc_updates.to_string());
         }
         if self.eval_bouts == 0 || self.eval_bouts > 100_000 {
             return bad("eval_bouts", self.eval_bouts.to_string());
@@ -451,8 +452,8 @@ pub fn train(
     let mut trainer = Trainer::new(ppo.clone(), vec, opts.seed)?;
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed ^ 0x0061_6d70);
     let mut amp = if variant.amp() {
-        let shaper = AmpShaper::new(model, config.amp.clone(), config.disc_updates, &mut rng)
-            .map_err(JobError::Config)?;
+        let shaper =
+            AmpShaper::new(model, config.amp.clone(), &mut rng).map_err(JobError::Config)?;
         if shaper.dim() != extras {
             return Err(JobError::Config(format!(
                 "the env reports {extras} extras, the discriminator reads {}",

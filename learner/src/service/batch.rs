@@ -11,7 +11,7 @@
 //! same f32 operations), `done = terminated ∨ truncated`. So a rollout cut
 //! into chunks and joined again gives bit-identical advantages and returns.
 
-use crate::ppo::{PpoConfig, compute_returns};
+use crate::ppo::{PpoConfig, TrainError, compute_returns};
 use striker_proto::TrajectoryChunk;
 use striker_tasks::rollout::Rollout;
 
@@ -113,7 +113,8 @@ pub fn batch_returns(
     ro: &mut Rollout,
     last_values: &mut Vec<f32>,
 ) -> f64 {
-    batch_returns_shaped(chunks, c, ro, last_values, &mut |_, _| {})
+    assemble(chunks, c.gamma, ro, last_values);
+    compute_returns(ro, last_values, c)
 }
 
 /// [`batch_returns`] with `shape(ro, raw rewards)` run between the two
@@ -123,11 +124,11 @@ pub fn batch_returns_shaped(
     c: &PpoConfig,
     ro: &mut Rollout,
     last_values: &mut Vec<f32>,
-    shape: &mut dyn FnMut(&mut Rollout, &[f32]),
-) -> f64 {
+    shape: &mut dyn FnMut(&mut Rollout, &[f32]) -> Result<(), TrainError>,
+) -> Result<f64, TrainError> {
     assemble(chunks, c.gamma, ro, last_values);
-    shape(ro, &raw_rewards(chunks));
-    compute_returns(ro, last_values, c)
+    shape(ro, &raw_rewards(chunks))?;
+    Ok(compute_returns(ro, last_values, c))
 }
 
 #[cfg(test)]

@@ -2,6 +2,7 @@
 //! spec it trains ([`LearnerServiceConfig::spec`]) and PPO presets per
 //! task ([`task_preset`]).
 
+use crate::amp::AmpConfig;
 use crate::classic::preset;
 use crate::distill::{DistillConfig, DistillConfigError};
 use crate::ppo::{PpoConfig, PpoConfigError};
@@ -18,6 +19,8 @@ pub fn task_preset(name: &str) -> Option<PpoConfig> {
         "pendulum" => Some(preset(Classic::Pendulum)),
         // The tracker's settings of `striker train tracker` (see
         // config/default.toml [ppo]), one env thread per actor.
+        // The warmup's (`[warmup.ppo]`).
+        "boxing" => Some(crate::warmup::WarmupConfig::default().ppo),
         "tracker" => Some(PpoConfig {
             num_envs: 32,
             init_noise_std: 0.5,
@@ -105,6 +108,11 @@ pub struct LearnerServiceConfig {
     /// chunk length `T` (`env_threads` is the actors' business). Default:
     /// the `[distill]` defaults.
     pub distill: DistillConfig,
+    /// The AMP style reward `R = w_task · r + w_style · r_style` from a
+    /// discriminator the learner trains on the chunks' extras (the AMP
+    /// transitions the `boxing` task reports) against the built-in clips;
+    /// none by default.
+    pub amp: Option<AmpConfig>,
 }
 
 impl Default for LearnerServiceConfig {
@@ -131,6 +139,7 @@ impl Default for LearnerServiceConfig {
             max_chunk_envs: 256,
             curve_in_memory: 1000,
             distill: DistillConfig::default(),
+            amp: None,
         }
     }
 }
@@ -142,6 +151,8 @@ pub enum LearnerConfigError {
     Ppo(#[from] PpoConfigError),
     #[error(transparent)]
     Distill(#[from] DistillConfigError),
+    #[error("learner config: `amp`: {0}")]
+    Amp(String),
     #[error("learner config: `task`: {0}")]
     Task(#[from] TaskError),
     #[error("learner config: `{key}` = {value}: {reason}")]

@@ -46,6 +46,7 @@ use super::accounting::{Accounting, Counters, RejectReason, RunAccounting, RunSt
 use super::config::{LearnerConfigError, LearnerServiceConfig};
 use super::returns::{claims_differ, follow};
 use super::trainer::Trainer;
+use crate::amp::ShapeLog;
 use crate::distill::DaggerLog;
 use crate::ppo::{IterationLog, TrainError};
 use rand::SeedableRng;
@@ -157,6 +158,9 @@ pub struct UpdateReport {
     /// A `distill` learner's figures (on-policy error before the update,
     /// reconstruction, KL, buffer); `None` for PPO.
     pub distill: Option<DaggerLog>,
+    /// With `amp`: the batch's mean style reward and the discriminator's
+    /// accuracy and loss.
+    pub amp: Option<ShapeLog>,
 }
 
 /// Errors of building or updating the core.
@@ -221,7 +225,8 @@ impl LearnerCore {
             Trainer::dagger(&config.distill, &spec, env.as_ref(), &mut rng)
                 .map_err(LearnerConfigError::from)?
         } else {
-            Trainer::ppo(&config.ppo, &arch, &mut rng)
+            Trainer::ppo(&config.ppo, &arch, config.amp.as_ref(), &mut rng)
+                .map_err(LearnerConfigError::Amp)?
         };
         Ok(LearnerCore {
             config,
@@ -846,7 +851,7 @@ impl LearnerCore {
         }
         let batch: Vec<TrajectoryChunk> = self.pending.drain(..take).collect();
         let mut log = IterationLog::default();
-        let distill =
+        let trained =
             self.trainer
                 .update(&batch, envs, &self.config.ppo, &mut self.rng, &mut log)?;
         let lags: Vec<u64> = batch
@@ -886,7 +891,8 @@ impl LearnerCore {
             samples,
             dropped_stale,
             counters: self.counters.clone(),
-            distill,
+            distill: trained.distill,
+            amp: trained.amp,
         }))
     }
 }

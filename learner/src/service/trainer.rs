@@ -12,7 +12,8 @@
 //! task's `TeacherLabelled` trackers) and the labels ride in the chunks'
 //! observations; the learner only learns.
 
-use super::batch::batch_returns;
+use super::batch::batch_returns_shaped;
+use crate::amp::{AmpConfig, AmpShaper, ShapeLog};
 use crate::distill::{Dagger, DaggerLog, DistillConfig, manifest};
 use crate::ppo::{ActorCritic, IterationLog, PpoConfig, TrainError, observe_rollout, ppo_update};
 use rand_chacha::ChaCha8Rng;
@@ -25,12 +26,21 @@ use striker_tasks::policy::{
 use striker_tasks::rollout::Rollout;
 use striker_tasks::{ActionSpace, Env, TaskError, TaskSpec};
 
-/// PPO's state beside the policy.
+/// PPO's state beside the policy (and the AMP discriminator when the
+/// learner shapes a style reward from the chunks' extras).
 pub struct PpoTrainer {
     pub ac: ActorCritic,
+    pub amp: Option<AmpShaper>,
     ws: AcWorkspace,
     ro: Rollout,
     last_values: Vec<f32>,
+}
+
+/// What an update reports besides PPO's figures.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Trained {
+    pub distill: Option<DaggerLog>,
+    pub amp: Option<ShapeLog>,
 }
 
 /// The two trainers (module docs).
@@ -40,14 +50,38 @@ pub enum Trainer {
 }
 
 impl Trainer {
-    /// PPO of a fresh actor-critic for `arch`.
-    pub fn ppo(ppo: &PpoConfig, arch: &PolicyArch, rng: &mut ChaCha8Rng) -> Self {
-        Trainer::Ppo(Box::new(PpoTrainer {
-            ac: ActorCritic::new(ppo, &arch.seat(), rng),
+    /// PPO of a fresh actor-critic for `arch`; with `amp`, the style
+    /// reward of a discriminator on the G1's transitions (the seat's
+    /// extras must be them).
+    pub fn ppo(
+        ppo: &PpoConfig,
+        arch: &PolicyArch,
+        amp: Option<&AmpConfig>,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Self, String> {
+        let ac = ActorCritic::new(ppo, &arch.seat(), rng);
+        let amp = match amp {
+            None => None,
+            Some(cfg) => {
+                let shaper = AmpShaper::new(&striker_sim::robot::g1(), cfg.clone(), rng)?;
+                if shaper.dim() != arch.extras_dim {
+                    return Err(format!(
+                        "the task `{}` reports {} extras a step, the discriminator reads {} (AMP transitions)",
+                        arch.task,
+                        arch.extras_dim,
+                        shaper.dim()
+                    ));
+                }
+                Some(shaper)
+            }
+        };
+        Ok(Trainer::Ppo(Box::new(PpoTrainer {
+            ac,
+            amp,
             ws: AcWorkspace::default(),
             ro: Rollout::default(),
             last_values: Vec::new(),
-        }))
+        })))
     }
 
     /// DAgger of a fresh student for the `distill` task of `spec`, whose
@@ -130,7 +164,7 @@ impl Trainer {
         ppo: &PpoConfig,
         rng: &mut ChaCha8Rng,
         log: &mut IterationLog,
-    ) -> Result<Option<DaggerLog>, TrainError> {
+    ) -> Result<Trained, TrainError> {
         match self {
             Trainer::Ppo(p) => {
                 let refs: Vec<&TrajectoryChunk> = batch.iter().collect();
@@ -138,20 +172,39 @@ impl Trainer {
                     num_envs: envs,
                     ..ppo.clone()
                 };
-                log.explained_variance = batch_returns(&refs, &ppo, &mut p.ro, &mut p.last_values);
+                let mut amp_log = None;
+                let amp = &mut p.amp;
+                log.explained_variance = batch_returns_shaped(
+                    &refs,
+                    &ppo,
+                    &mut p.ro,
+                    &mut p.last_values,
+                    &mut |ro, raw| {
+                        if let Some(a) = amp.as_mut() {
+                            amp_log = Some(a.shape(&mut ro.rew, raw, &ro.extras, rng)?);
+                        }
+                        Ok(())
+                    },
+                )?;
                 ppo_update(&mut p.ac, &mut p.ws, &p.ro, &ppo, rng, log)?;
                 // As the local trainer: the normaliser holds still over the
                 // batch and its update, and takes the batch in afterwards.
                 observe_rollout(&mut p.ac, &p.ro);
                 log.learning_rate = p.ac.actor_opt.lr();
-                Ok(None)
+                Ok(Trained {
+                    amp: amp_log,
+                    ..Trained::default()
+                })
             }
             Trainer::Dagger(d) => {
                 let width = batch[0].obs_dim as usize;
                 let rows: Vec<f32> = batch.iter().flat_map(|c| c.obs.iter().copied()).collect();
                 let dl = d.learn(&rows, width, rng)?;
                 log.learning_rate = d.config.learning_rate;
-                Ok(Some(dl))
+                Ok(Trained {
+                    distill: Some(dl),
+                    ..Trained::default()
+                })
             }
         }
     }
@@ -159,7 +212,12 @@ impl Trainer {
     /// Networks and optimiser states into `ck`.
     pub fn save(&self, ck: &mut Checkpoint) {
         match self {
-            Trainer::Ppo(p) => p.ac.save(ck),
+            Trainer::Ppo(p) => {
+                p.ac.save(ck);
+                if let Some(a) = &p.amp {
+                    a.disc.save(ck);
+                }
+            }
             Trainer::Dagger(d) => {
                 d.student.save(ck);
                 ck.set_metadata("learner.dagger_iteration", d.iteration.to_string());
@@ -172,7 +230,13 @@ impl Trainer {
     /// it empty.
     pub fn load(&mut self, ck: &Checkpoint) -> Result<(), CheckpointError> {
         match self {
-            Trainer::Ppo(p) => p.ac.load(ck),
+            Trainer::Ppo(p) => {
+                p.ac.load(ck)?;
+                match &mut p.amp {
+                    Some(a) => a.disc.restore(ck),
+                    None => Ok(()),
+                }
+            }
             Trainer::Dagger(d) => {
                 d.student.load(ck)?;
                 d.iteration = ck
