@@ -11,7 +11,9 @@
 //! same f32 operations), `done = terminated ∨ truncated`. So a rollout cut
 //! into chunks and joined again gives bit-identical advantages and returns.
 
+use crate::amp::{AmpShaper, ShapeLog};
 use crate::ppo::{PpoConfig, TrainError, compute_returns};
+use rand_chacha::ChaCha8Rng;
 use striker_proto::TrajectoryChunk;
 use striker_tasks::rollout::Rollout;
 
@@ -117,18 +119,21 @@ pub fn batch_returns(
     compute_returns(ro, last_values, c)
 }
 
-/// [`batch_returns`] with `shape(ro, raw rewards)` run between the two
-/// (it may rewrite `ro.rew`, e.g. add a style reward from `ro.extras`).
-pub fn batch_returns_shaped(
+/// [`batch_returns`] with the style reward of `amp` shaped into the
+/// rewards between the two (from the batch's extras; the discriminator
+/// then trains on them). Returns the explained variance and what the
+/// shaper did.
+pub fn batch_returns_with_style(
     chunks: &[&TrajectoryChunk],
     c: &PpoConfig,
     ro: &mut Rollout,
     last_values: &mut Vec<f32>,
-    shape: &mut dyn FnMut(&mut Rollout, &[f32]) -> Result<(), TrainError>,
-) -> Result<f64, TrainError> {
+    amp: &mut AmpShaper,
+    rng: &mut ChaCha8Rng,
+) -> Result<(f64, ShapeLog), TrainError> {
     assemble(chunks, c.gamma, ro, last_values);
-    shape(ro, &raw_rewards(chunks))?;
-    Ok(compute_returns(ro, last_values, c))
+    let log = amp.shape(&mut ro.rew, &raw_rewards(chunks), &ro.extras, rng)?;
+    Ok((compute_returns(ro, last_values, c), log))
 }
 
 #[cfg(test)]

@@ -12,7 +12,7 @@
 //! task's `TeacherLabelled` trackers) and the labels ride in the chunks'
 //! observations; the learner only learns.
 
-use super::batch::batch_returns_shaped;
+use super::batch::{batch_returns, batch_returns_with_style};
 use crate::amp::{AmpConfig, AmpShaper, ShapeLog};
 use crate::distill::{Dagger, DaggerLog, DistillConfig, manifest};
 use crate::ppo::{ActorCritic, IterationLog, PpoConfig, TrainError, observe_rollout, ppo_update};
@@ -172,20 +172,18 @@ impl Trainer {
                     num_envs: envs,
                     ..ppo.clone()
                 };
-                let mut amp_log = None;
-                let amp = &mut p.amp;
-                log.explained_variance = batch_returns_shaped(
-                    &refs,
-                    &ppo,
-                    &mut p.ro,
-                    &mut p.last_values,
-                    &mut |ro, raw| {
-                        if let Some(a) = amp.as_mut() {
-                            amp_log = Some(a.shape(&mut ro.rew, raw, &ro.extras, rng)?);
-                        }
-                        Ok(())
-                    },
-                )?;
+                let (ro, lv) = (&mut p.ro, &mut p.last_values);
+                let amp_log = match &mut p.amp {
+                    None => {
+                        log.explained_variance = batch_returns(&refs, &ppo, ro, lv);
+                        None
+                    }
+                    Some(a) => {
+                        let (ev, l) = batch_returns_with_style(&refs, &ppo, ro, lv, a, rng)?;
+                        log.explained_variance = ev;
+                        Some(l)
+                    }
+                };
                 ppo_update(&mut p.ac, &mut p.ws, &p.ro, &ppo, rng, log)?;
                 // As the local trainer: the normaliser holds still over the
                 // batch and its update, and takes the batch in afterwards.
