@@ -7,8 +7,9 @@
 //! stop are rejected as `unused`), each actor's own count matching the
 //! learner's, and the learner's own deterministic evaluation of the final
 //! policy at least CartPole's "solved" line; `striker train cartpole
-//! --actors 2` does the same all-in-one; and Stage II's online DAgger runs
-//! as `striker learner --task distill` with an actor process over Zenoh.
+//! --actors 2` does the same all-in-one; Stage II's online DAgger runs as
+//! `striker learner --task distill` with an actor process over Zenoh; and
+//! so does the boxing task with the learner's AMP discriminator.
 //!
 //! Every wait is bounded (tests/common); the guards kill the children
 //! whatever happens.
@@ -420,4 +421,89 @@ fn distill_through_a_learner_and_an_actor_process_over_zenoh() {
     );
     assert!(err[11] < err[0] / 3.0, "on-policy error {err:?}");
     assert!(r["final_eval"]["episodes"] == 2, "{}", r["final_eval"]);
+}
+
+/// The boxing task with the AMP style reward through the services: the
+/// actor's chunks carry each step's AMP transition over Zenoh (wire
+/// schema 3), the learner trains its discriminator on them.
+#[test]
+fn boxing_with_amp_through_a_learner_and_an_actor_process_over_zenoh() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let endpoint = format!("tcp/127.0.0.1:{}", common::free_port());
+    let mut learner = spawn_striker(
+        dir.path(),
+        "learner",
+        &[
+            "--set",
+            "learner.drain_s=60",
+            "--set",
+            "learner.eval_episodes=1",
+            "--set",
+            "learner.ppo.num_envs=4",
+            "--set",
+            "learner.ppo.steps_per_env=16",
+            "--set",
+            "learner.amp.style_weight=0.2",
+            "--set",
+            "learner.amp.minibatch=64",
+            "learner",
+            "--task",
+            "boxing",
+            "--listen",
+            &endpoint,
+            "--run-dir",
+            run.to_str().unwrap(),
+            "--max-updates",
+            "4",
+            "--json",
+        ],
+    );
+    let status = run.join("status.json");
+    wait_json(
+        &status,
+        START,
+        || learner.logs(),
+        |s| s["phase"] == "training",
+    );
+    let mut actor = spawn_striker(
+        dir.path(),
+        "actor",
+        &[
+            "actor",
+            "--envs",
+            "4",
+            "--id",
+            "0",
+            "--connect",
+            &endpoint,
+            "--json",
+        ],
+    );
+    wait_json(
+        &status,
+        TRAIN,
+        || all_logs(&[&actor, &learner]),
+        stopped_training,
+    );
+    actor.signal(libc::SIGTERM);
+    actor.wait_success(STOP);
+    learner.wait_success(STOP);
+    let r = common::read_json(&run.join("report.json")).expect("report.json");
+    assert_eq!(
+        (r["task"].as_str(), r["updates"].as_u64()),
+        (Some("boxing"), Some(4))
+    );
+    assert_eq!(r["identity_holds"], true, "{}", r["identity_error"]);
+    for u in r["curve"].as_array().unwrap() {
+        let amp = &u["amp"];
+        let acc = amp["disc_accuracy"]
+            .as_f64()
+            .expect("the learner's discriminator");
+        let style = amp["style_reward"].as_f64().unwrap();
+        assert!(
+            (0.0..=1.0).contains(&acc) && (0.0..=1.0).contains(&style),
+            "{amp}"
+        );
+    }
 }
