@@ -242,7 +242,7 @@ fn red_corner(variant: Variant, latent: &Option<Arc<LatentModel>>) -> Result<Cor
 }
 
 /// Red in `corner` against the standing opponent, blue bound to a zero action.
-pub fn versus_standing(
+fn versus_standing(
     model: &RobotModel,
     config: &BoxingConfig,
     corner: Corner,
