@@ -14,7 +14,7 @@ use libfuzzer_sys::arbitrary::{self, Arbitrary};
 use libfuzzer_sys::fuzz_target;
 use std::collections::HashMap;
 use striker_learner::ppo::PpoConfig;
-use striker_learner::service::{LearnerCore, LearnerServiceConfig, ServiceTask};
+use striker_learner::service::{LearnerCore, LearnerServiceConfig, task_preset};
 use striker_proto::{Heartbeat, Hello, TrajectoryChunk};
 
 /// Small bounds, so that a short input reaches them.
@@ -27,7 +27,7 @@ fn config() -> LearnerServiceConfig {
             epochs: 1,
             actor_hidden: vec![8],
             critic_hidden: vec![8],
-            ..ServiceTask::from_name("cartpole").unwrap().preset()
+            ..task_preset("cartpole").unwrap()
         },
         task: "cartpole".into(),
         max_policy_lag: 1,
@@ -189,6 +189,8 @@ fn chunk(core: &LearnerCore, op: &ChunkOp) -> TrajectoryChunk {
         values: vec![0.0; s],
         rewards,
         truncation_values: vec![0.0; s],
+        extras_dim: 0,
+        extras: vec![],
         terminated: (0..s).map(|i| op.terminated >> (i % 16) & 1 == 1).collect(),
         truncated: (0..s).map(|i| op.truncated >> (i % 16) & 1 == 1).collect(),
         last_values: vec![0.0; n],
@@ -272,6 +274,7 @@ fuzz_target!(|ops: Vec<Op>| {
                     envs: 2,
                     threads: 1,
                     task: if *wrong_task { "pendulum" } else { "cartpole" }.into(),
+                    task_hash: if *wrong_task { 0 } else { core.spec().hash() },
                     hostname: "fuzz".into(),
                     software: "0".into(),
                 };
