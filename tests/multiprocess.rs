@@ -320,54 +320,21 @@ fn train_cartpole_with_two_supervised_actors() {
     no_shared_memory_left(&prefix);
 }
 
-/// Stage II through the services: `striker learner --task distill` on
-/// Zenoh (loopback) and one `striker actor` process that runs the
-/// committed teacher beside its envs; the chunks carry the labels, the
-/// learner's own on-policy error of the student falls, every chunk is
-/// accounted.
-#[test]
-fn distill_through_a_learner_and_an_actor_process_over_zenoh() {
-    let start = Instant::now();
+/// `striker [settings] learner [learner args] --listen EP --run-dir RUN
+/// --json` and one `striker actor --envs 4` connected to it over Zenoh on
+/// loopback, until the learner stops training; both stopped gracefully.
+/// Returns the learner's report.json.
+fn learner_with_one_actor(settings: &[&str], learner_args: &[&str]) -> Value {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
     let endpoint = format!("tcp/127.0.0.1:{}", common::free_port());
-    let teacher = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/tracker");
-    let mut learner = spawn_striker(
-        dir.path(),
-        "learner",
-        &[
-            "--seed",
-            "2",
-            "--set",
-            "learner.drain_s=60",
-            "--set",
-            "learner.eval_episodes=2",
-            "--set",
-            "learner.distill.num_envs=4",
-            "--set",
-            "learner.distill.steps_per_env=16",
-            "--set",
-            "learner.distill.updates_per_iteration=8",
-            "--set",
-            "learner.distill.minibatch=256",
-            "--set",
-            "learner.distill.learning_rate=0.001",
-            "learner",
-            "--task",
-            "distill",
-            "--teacher",
-            teacher.to_str().unwrap(),
-            "--clip-seconds",
-            "10",
-            "--listen",
-            &endpoint,
-            "--run-dir",
-            run.to_str().unwrap(),
-            "--max-updates",
-            "12",
-            "--json",
-        ],
-    );
+    let mut args = vec!["--seed", "2", "--set", "learner.drain_s=60"];
+    args.extend(settings);
+    args.push("learner");
+    args.extend(learner_args);
+    let run_s = run.to_str().unwrap();
+    args.extend(["--listen", &endpoint, "--run-dir", run_s, "--json"]);
+    let mut learner = spawn_striker(dir.path(), "learner", &args);
     let status = run.join("status.json");
     wait_json(
         &status,
@@ -401,11 +368,48 @@ fn distill_through_a_learner_and_an_actor_process_over_zenoh() {
     actor.wait_success(STOP);
     learner.wait_success(STOP);
     let r = common::read_json(&run.join("report.json")).expect("report.json");
+    assert_eq!(r["identity_holds"], true, "{}", r["identity_error"]);
+    r
+}
+
+/// Stage II through the services: `striker learner --task distill` on
+/// Zenoh (loopback) and one `striker actor` process that runs the
+/// committed teacher beside its envs; the chunks carry the labels, the
+/// learner's own on-policy error of the student falls, every chunk is
+/// accounted.
+#[test]
+fn distill_through_a_learner_and_an_actor_process_over_zenoh() {
+    let start = Instant::now();
+    let teacher = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/tracker");
+    let r = learner_with_one_actor(
+        &[
+            "--set",
+            "learner.eval_episodes=2",
+            "--set",
+            "learner.distill.num_envs=4",
+            "--set",
+            "learner.distill.steps_per_env=16",
+            "--set",
+            "learner.distill.updates_per_iteration=8",
+            "--set",
+            "learner.distill.minibatch=256",
+            "--set",
+            "learner.distill.learning_rate=0.001",
+        ],
+        &[
+            "--task",
+            "distill",
+            "--teacher",
+            teacher.to_str().unwrap(),
+            "--clip-seconds",
+            "10",
+            "--max-updates",
+            "12",
+        ],
+    );
     assert_eq!(r["task"], "distill");
     assert_eq!(r["updates"], 12, "{}", r["stop_reason"]);
-    let a = &r["accounting"];
-    assert_eq!(r["identity_holds"], true, "{}", r["identity_error"]);
-    assert_eq!(a["applied"], 12);
+    assert_eq!(r["accounting"]["applied"], 12);
     let err: Vec<f64> = r["curve"]
         .as_array()
         .unwrap()
@@ -428,15 +432,8 @@ fn distill_through_a_learner_and_an_actor_process_over_zenoh() {
 /// schema 3), the learner trains its discriminator on them.
 #[test]
 fn boxing_with_amp_through_a_learner_and_an_actor_process_over_zenoh() {
-    let dir = tempfile::tempdir().unwrap();
-    let run = dir.path().join("run");
-    let endpoint = format!("tcp/127.0.0.1:{}", common::free_port());
-    let mut learner = spawn_striker(
-        dir.path(),
-        "learner",
+    let r = learner_with_one_actor(
         &[
-            "--set",
-            "learner.drain_s=60",
             "--set",
             "learner.eval_episodes=1",
             "--set",
@@ -447,54 +444,13 @@ fn boxing_with_amp_through_a_learner_and_an_actor_process_over_zenoh() {
             "learner.amp.style_weight=0.2",
             "--set",
             "learner.amp.minibatch=64",
-            "learner",
-            "--task",
-            "boxing",
-            "--listen",
-            &endpoint,
-            "--run-dir",
-            run.to_str().unwrap(),
-            "--max-updates",
-            "4",
-            "--json",
         ],
+        &["--task", "boxing", "--max-updates", "4"],
     );
-    let status = run.join("status.json");
-    wait_json(
-        &status,
-        START,
-        || learner.logs(),
-        |s| s["phase"] == "training",
-    );
-    let mut actor = spawn_striker(
-        dir.path(),
-        "actor",
-        &[
-            "actor",
-            "--envs",
-            "4",
-            "--id",
-            "0",
-            "--connect",
-            &endpoint,
-            "--json",
-        ],
-    );
-    wait_json(
-        &status,
-        TRAIN,
-        || all_logs(&[&actor, &learner]),
-        stopped_training,
-    );
-    actor.signal(libc::SIGTERM);
-    actor.wait_success(STOP);
-    learner.wait_success(STOP);
-    let r = common::read_json(&run.join("report.json")).expect("report.json");
     assert_eq!(
         (r["task"].as_str(), r["updates"].as_u64()),
         (Some("boxing"), Some(4))
     );
-    assert_eq!(r["identity_holds"], true, "{}", r["identity_error"]);
     for u in r["curve"].as_array().unwrap() {
         let amp = &u["amp"];
         let acc = amp["disc_accuracy"]

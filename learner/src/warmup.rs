@@ -516,7 +516,7 @@ pub fn train(
     let first_eval = evaluate(&trainer, &mut eval_csv)?;
     progress(WarmupProgress::Eval(&first_eval));
     let mut before = totals(trainer.env());
-    loop {
+    let last_eval = loop {
         let mut shaped = ShapeLog::default();
         let log = trainer.iterate_shaped(&mut |ro, seg| {
             if let Some(a) = &mut amp {
@@ -565,30 +565,16 @@ pub fn train(
         progress(WarmupProgress::Iteration(&w));
         let done = start.elapsed().as_secs_f64() >= opts.minutes * 60.0
             || opts.max_env_steps.is_some_and(|m| trainer.env_steps >= m);
-        if done {
-            break;
-        }
-        if trainer.iteration % opts.eval_every.max(1) == 0 {
+        if done || trainer.iteration % opts.eval_every.max(1) == 0 {
             let e = evaluate(&trainer, &mut eval_csv)?;
             progress(WarmupProgress::Eval(&e));
-            save(
-                &trainer,
-                amp.as_ref().map(|a| &a.disc),
-                variant,
-                opts,
-                &ck_dir,
-            )?;
+            let disc = amp.as_ref().map(|a| &a.disc);
+            save(&trainer, disc, variant, opts, &ck_dir)?;
+            if done {
+                break e;
+            }
         }
-    }
-    let last_eval = evaluate(&trainer, &mut eval_csv)?;
-    progress(WarmupProgress::Eval(&last_eval));
-    save(
-        &trainer,
-        amp.as_ref().map(|a| &a.disc),
-        variant,
-        opts,
-        &ck_dir,
-    )?;
+    };
     Ok(WarmupSummary {
         run_dir: opts.run_dir.clone(),
         variant,
