@@ -210,17 +210,22 @@ impl TaskRegistry {
     }
 }
 
+/// A setting of task `name` that cannot be used: its key and why.
+fn config_error(name: &str, key: &str, problem: impl ToString) -> TaskError {
+    TaskError::Config {
+        name: name.into(),
+        key: key.into(),
+        problem: problem.to_string(),
+    }
+}
+
 /// The spec of `task` on `engine` whose config table is `c` (every default written).
 fn spec_of<T: Serialize>(
     task: &dyn Task,
     engine: EngineKind,
     c: &T,
 ) -> Result<TaskSpec, TaskError> {
-    let config = toml::Table::try_from(c).map_err(|e| TaskError::Config {
-        name: task.name().into(),
-        key: "config".into(),
-        problem: e.to_string(),
-    })?;
+    let config = toml::Table::try_from(c).map_err(|e| config_error(task.name(), "config", e))?;
     Ok(TaskSpec {
         name: task.name().into(),
         version: task.version(),
@@ -376,11 +381,7 @@ struct TrackerMaker {
 
 impl TrackerTask {
     fn config_error(key: &str, problem: impl ToString) -> TaskError {
-        TaskError::Config {
-            name: "tracker".into(),
-            key: key.into(),
-            problem: problem.to_string(),
-        }
+        config_error("tracker", key, problem)
     }
 
     fn parse(config: &toml::Table) -> Result<TrackerTaskConfig, TaskError> {
@@ -479,11 +480,7 @@ fn checked_file(
     path: &str,
     want: Option<&str>,
 ) -> Result<(Vec<u8>, String), TaskError> {
-    let err = |k: &str, problem: String| TaskError::Config {
-        name: task.into(),
-        key: format!("{key}.{k}"),
-        problem,
-    };
+    let err = |k: &str, problem: String| config_error(task, &format!("{key}.{k}"), problem);
     let bytes = std::fs::read(path).map_err(|e| err("checkpoint", format!("{path}: {e}")))?;
     let digest = format!("{:016x}", fnv1a(&bytes));
     match want {
@@ -550,11 +547,7 @@ struct DistillMaker {
 
 impl DistillTask {
     fn error(key: &str, problem: impl ToString) -> TaskError {
-        TaskError::Config {
-            name: "distill".into(),
-            key: key.into(),
-            problem: problem.to_string(),
-        }
+        config_error("distill", key, problem)
     }
 
     fn parse(config: &toml::Table) -> Result<DistillTaskConfig, TaskError> {
@@ -741,11 +734,7 @@ struct BoxingMaker {
 
 impl BoxingTask {
     fn error(key: &str, problem: impl ToString) -> TaskError {
-        TaskError::Config {
-            name: "boxing".into(),
-            key: key.into(),
-            problem: problem.to_string(),
-        }
+        config_error("boxing", key, problem)
     }
 
     fn parse(config: &toml::Table) -> Result<BoxingTaskConfig, TaskError> {

@@ -11,8 +11,10 @@
 //! `policy.kind` is an actor-critic's ([`crate::policy::snapshot`]).
 
 use super::model::{LatentManifest, LatentModel};
-use crate::policy::snapshot::{SnapshotError, checked_tensors, meta, meta_count};
-use striker_proto::{PolicySnapshot, TensorEntry};
+use crate::policy::snapshot::{
+    SnapshotError, Tensor, checked_tensors, meta, meta_count, net_tensors, pack, write_tensors,
+};
+use striker_proto::PolicySnapshot;
 
 /// The metadata key that says which kind of policy a snapshot holds.
 pub const POLICY_KIND_KEY: &str = "policy.kind";
@@ -26,17 +28,9 @@ pub fn is_latent(snap: &PolicySnapshot) -> bool {
     meta(snap, POLICY_KIND_KEY) == Some(LATENT_KIND)
 }
 
-fn tensors(m: &LatentModel) -> Vec<(String, Vec<usize>, &[f32])> {
-    let mut out = Vec::new();
-    for p in [m.encoder.params(), m.decoder.params(), m.prior.params()] {
-        for t in p.tensors() {
-            out.push((t.name.clone(), t.shape.clone(), p.tensor(t)));
-        }
-    }
-    let n = &m.obs_norm;
-    out.push(("obs_norm.mean".into(), vec![n.dim()], n.mean()));
-    out.push(("obs_norm.var".into(), vec![n.dim()], n.var()));
-    out
+fn tensors(m: &LatentModel) -> Vec<Tensor<'_>> {
+    let nets = [m.encoder.params(), m.decoder.params(), m.prior.params()];
+    net_tensors(&nets, Some(&m.obs_norm))
 }
 
 /// The snapshot of `model` for `task`, trained on chunks of
@@ -49,16 +43,7 @@ pub fn latent_snapshot(
     version: u64,
     learner_run_id: u64,
 ) -> PolicySnapshot {
-    let mut manifest = Vec::new();
-    let mut weights = Vec::new();
-    for (name, shape, values) in tensors(model) {
-        manifest.push(TensorEntry {
-            name,
-            shape: shape.iter().map(|&s| s as u32).collect(),
-            offset: weights.len() as u64,
-        });
-        weights.extend_from_slice(values);
-    }
+    let (manifest, weights) = pack(tensors(model));
     let text = toml::to_string(&model.manifest).expect("manifest serialises");
     PolicySnapshot {
         version,
@@ -135,20 +120,13 @@ pub fn apply_latent_snapshot(
         tensors(model).into_iter().map(|(n, s, _)| (n, s)).collect();
     let slices = checked_tensors(snap, &expected)?;
     let count = meta_count(snap, "obs_norm.count")?;
-    let mut it = slices.into_iter();
-    for p in [
-        model.encoder.params_mut(),
-        model.decoder.params_mut(),
-        model.prior.params_mut(),
-    ] {
-        let infos = p.tensors().to_vec();
-        for t in infos {
-            let src = it.next().expect("one slice per expected tensor");
-            p.values_mut()[t.range()].copy_from_slice(src);
-        }
-    }
-    let (mean, var) = (it.next().expect("mean"), it.next().expect("var"));
-    model.obs_norm.set_statistics(mean, var, count);
+    let m = model;
+    let nets = vec![
+        m.encoder.params_mut(),
+        m.decoder.params_mut(),
+        m.prior.params_mut(),
+    ];
+    write_tensors(nets, Some(&mut m.obs_norm), slices, count);
     Ok(())
 }
 

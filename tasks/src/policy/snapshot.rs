@@ -26,6 +26,7 @@ use super::net::{NetSpec, Policy};
 use crate::env::{ActionSpace, Seat};
 use crate::registry::TaskSpec;
 use rand::SeedableRng;
+use striker_nn::{Params, RunningNorm};
 use striker_proto::{PolicySnapshot, TensorEntry};
 
 /// A snapshot that does not fit the policy; names the tensor or key.
@@ -305,19 +306,71 @@ pub fn meta<'a>(snap: &'a PolicySnapshot, key: &str) -> Option<&'a str> {
         .map(|(_, v)| v.as_str())
 }
 
-/// The tensors a snapshot of `ac` holds, in manifest order, with their values.
-fn tensors(ac: &Policy) -> Vec<(String, Vec<usize>, &[f32])> {
+/// A snapshot tensor: name, shape, values.
+pub(crate) type Tensor<'a> = (String, Vec<usize>, &'a [f32]);
+
+/// Every tensor of `nets`, then `norm`'s mean and var as `obs_norm.*`: a
+/// snapshot's manifest order.
+pub(crate) fn net_tensors<'a>(
+    nets: &[&'a Params],
+    norm: Option<&'a RunningNorm>,
+) -> Vec<Tensor<'a>> {
     let mut out = Vec::new();
-    for p in [ac.actor.params(), ac.critic.params()] {
+    for p in nets {
         for t in p.tensors() {
             out.push((t.name.clone(), t.shape.clone(), p.tensor(t)));
         }
     }
-    if let Some(n) = &ac.obs_norm {
+    if let Some(n) = norm {
         out.push(("obs_norm.mean".into(), vec![n.dim()], n.mean()));
         out.push(("obs_norm.var".into(), vec![n.dim()], n.var()));
     }
     out
+}
+
+/// The manifest and the weights back to back.
+pub(crate) fn pack(tensors: Vec<Tensor<'_>>) -> (Vec<TensorEntry>, Vec<f32>) {
+    let mut manifest = Vec::new();
+    let mut weights = Vec::new();
+    for (name, shape, values) in tensors {
+        manifest.push(TensorEntry {
+            name,
+            shape: shape.iter().map(|&s| s as u32).collect(),
+            offset: weights.len() as u64,
+        });
+        weights.extend_from_slice(values);
+    }
+    (manifest, weights)
+}
+
+/// Writes [`checked_tensors`]' slices (in [`net_tensors`] order) into
+/// `nets` and `norm` (with `count`).
+pub(crate) fn write_tensors(
+    nets: Vec<&mut Params>,
+    norm: Option<&mut RunningNorm>,
+    slices: Vec<&[f32]>,
+    count: u64,
+) {
+    let mut it = slices.into_iter();
+    for p in nets {
+        let infos = p.tensors().to_vec();
+        for t in infos {
+            let src = it.next().expect("one slice per expected tensor");
+            p.values_mut()[t.range()].copy_from_slice(src);
+        }
+    }
+    if let Some(n) = norm {
+        let (mean, var) = (it.next().expect("mean"), it.next().expect("var"));
+        n.set_statistics(mean, var, count);
+    }
+}
+
+/// The tensors a snapshot of `ac` holds, in manifest order, with their values.
+fn tensors(ac: &Policy) -> Vec<Tensor<'_>> {
+    net_tensors(
+        &[ac.actor.params(), ac.critic.params()],
+        ac.obs_norm.as_ref(),
+    )
 }
 
 /// The snapshot of `ac` as version `version` of learner run `learner_run_id`.
@@ -327,16 +380,7 @@ pub fn snapshot_of(
     version: u64,
     learner_run_id: u64,
 ) -> PolicySnapshot {
-    let mut manifest = Vec::new();
-    let mut weights = Vec::new();
-    for (name, shape, values) in tensors(ac) {
-        manifest.push(TensorEntry {
-            name,
-            shape: shape.iter().map(|&s| s as u32).collect(),
-            offset: weights.len() as u64,
-        });
-        weights.extend_from_slice(values);
-    }
+    let (manifest, weights) = pack(tensors(ac));
     let mut metadata = arch.to_metadata();
     if let Some(n) = &ac.obs_norm {
         metadata.push(("obs_norm.count".into(), n.count().to_string()));
@@ -364,18 +408,8 @@ pub fn apply_snapshot(ac: &mut Policy, snap: &PolicySnapshot) -> Result<(), Snap
         Some(_) => meta_count(snap, "obs_norm.count")?,
     };
     // Everything checked: write.
-    let mut it = slices.into_iter();
-    for p in [ac.actor.params_mut(), ac.critic.params_mut()] {
-        let infos = p.tensors().to_vec();
-        for t in infos {
-            let src = it.next().expect("one slice per expected tensor");
-            p.values_mut()[t.range()].copy_from_slice(src);
-        }
-    }
-    if let Some(n) = &mut ac.obs_norm {
-        let (mean, var) = (it.next().expect("mean"), it.next().expect("var"));
-        n.set_statistics(mean, var, count);
-    }
+    let nets = vec![ac.actor.params_mut(), ac.critic.params_mut()];
+    write_tensors(nets, ac.obs_norm.as_mut(), slices, count);
     Ok(())
 }
 
