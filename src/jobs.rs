@@ -1,10 +1,14 @@
 //! Small jobs behind the `striker sim` commands, returning serialisable
-//! reports: a standing check and the single-thread arena benchmark.
+//! reports: a standing check, the single-thread arena benchmark, the demo
+//! bout and clip playback.
 
 use serde::Serialize;
 use std::time::Instant;
-use striker_sim::arena::{Arena, ArenaConfig, ArenaError, Controller, StepTimings};
+use striker_sim::arena::{Arena, ArenaConfig, ArenaError, StepTimings};
 use striker_sim::robot::RobotModel;
+use striker_tasks::bout::{clip_opponent, play_bout};
+use striker_tasks::boxing::{BoxingConfig, BoxingEnv, BoxingError, Corner};
+use striker_tasks::{ScriptError, SeatController};
 
 /// Pelvis heights once per simulated second under the standing controller.
 #[derive(Clone, Debug, Serialize)]
@@ -186,29 +190,38 @@ pub enum JobError {
     #[error(transparent)]
     Arena(#[from] ArenaError),
     #[error(transparent)]
+    Boxing(#[from] BoxingError),
+    #[error(transparent)]
     Record(#[from] striker_sim::record::RecordError),
-    #[error("motion library has no clip `{0}`")]
-    MissingClip(String),
-    #[error("robot model has no joint `{0}`")]
-    MissingJoint(String),
+    #[error(transparent)]
+    Script(#[from] ScriptError),
 }
 
-/// Result of a scripted demo bout.
+/// One corner of a bout: how it is driven and what drives it.
+pub struct CornerSpec {
+    pub corner: Corner,
+    pub controller: Box<dyn SeatController>,
+    pub name: String,
+}
+
+/// Result of a demo bout.
 #[derive(Clone, Debug, Serialize)]
 pub struct DemoReport {
     pub seconds: f64,
     pub control_steps: u64,
-    /// How the bout ended (`None` if it was still running at `seconds`).
-    pub end: Option<striker_sim::arena::BoutEnd>,
-    /// Result per robot: "win", "loss", "draw", or "running".
+    /// What drove each corner.
+    pub corners: [String; 2],
+    /// How the bout ended (the clock, at `seconds`, if nothing else).
+    pub end: striker_sim::arena::BoutEnd,
+    /// Result per robot: "win", "loss" or "draw".
     pub results: Vec<String>,
-    pub metrics: Vec<striker_sim::metrics::BoutMetrics>,
+    pub metrics: [striker_sim::metrics::BoutMetrics; 2],
     pub hits: Vec<striker_sim::arena::Hit>,
 }
 
-/// Clip sequences of the demo: robot 0 orthodox, robot 1 the mirrored
-/// (southpaw) versions of its own order. The stepping clips are left out:
-/// lifting a foot needs a balance policy, which the scripted demo lacks.
+/// Clip sequences of the scripted boxer: robot 0 orthodox, robot 1 the
+/// mirrored (southpaw) versions of its own order. The stepping clips are
+/// left out: lifting a foot needs a balance policy, which the script lacks.
 pub const DEMO_SEQUENCES: [[&str; 6]; 2] = [
     ["guard", "jab", "cross", "hook", "uppercut", "slip"],
     ["guard", "slip", "cross", "jab", "uppercut", "hook"],
@@ -217,155 +230,70 @@ pub const DEMO_SEQUENCES: [[&str; 6]; 2] = [
 /// Root distance of the demo's robots, m: within punching reach.
 pub const DEMO_DISTANCE: f64 = 0.7;
 
-/// Ankle stabiliser of the scripted demo: the kinematic clips carry no
-/// balance, so each ankle's pitch (roll) target is offset by this gain times
-/// the base's pitch (roll) tilt, rad/rad (found by a sweep: 0 falls within
-/// 2 s in guard, 2 holds it).
-pub const DEMO_ANKLE_GAIN: f64 = 2.0;
-
-/// Base pitch and roll from the projected gravity (base frame), rad.
-fn tilt(state: &striker_sim::physics::RobotState) -> (f64, f64) {
-    let g = striker_sim::metrics::projected_gravity(&state.root_quat);
-    (g.x.atan2(-g.z), (-g.y).atan2(-g.z))
+/// The scripted boxer in corner `seat` (its [`DEMO_SEQUENCES`] entry; blue
+/// plays the mirrored clips).
+pub fn scripted_boxer(
+    model: &RobotModel,
+    boxing: &BoxingConfig,
+    library: &striker_sim::motion::MotionLibrary,
+    seat: usize,
+) -> Result<CornerSpec, JobError> {
+    let names: Vec<String> = DEMO_SEQUENCES[seat]
+        .iter()
+        .map(|n| match seat {
+            0 => n.to_string(),
+            _ => striker_sim::motion::mirror_name(n),
+        })
+        .collect();
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    let (corner, replayer) = clip_opponent(model, boxing, library, &names)?;
+    Ok(CornerSpec {
+        corner,
+        name: replayer.describe(),
+        controller: Box::new(replayer),
+    })
 }
 
-/// A scripted bout: two robots replay the built-in boxing clips as stiff PD
-/// targets (robot 0 orthodox, robot 1 southpaw), with full bout rules and
-/// metrics, optionally recorded to MCAP.
+/// A demo bout of `seconds` between two corners, facing each other at
+/// [`DEMO_DISTANCE`], with the full bout rules and metrics, optionally
+/// recorded to MCAP.
 pub fn demo(
     model: &RobotModel,
-    config: ArenaConfig,
-    library: &striker_sim::motion::MotionLibrary,
+    mut boxing: BoxingConfig,
+    corners: [CornerSpec; 2],
     seconds: f64,
     seed: u64,
     mut recorder: Option<striker_sim::record::Recorder>,
 ) -> Result<DemoReport, JobError> {
-    let mut arena = Arena::new(
+    boxing.spawn_distance = [DEMO_DISTANCE; 2];
+    boxing.spawn_heading_deg = 0.0;
+    boxing.arena.bout.max_seconds = seconds;
+    boxing.arena.randomization.enabled = false;
+    let [mut red, mut blue] = corners;
+    let mut env = BoxingEnv::new(
         model,
-        ArenaConfig {
-            robots: 2,
-            start_distance: DEMO_DISTANCE,
-            ..config
-        },
+        boxing,
+        [red.corner.clone(), blue.corner.clone()],
         seed,
     )?;
-    let clip = |name: &str| {
-        library
-            .get(name)
-            .ok_or_else(|| JobError::MissingClip(name.to_string()))
-    };
-    let seqs: Vec<Vec<&striker_sim::motion::MotionClip>> = vec![
-        DEMO_SEQUENCES[0]
-            .iter()
-            .map(|n| clip(n))
-            .collect::<Result<_, _>>()?,
-        DEMO_SEQUENCES[1]
-            .iter()
-            .map(|n| clip(&striker_sim::motion::mirror_name(n)))
-            .collect::<Result<_, _>>()?,
-    ];
-    // Start both robots in their first clip's stance at their spawn spots.
-    let mut states: Vec<striker_sim::physics::RobotState> =
-        (0..2).map(|r| arena.state(r).clone()).collect();
-    for (r, s) in states.iter_mut().enumerate() {
-        let f = &seqs[r][0].frames[0];
-        s.root_pos.z = f.root_pos.z;
-        s.joint_pos.clone_from(&f.joints);
-    }
-    arena.reset_to(&states);
-    for r in 0..2 {
-        arena.set_controller(r, Controller::Stiff);
-    }
-    let joint = |n: &str| {
-        model
-            .joint_index(n)
-            .ok_or_else(|| JobError::MissingJoint(n.to_string()))
-    };
-    let ankles = [
-        (
-            joint("left_ankle_pitch_joint")?,
-            joint("left_ankle_roll_joint")?,
-        ),
-        (
-            joint("right_ankle_pitch_joint")?,
-            joint("right_ankle_roll_joint")?,
-        ),
-    ];
-    let mut cursor = [(0usize, 0.0f64); 2];
-    let mut hits = Vec::new();
-    let steps = (seconds / arena.control_dt()).round() as u64;
-    let mut end = None;
-    for _ in 0..steps {
-        let mut targets = [Vec::new(), Vec::new()];
-        for r in 0..2 {
-            let (i, t) = &mut cursor[r];
-            let c = seqs[r][*i % seqs[r].len()];
-            targets[r] = c.sample(*t).joints;
-            let (pitch, roll) = tilt(arena.state(r));
-            for &(p, q) in &ankles {
-                targets[r][p] += DEMO_ANKLE_GAIN * pitch;
-                targets[r][q] += DEMO_ANKLE_GAIN * roll;
-            }
-            *t += arena.control_dt();
-            if *t > c.duration() {
-                *i += 1;
-                *t = 0.0;
-            }
-        }
-        let info = arena.step(&[&targets[0], &targets[1]])?;
-        if let Some(rec) = recorder.as_mut() {
-            let time = arena.time();
-            rec.write_frame(time, &[arena.link_poses(0), arena.link_poses(1)])?;
-            let contacts = arena.contacts().len();
-            let metrics: Vec<_> = (0..2).map(|r| arena.metrics(r)).collect();
-            rec.write_metrics(
-                time,
-                &serde_json::json!({ "contacts": contacts, "robots": metrics }),
-            )?;
-            for h in &info.hits {
-                let fist = &model.links[h.fist_link].name;
-                rec.write_event(
-                    time,
-                    &format!(
-                        "hit: robot {} {fist} → robot {} ({:.0} N)",
-                        h.attacker,
-                        1 - h.attacker,
-                        h.force
-                    ),
-                )?;
-            }
-            if let Some(e) = &info.end {
-                rec.write_event(
-                    time,
-                    &format!(
-                        "bout end: {:?}, winner {:?}, down {:?}",
-                        e.reason, e.winner, e.fallen
-                    ),
-                )?;
-            }
-        }
-        hits.extend(info.hits);
-        if info.end.is_some() {
-            end = info.end;
-            break;
-        }
-    }
+    let bout = play_bout(
+        &mut env,
+        [red.controller.as_mut(), blue.controller.as_mut()],
+        recorder.as_mut(),
+    )?;
     if let Some(rec) = recorder {
         rec.finish()?;
     }
-    let results = (0..2)
-        .map(|r| match &end {
-            Some(e) => format!("{:?}", e.result(r)).to_lowercase(),
-            None => "running".into(),
-        })
-        .collect();
     Ok(DemoReport {
         seconds,
-        control_steps: arena.steps(),
-        end,
-        results,
-        metrics: (0..2).map(|r| arena.metrics(r)).collect(),
-        hits,
+        control_steps: env.arena().steps(),
+        corners: [red.name, blue.name],
+        results: (0..2)
+            .map(|r| format!("{:?}", bout.end.result(r)).to_lowercase())
+            .collect(),
+        end: bout.end,
+        metrics: bout.metrics,
+        hits: bout.hits,
     })
 }
 

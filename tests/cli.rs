@@ -235,7 +235,17 @@ fn demo_runs_a_recorded_bout() {
         "--json",
     ]);
     assert_eq!(v["metrics"].as_array().unwrap().len(), 2);
-    assert!(v["control_steps"].as_u64().unwrap() > 0);
+    let steps = v["control_steps"].as_u64().unwrap();
+    assert!(steps > 0 && steps <= 100, "2 s at 50 Hz: {steps}");
+    let corners = v["corners"].to_string();
+    assert!(
+        corners.contains("clip replayer guard,slip"),
+        "blue: {corners}"
+    );
+    if !std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/models/warmup-latent")).is_dir()
+    {
+        assert!(corners.contains("clip replayer guard,jab"), "{corners}");
+    }
     let summary = json(&["replay", mcap.to_str().unwrap(), "--json"]);
     assert_eq!(summary["robots"], serde_json::json!(["red", "blue"]));
     assert_eq!(summary["frames"], v["control_steps"]);
@@ -710,6 +720,64 @@ fn train_warmup_runs_a_variant_and_reports_its_bouts() {
     assert_eq!(e["mean_bout_s"], v["last_eval"]["mean_bout_s"]);
     let r = json(&["replay", mcap.to_str().unwrap(), "--json"]);
     assert!(r.to_string().contains("/tf"), "{r}");
+    // Blue as the scripted boxer, and as the same policy frozen (a mirror bout).
+    let versus = |blue: &str| {
+        json(&[
+            "--set",
+            "arena.bout.max_seconds=1.0",
+            "eval",
+            "bout",
+            "--red",
+            run.to_str().unwrap(),
+            "--blue",
+            blue,
+            "--bouts",
+            "1",
+            "--json",
+        ])
+    };
+    for blue in ["clip:guard,jab", run.to_str().unwrap()] {
+        let e = versus(blue);
+        assert_eq!(e["wins"], e["blue"]["losses"], "{blue}: {e}");
+        assert!(
+            e["blue"]["base_stability"].as_f64().unwrap() > 0.0,
+            "{blue}: {e}"
+        );
+    }
+    for (blue, named) in [
+        ("clip:guard,moonwalk", "moonwalk"),
+        ("/nonexistent", "/nonexistent"),
+    ] {
+        let (ok, _, err) = striker(&[
+            "eval",
+            "bout",
+            "--red",
+            run.to_str().unwrap(),
+            "--blue",
+            blue,
+        ]);
+        assert!(!ok && err.contains(named), "{blue}: {err}");
+    }
+    // The demo puts a warmup policy in the red corner against the scripted boxer.
+    let d = json(&[
+        "demo",
+        "--red",
+        run.to_str().unwrap(),
+        "--seconds",
+        "1",
+        "--json",
+    ]);
+    assert!(
+        d["corners"][0].as_str().unwrap().contains("(latent)"),
+        "{d}"
+    );
+    assert!(
+        d["corners"][1]
+            .as_str()
+            .unwrap()
+            .starts_with("clip replayer guard"),
+        "{d}"
+    );
     let (ok, _, err) = striker(&[
         "train",
         "warmup",

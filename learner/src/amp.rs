@@ -13,6 +13,15 @@
 //! a wrist the clips hold still, would otherwise blow up by 1/ε); the
 //! normaliser's statistics are the reference transitions' (fixed when the
 //! discriminator is made: the real distribution does not move).
+//!
+//! A feature the reference holds constant (standard deviation under
+//! [`HELD_STD`]; the built-in clips hold the wrists, the shoulder yaws and
+//! the waist pitch still) is left out (its input is 0): clipping alone
+//! leaves it at 0 on every real transition and at ±5 on any policy's, as
+//! no PD-driven joint holds exactly still, and the discriminator then
+//! separates on it alone (accuracy 0.99 within 2 M steps of warmup, the
+//! style reward falling to 0.15) and says nothing about the rest of the
+//! motion. With the LAFAN clips every joint moves and none is left out.
 //! IsaacGymEnvs' AMP uses w_gp = 5.
 
 use faer::{Mat, MatRef};
@@ -25,6 +34,9 @@ use striker_nn::{
 
 /// Normalised inputs are clipped to ±this.
 pub const INPUT_CLIP: f32 = 5.0;
+
+/// Reference features with a smaller standard deviation are left out.
+pub const HELD_STD: f32 = 1e-3;
 
 /// The discriminator's settings (`[amp]`); every field documents its default.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -80,6 +92,8 @@ pub struct Discriminator {
     pub norm: RunningNorm,
     pub opt: Adam,
     pub config: AmpConfig,
+    /// Per feature: the reference holds it constant (input left at 0).
+    held: Vec<bool>,
     ws_real: MlpWorkspace,
     ws_fake: MlpWorkspace,
     x_real: Mat<f32>,
@@ -112,6 +126,7 @@ impl Discriminator {
                 net.params(),
             ),
             net,
+            held: held(&norm),
             norm,
             config,
             ws_real: MlpWorkspace::new(),
@@ -125,22 +140,36 @@ impl Discriminator {
         self.net.in_dim()
     }
 
-    fn load(norm: &RunningNorm, rows: &[f32], dim: usize, x: &mut Mat<f32>) {
+    /// How many features the reference holds constant (left out).
+    pub fn held_features(&self) -> usize {
+        self.held.iter().filter(|&&h| h).count()
+    }
+
+    fn load(&mut self, real: bool, rows: &[f32]) {
+        let dim = self.dim();
+        let x = if real {
+            &mut self.x_real
+        } else {
+            &mut self.x_fake
+        };
         let b = rows.len() / dim;
         x.resize_with(b, dim, |_, _| 0.0);
         x.copy_from(MatRef::from_row_major_slice(rows, b, dim));
-        norm.normalize(x.as_mut());
-        for j in 0..dim {
+        self.norm.normalize(x.as_mut());
+        for (j, &held) in self.held.iter().enumerate() {
             for v in x.as_mut().col_mut(j).iter_mut() {
-                *v = v.clamp(-INPUT_CLIP, INPUT_CLIP);
+                *v = if held {
+                    0.0
+                } else {
+                    v.clamp(-INPUT_CLIP, INPUT_CLIP)
+                };
             }
         }
     }
 
     /// `C` of each transition (row-major `[B, dim]`).
     pub fn logits(&mut self, rows: &[f32]) -> Vec<f32> {
-        let d = self.dim();
-        Self::load(&self.norm, rows, d, &mut self.x_fake);
+        self.load(false, rows);
         let out = self.net.forward(&mut self.ws_fake, self.x_fake.as_ref());
         (0..out.nrows()).map(|i| out[(i, 0)]).collect()
     }
@@ -156,9 +185,8 @@ impl Discriminator {
     /// The loss of `real` against `fake` (row-major `[B, dim]` each) and
     /// its gradient in the network's gradient buffer (overwritten).
     pub fn gradient(&mut self, real: &[f32], fake: &[f32]) -> AmpLog {
-        let d = self.dim();
-        Self::load(&self.norm, real, d, &mut self.x_real);
-        Self::load(&self.norm, fake, d, &mut self.x_fake);
+        self.load(true, real);
+        self.load(false, fake);
         let (br, bf) = (self.x_real.nrows(), self.x_fake.nrows());
         self.net.params_mut().zero_grad();
         let mut log = AmpLog::default();
@@ -208,8 +236,14 @@ impl Discriminator {
     pub fn restore(&mut self, ck: &Checkpoint) -> Result<(), CheckpointError> {
         ck.load_params(self.net.params_mut())?;
         ck.load_norm("disc_norm", &mut self.norm)?;
+        self.held = held(&self.norm);
         ck.load_adam("adam.disc", &mut self.opt, self.net.params())
     }
+}
+
+/// Per feature: the normaliser's standard deviation is under [`HELD_STD`].
+fn held(norm: &RunningNorm) -> Vec<bool> {
+    norm.var().iter().map(|&v| v.sqrt() < HELD_STD).collect()
 }
 
 /// `n` rows drawn uniformly (with replacement) from row-major `[R, dim]` `rows`.

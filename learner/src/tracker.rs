@@ -18,7 +18,7 @@
 //! [`evaluate_run`] is the honest evaluation ([`evaluate_sets`]: held-out
 //! clips, random start times, falls counted, the zero-action baseline).
 
-use crate::plot::{Series, curves_png};
+use crate::plot::{Line, Series, curves_png, moving_mean};
 use crate::ppo::{ActorCritic, IterationLog, PpoConfig, TrainError, Trainer};
 use nalgebra::Isometry3;
 use serde::Serialize;
@@ -571,25 +571,87 @@ pub(crate) fn read_csv(dir: &Path, name: &str) -> Result<Vec<Vec<f64>>, JobError
         .collect())
 }
 
-/// Redraws `dir/curves.png`: per chart, its title and column `y` of
-/// `train.csv` (`train`) or `eval.csv` against column 1 (env steps).
-pub(crate) fn plot_run(dir: &Path, charts: &[(&str, bool, usize)]) -> Result<(), JobError> {
-    let train = read_csv(dir, "train.csv")?;
-    let eval = read_csv(dir, "eval.csv")?;
+/// One chart of a run's curves: column `column` of `train.csv` (with a
+/// trailing moving mean over `smooth` iterations) or of `eval.csv`,
+/// against column 1 (env steps).
+pub(crate) struct Chart {
+    pub title: &'static str,
+    pub source: Source,
+    pub column: usize,
+}
+
+#[derive(Clone, Copy)]
+pub(crate) enum Source {
+    Train { smooth: usize },
+    Eval,
+}
+
+impl Chart {
+    pub const fn train(title: &'static str, column: usize, smooth: usize) -> Self {
+        Chart {
+            title,
+            source: Source::Train { smooth },
+            column,
+        }
+    }
+    pub const fn eval(title: &'static str, column: usize) -> Self {
+        Chart {
+            title,
+            source: Source::Eval,
+            column,
+        }
+    }
+}
+
+/// Draws `charts` for each of `runs` (legend label, run folder) into `out`,
+/// one line per run.
+pub(crate) fn plot_runs(
+    runs: &[(String, &Path)],
+    charts: &[Chart],
+    out: &Path,
+) -> Result<(), JobError> {
+    let mut data = Vec::new();
+    for (_, dir) in runs {
+        data.push((read_csv(dir, "train.csv")?, read_csv(dir, "eval.csv")?));
+    }
     let series: Vec<Series> = charts
         .iter()
-        .map(|&(title, from_train, y)| Series {
-            title,
-            points: (if from_train { &train } else { &eval })
+        .map(|c| Series {
+            title: c.title,
+            lines: runs
                 .iter()
-                .filter(|r| r.len() > y.max(1))
-                .map(|r| (r[1], r[y]))
+                .zip(&data)
+                .map(|((label, _), (train, eval))| {
+                    let rows = match c.source {
+                        Source::Train { .. } => train,
+                        Source::Eval => eval,
+                    };
+                    let points: Vec<(f64, f64)> = rows
+                        .iter()
+                        .filter(|r| r.len() > c.column.max(1))
+                        .map(|r| (r[1], r[c.column]))
+                        .collect();
+                    let points = match c.source {
+                        Source::Train { smooth } => moving_mean(&points, smooth),
+                        Source::Eval => points,
+                    };
+                    Line {
+                        label: label.clone(),
+                        points,
+                    }
+                })
                 .collect(),
         })
         .collect();
-    let path = dir.join("curves.png");
-    curves_png(&path, "environment steps", &series, 2)
-        .map_err(|message| JobError::Plot { path, message })
+    curves_png(out, "environment steps", &series, 2).map_err(|message| JobError::Plot {
+        path: out.to_path_buf(),
+        message,
+    })
+}
+
+/// Redraws `dir/curves.png`.
+pub(crate) fn plot_run(dir: &Path, charts: &[Chart]) -> Result<(), JobError> {
+    plot_runs(&[(String::new(), dir)], charts, &dir.join("curves.png"))
 }
 
 /// Redraws `curves.png` from the CSV files.
@@ -597,10 +659,10 @@ pub fn plot(dir: &Path) -> Result<(), JobError> {
     plot_run(
         dir,
         &[
-            ("mean return (last 100 episodes)", true, 3),
-            ("mean episode length (steps)", true, 4),
-            ("evaluation MPKPE (mm)", false, 2),
-            ("evaluation fall rate", false, 3),
+            Chart::train("mean return (last 100 episodes)", 3, 1),
+            Chart::train("mean episode length (steps)", 4, 1),
+            Chart::eval("evaluation MPKPE (mm)", 2),
+            Chart::eval("evaluation fall rate", 3),
         ],
     )
 }

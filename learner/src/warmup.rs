@@ -20,12 +20,12 @@
 //! | `config.toml` | the effective configuration (written by the caller) |
 //! | `train.csv` | per iteration: env steps, wall, mean return, hits and falls per minute, bouts won / ended, style reward, discriminator accuracy, PPO figures |
 //! | `eval.csv`, `eval_{iteration}.json` | bouts against the standing opponent with the deterministic policy ([`BoutEval`]) |
-//! | `curves.png` | hits and falls per minute, style reward, evaluation η_hit and BOS against env steps |
+//! | `curves.png` | against env steps: training hits and falls per minute, style reward and discriminator accuracy (moving means over [`CURVE_SMOOTHING`] iterations); evaluation η_hit, hits per minute, BOS and falls per bout |
 //! | `checkpoints/latest.safetensors` | policy (and Adam states), discriminator; metadata `warmup.variant` |
 
 use crate::amp::{AmpConfig, AmpShaper, Discriminator, ShapeLog};
 use crate::ppo::{PpoConfig, Trainer};
-use crate::tracker::{JobError, csv_file, io, plot_run, write_checkpoint};
+use crate::tracker::{Chart, JobError, csv_file, io, plot_run, plot_runs, write_checkpoint};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -34,14 +34,14 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 use striker_nn::Checkpoint;
-use striker_sim::arena::BoutResult;
 use striker_sim::record::{Recorder, RobotVisual};
 use striker_sim::robot::RobotModel;
+use striker_tasks::bout::{SeatFigures, Tally, play_bout};
 use striker_tasks::boxing::{BoxingConfig, BoxingEnv, Corner, DIAGNOSTICS};
 use striker_tasks::latent::LatentModel;
-use striker_tasks::policy::{AcWorkspace, Policy};
+use striker_tasks::policy::Policy;
 use striker_tasks::rollout::VecEnv;
-use striker_tasks::{ConstantAction, Controlled, Env};
+use striker_tasks::{ConstantAction, Controlled, Env, FrozenPolicy, SeatController};
 
 /// The four variants (module docs).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -114,7 +114,8 @@ impl Default for WarmupConfig {
                 init_noise_std: 0.5,
                 learning_rate: 3e-4,
                 entropy_coef: 0.005,
-                lr_min: 1e-5,
+                // What the committed model and the variants' runs used.
+                lr_min: 1e-6,
                 ..PpoConfig::default()
             },
             amp: AmpConfig::default(),
@@ -172,27 +173,17 @@ pub struct WarmupOptions {
     pub latent_source: Option<String>,
 }
 
-/// Bouts of the deterministic policy against the standing opponent.
+/// A series of bouts with the deterministic policy: red's figures (the
+/// warmup's curves), and blue's.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct BoutEval {
     pub iteration: usize,
     pub env_steps: u64,
     pub bouts: usize,
-    pub wins: usize,
-    pub draws: usize,
-    pub losses: usize,
-    /// Hits landed per bout and per minute.
-    pub hits_per_bout: f64,
-    pub hits_per_minute: f64,
-    /// η_hit = attempts landed / attempts, over all bouts.
-    pub landing_rate: f64,
-    /// ER, BOS and TS_τ, means over bouts.
-    pub engagement_rate: f64,
-    pub base_stability: f64,
-    pub torque_smoothness: f64,
-    /// Bouts in which red went down.
-    pub falls: usize,
     pub mean_bout_s: f64,
+    #[serde(flatten)]
+    pub red: SeatFigures,
+    pub blue: SeatFigures,
 }
 
 /// One iteration's log line.
@@ -241,20 +232,17 @@ fn red_corner(variant: Variant, latent: &Option<Arc<LatentModel>>) -> Result<Cor
     }
 }
 
-/// Red in `corner` against the standing opponent, blue bound to a zero action.
+/// Red in `corner` against the standing opponent.
 fn versus_standing(
     model: &RobotModel,
     config: &BoxingConfig,
     corner: Corner,
     seed: u64,
 ) -> Result<Controlled, JobError> {
-    let env = BoxingEnv::new(model, config.clone(), [corner, Corner::Standing], seed)
+    let (blue_corner, blue) = standing_opponent(model);
+    let env = BoxingEnv::new(model, config.clone(), [corner, blue_corner], seed)
         .map_err(|e| JobError::Config(e.to_string()))?;
-    let blue = env.seats()[1].action_space.dim();
-    Ok(Controlled::new(
-        Box::new(env),
-        vec![None, Some(Box::new(ConstantAction(vec![0.0; blue])))],
-    ))
+    Ok(Controlled::new(Box::new(env), vec![None, Some(blue)]))
 }
 
 /// A warmup checkpoint's policy (networks shaped by `ppo`), its variant and
@@ -292,103 +280,50 @@ pub fn load_warmup(
     Ok((policy, variant, corner))
 }
 
-/// `bouts` bouts of `policy`'s deterministic actions against the standing
-/// opponent (spawns from seeds `1_000_000 + k`, no domain randomisation);
-/// `record`: an MCAP of the first bout (both robots, per-step metrics,
-/// hits and the end as events).
+/// `bouts` bouts between the corners (spawns from seeds `1_000_000 + k`,
+/// no domain randomisation), each seat acting through its controller;
+/// `record`: an MCAP of the first bout (both robots, per-step terms and
+/// metrics, hits and the end as events).
 pub fn evaluate_bouts(
     model: &RobotModel,
     config: &BoxingConfig,
-    corner: &Corner,
-    policy: &Policy,
+    corners: [Corner; 2],
+    controllers: [&mut dyn SeatController; 2],
     bouts: usize,
     record: Option<&std::path::Path>,
 ) -> Result<BoutEval, JobError> {
     let mut cfg = config.clone();
     cfg.arena.randomization.enabled = false;
-    let mut ws = AcWorkspace::default();
-    let mut e = BoutEval {
-        bouts,
-        ..BoutEval::default()
-    };
-    let (mut attempts, mut landed, mut hits, mut seconds) = (0u64, 0u64, 0u64, 0.0);
+    let [red, blue] = controllers;
+    let mut tally = Tally::default();
     for k in 0..bouts {
         let seed = 1_000_000 + k as u64;
-        let mut env = BoxingEnv::new(model, cfg.clone(), [corner.clone(), Corner::Standing], seed)
+        let mut env = BoxingEnv::new(model, cfg.clone(), corners.clone(), seed)
             .map_err(|e| JobError::Config(e.to_string()))?;
-        let (w, a) = (env.seats()[0].obs_dim, env.seats()[0].action_space.dim());
-        let mut obs = vec![0.0; env.obs_dim()];
-        // Red's action, then blue's (ignored: the standing controller).
-        let mut act = vec![0.0; env.action_dim()];
-        let mut steps = [striker_tasks::Step::default(); 2];
-        env.reset(&mut obs);
         let mut rec = match record.filter(|_| k == 0) {
             Some(path) => Some(Recorder::create(path, model, &RobotVisual::bout_pair())?),
             None => None,
         };
-        loop {
-            policy.act_deterministic(&mut ws, &obs[..w], &mut act[..a]);
-            let hits_before = env.arena().metrics(0).hits + env.arena().metrics(1).hits;
-            env.step(&act, &mut obs, &mut steps);
-            if let Some(rec) = rec.as_mut() {
-                let ar = env.arena();
-                let time = ar.time();
-                rec.write_frame(time, &[ar.link_poses(0), ar.link_poses(1)])?;
-                let terms: Vec<_> = (0..2).map(|r| *env.terms(r)).collect();
-                let metrics: Vec<_> = (0..2).map(|r| ar.metrics(r)).collect();
-                let value = serde_json::json!({ "terms": terms, "robots": metrics });
-                rec.write_metrics(time, &value)?;
-                let hits = ar.metrics(0).hits + ar.metrics(1).hits;
-                if hits > hits_before {
-                    rec.write_event(
-                        time,
-                        &format!(
-                            "hits: red {}, blue {}",
-                            ar.metrics(0).hits,
-                            ar.metrics(1).hits
-                        ),
-                    )?;
-                }
-                if let Some(e) = ar.end() {
-                    rec.write_event(
-                        time,
-                        &format!("bout over: {:?}, winner {:?}", e.reason, e.winner),
-                    )?;
-                }
-            }
-            if steps[0].done() {
-                break;
-            }
-        }
+        tally.add(&play_bout(&mut env, [&mut *red, &mut *blue], rec.as_mut())?);
         if let Some(rec) = rec {
             rec.finish()?;
         }
-        let boxing = &env;
-        let m = boxing.arena().metrics(0);
-        let end = boxing.arena().end().expect("the bout ended").clone();
-        match end.result(0) {
-            BoutResult::Win => e.wins += 1,
-            BoutResult::Draw => e.draws += 1,
-            BoutResult::Loss => e.losses += 1,
-        }
-        e.falls += end.fallen.contains(&0) as usize;
-        attempts += m.attempts as u64;
-        landed += m.landed as u64;
-        hits += m.hits as u64;
-        seconds += end.time;
-        e.engagement_rate += m.engagement_rate / bouts as f64;
-        e.base_stability += m.base_stability / bouts as f64;
-        e.torque_smoothness += m.torque_smoothness / bouts as f64;
     }
-    e.hits_per_bout = hits as f64 / bouts as f64;
-    e.hits_per_minute = hits as f64 / (seconds / 60.0).max(1e-9);
-    e.landing_rate = if attempts > 0 {
-        landed as f64 / attempts as f64
-    } else {
-        0.0
-    };
-    e.mean_bout_s = seconds / bouts as f64;
-    Ok(e)
+    Ok(BoutEval {
+        bouts,
+        mean_bout_s: tally.mean_bout_s(),
+        red: tally.seat(0),
+        blue: tally.seat(1),
+        ..BoutEval::default()
+    })
+}
+
+/// The standing opponent: the standing corner, bound to a zero action.
+pub fn standing_opponent(model: &RobotModel) -> (Corner, Box<dyn SeatController>) {
+    (
+        Corner::Standing,
+        Box::new(ConstantAction(vec![0.0; model.num_joints()])),
+    )
 }
 
 /// Running totals of a [`VecEnv`] of `versus_standing` envs, red's
@@ -482,28 +417,31 @@ pub fn train(
     )?;
     let control_dt = boxing.arena.physics_dt * boxing.arena.decimation as f64;
     let evaluate = |t: &Trainer, csv: &mut dyn Write| -> Result<BoutEval, JobError> {
+        let mut red = FrozenPolicy::new("training", t.ac.policy.clone());
+        let (blue_corner, mut blue) = standing_opponent(model);
         let mut e = evaluate_bouts(
             model,
             boxing,
-            &corner,
-            &t.ac.policy,
+            [corner.clone(), blue_corner],
+            [&mut red, blue.as_mut()],
             config.eval_bouts,
             None,
         )?;
         (e.iteration, e.env_steps) = (t.iteration, t.env_steps);
         let n = e.bouts as f64;
+        let r = &e.red;
         writeln!(
             csv,
             "{},{},{},{},{},{},{},{},{},{}",
             e.iteration,
             e.env_steps,
-            e.landing_rate,
-            e.hits_per_minute,
-            e.wins as f64 / n,
-            e.falls as f64 / n,
-            e.base_stability,
-            e.engagement_rate,
-            e.torque_smoothness,
+            r.landing_rate,
+            r.hits_per_minute,
+            r.wins as f64 / n,
+            r.falls as f64 / n,
+            r.base_stability,
+            r.engagement_rate,
+            r.torque_smoothness,
             e.mean_bout_s
         )
         .and_then(|_| csv.flush())
@@ -609,17 +547,31 @@ fn save(
     plot(&opts.run_dir)
 }
 
+/// Iterations the training curves' moving mean covers.
+pub const CURVE_SMOOTHING: usize = 50;
+
+/// The warmup's curves: per-iteration rates from training (moving means
+/// over [`CURVE_SMOOTHING`] iterations) and the evaluations' figures.
+const CHARTS: [Chart; 8] = [
+    Chart::train("hits per minute (training)", 4, CURVE_SMOOTHING),
+    Chart::train("falls per minute (training)", 5, CURVE_SMOOTHING),
+    Chart::train("style reward (training)", 8, CURVE_SMOOTHING),
+    Chart::train("discriminator accuracy (training)", 9, CURVE_SMOOTHING),
+    Chart::eval("evaluation landing rate (eta_hit)", 2),
+    Chart::eval("evaluation hits per minute", 3),
+    Chart::eval("evaluation BOS", 6),
+    Chart::eval("evaluation falls per bout", 5),
+];
+
 /// Redraws `curves.png` from the CSV files.
 pub fn plot(dir: &std::path::Path) -> Result<(), JobError> {
-    plot_run(
-        dir,
-        &[
-            ("hits per minute (training)", true, 4),
-            ("falls per minute (training)", true, 5),
-            ("style reward (training)", true, 8),
-            ("evaluation landing rate", false, 2),
-            ("evaluation BOS", false, 6),
-            ("evaluation falls per bout", false, 5),
-        ],
-    )
+    plot_run(dir, &CHARTS)
+}
+
+/// The curves of several runs (legend label, run folder) in one PNG.
+pub fn plot_compared(
+    runs: &[(String, &std::path::Path)],
+    out: &std::path::Path,
+) -> Result<(), JobError> {
+    plot_runs(runs, &CHARTS, out)
 }

@@ -136,3 +136,45 @@ fn style_is_high_on_reference_clips_and_low_on_noise() {
     assert!(noise < 0.3, "noise {noise}");
     assert!(clips > noise + 0.2, "held-out clips {clips}, noise {noise}");
 }
+
+#[test]
+fn a_feature_the_reference_holds_still_is_left_out() {
+    let (real, dim) = reference(BuiltinSplit::All);
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut d = Discriminator::new(dim, &real, AmpConfig::default(), &mut rng);
+    // The built-in clips hold the wrists still: their angle and velocity,
+    // at t and t+1, are left out; every other feature is kept.
+    let held = d.held_features();
+    assert!(held > 0 && held < dim / 2, "{held} of {dim} held");
+    let std: Vec<f32> = d.norm.var().iter().map(|v| v.sqrt()).collect();
+    let j = std.iter().position(|&s| s < 1e-3).unwrap();
+    let k = std.iter().position(|&s| s > 0.1).unwrap();
+    let row = sample_rows(&real, dim, 1, &mut rng);
+    let moved = |col: usize| {
+        let mut r = row.clone();
+        r[col] += 0.3;
+        r
+    };
+    let base = d.logits(&row)[0];
+    assert_eq!(d.logits(&moved(j))[0], base, "held feature {j}");
+    assert_ne!(d.logits(&moved(k))[0], base, "moving feature {k}");
+    // Training cannot separate on it either: the two sets differ only there.
+    let fake: Vec<f32> = real
+        .chunks(dim)
+        .flat_map(|r| {
+            let mut r = r.to_vec();
+            r[j] += 0.3;
+            r
+        })
+        .collect();
+    for _ in 0..100 {
+        let real = sample_rows(&real, dim, 128, &mut rng);
+        let fake = sample_rows(&fake, dim, 128, &mut rng);
+        d.step(&real, &fake);
+    }
+    let l = d.gradient(
+        &sample_rows(&real, dim, 512, &mut rng),
+        &sample_rows(&fake, dim, 512, &mut rng),
+    );
+    assert!(l.accuracy < 0.6, "accuracy {}", l.accuracy);
+}

@@ -36,7 +36,9 @@ fn run(variant: Variant, dir: PathBuf) -> PathBuf {
     let s = train(&g1(), &boxing, &cfg, variant, Some(latent()), &opts, |_| {}).unwrap();
     assert_eq!((s.iterations, s.env_steps), (4, 256));
     assert_eq!(s.last_eval.bouts, 2);
-    assert_eq!(s.last_eval.wins + s.last_eval.draws + s.last_eval.losses, 2);
+    let (red, blue) = (&s.last_eval.red, &s.last_eval.blue);
+    assert_eq!(red.wins + red.draws + red.losses, 2);
+    assert_eq!((blue.wins, blue.losses), (red.losses, red.wins));
     dir
 }
 

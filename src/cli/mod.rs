@@ -14,7 +14,7 @@ mod train;
 mod transports;
 mod warmup;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
@@ -57,10 +57,19 @@ pub enum Command {
     /// Motion library: inspect, play, built-in clips.
     #[command(subcommand)]
     Motion(motion::MotionCmd),
-    /// A scripted bout on the built-in boxing clips, with metrics and an optional replay.
+    /// A bout with metrics and an optional replay: the committed warmup
+    /// policy (models/warmup-latent, when present) against the scripted
+    /// boxer on the built-in clips, else two scripted boxers.
     Demo {
         #[arg(long, default_value_t = 12.0)]
         seconds: f64,
+        /// The red corner: a warmup run folder or model (default
+        /// models/warmup-latent when present).
+        #[arg(long, conflicts_with = "scripted")]
+        red: Option<PathBuf>,
+        /// Both corners scripted (the clip replayer), even with a warmup model.
+        #[arg(long)]
+        scripted: bool,
         /// Write a Foxglove-ready MCAP replay here.
         #[arg(long)]
         record: Option<PathBuf>,
@@ -143,9 +152,17 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Motion(c) => motion::run(c, config),
         Command::Demo {
             seconds,
+            red,
+            scripted,
             record,
             json,
-        } => demo(config, seed, seconds, record, json),
+        } => {
+            let red = match red {
+                Some(dir) => Some(dir),
+                None => Some(PathBuf::from(DEMO_WARMUP)).filter(|d| !scripted && d.is_dir()),
+            };
+            demo(config, &overrides, seed, seconds, red, record, json)
+        }
         Command::Replay { file, json } => {
             let summary = striker_sim::record::summarize(&file)?;
             if json {
@@ -168,16 +185,31 @@ pub fn print_json<T: serde::Serialize>(value: &T) -> Result<()> {
     Ok(())
 }
 
+/// The warmup model the demo puts in the red corner when it is there.
+const DEMO_WARMUP: &str = "models/warmup-latent";
+
 fn demo(
     config: crate::config::Config,
+    overrides: &[String],
     seed: u64,
     seconds: f64,
+    red: Option<PathBuf>,
     record: Option<PathBuf>,
     json: bool,
 ) -> Result<()> {
     use striker_sim::record::{Recorder, RobotVisual};
     let model = striker_sim::robot::g1();
     let library = striker_sim::motion::MotionLibrary::builtin(&model);
+    let (red, config) = match &red {
+        Some(dir) => warmup::frozen_warmup(dir, overrides)
+            .with_context(|| format!("demo red corner {}", dir.display()))?,
+        None => {
+            let red = crate::jobs::scripted_boxer(&model, &config.boxing_config(), &library, 0)?;
+            (red, config)
+        }
+    };
+    let boxing = config.boxing_config();
+    let blue = crate::jobs::scripted_boxer(&model, &boxing, &library, 1)?;
     let recorder = match &record {
         Some(path) => {
             if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -193,17 +225,15 @@ fn demo(
         }
         None => None,
     };
-    let report = crate::jobs::demo(&model, config.arena, &library, seconds, seed, recorder)?;
+    let report = crate::jobs::demo(&model, boxing, [red, blue], seconds, seed, recorder)?;
     if json {
         return print_json(&report);
     }
-    match &report.end {
-        Some(e) => println!(
-            "bout ended at {:.2} s: {:?}, winner {:?}",
-            e.time, e.reason, e.winner
-        ),
-        None => println!("bout still running after {:.2} s", report.seconds),
-    }
+    let e = &report.end;
+    println!(
+        "red: {}\nblue: {}\nbout ended at {:.2} s: {:?}, winner {:?}",
+        report.corners[0], report.corners[1], e.time, e.reason, e.winner
+    );
     for (r, m) in report.metrics.iter().enumerate() {
         println!(
             "robot {r} ({}): hits {}, attempts {}, landing rate {:.2}, ER {:.2}, BOS {:.3}, TS {:.2} N·m",

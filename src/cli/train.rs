@@ -150,12 +150,23 @@ pub enum EvalCmd {
         #[command(flatten)]
         args: super::distill::EvalDistillArgs,
     },
-    /// Bouts of a warmup policy (red) against the standing opponent: win /
-    /// draw / loss, hits per minute, η_hit, ER, BOS, TS_τ, falls; an MCAP
-    /// of the first bout with `--record`.
+    /// Bouts of a warmup policy (red) against the standing opponent, the
+    /// scripted boxer or another frozen policy: per corner win / draw /
+    /// loss, hits per minute, η_hit, ER, BOS, TS_τ, falls; an MCAP of the
+    /// first bout with `--record`.
     Bout {
         #[command(flatten)]
         args: super::warmup::EvalBoutArgs,
+    },
+    /// Warmup runs' curves in one PNG, one line per run (labelled by its
+    /// folder name): training hits, falls, style reward and discriminator
+    /// accuracy (moving means), evaluation η_hit, hits, BOS and falls.
+    WarmupCurves {
+        /// Warmup run folders.
+        #[arg(required = true)]
+        runs: Vec<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
     },
 }
 
@@ -335,6 +346,7 @@ pub fn eval(cmd: EvalCmd, config: Config, overrides: &[String]) -> Result<()> {
     let (run, motions, seconds, windows, window_s, json) = match cmd {
         EvalCmd::Distill { args } => return super::distill::eval(args, config, overrides),
         EvalCmd::Bout { args } => return super::warmup::eval_bout(args, overrides),
+        EvalCmd::WarmupCurves { runs, out } => return super::warmup::curves(&runs, &out),
         EvalCmd::Tracker {
             run,
             motions,

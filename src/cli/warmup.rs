@@ -3,14 +3,20 @@
 
 use super::train::bar;
 use crate::config::Config;
+use crate::jobs::CornerSpec;
 use anyhow::{Context, Result, bail};
+use std::path::Path;
 use std::path::PathBuf;
 use std::sync::Arc;
 use striker_learner::tracker::latest_checkpoint;
 use striker_learner::warmup::{self, Variant, WarmupOptions, WarmupProgress};
 use striker_nn::Checkpoint;
+use striker_sim::motion::MotionLibrary;
 use striker_sim::robot::g1;
+use striker_tasks::bout::clip_opponent;
+use striker_tasks::boxing::BoxingConfig;
 use striker_tasks::latent::LatentModel;
+use striker_tasks::{FrozenPolicy, SeatController};
 
 #[derive(clap::Args, Debug)]
 pub struct WarmupArgs {
@@ -96,14 +102,14 @@ pub fn train(args: WarmupArgs, config: Config, seed: u64) -> Result<()> {
                 "eval @ {} steps: {} bouts, won {} drawn {} lost {}, hits/min {:.2}, eta_hit {:.3}, falls {}, BOS {:.3}, ER {:.3}",
                 e.env_steps,
                 e.bouts,
-                e.wins,
-                e.draws,
-                e.losses,
-                e.hits_per_minute,
-                e.landing_rate,
-                e.falls,
-                e.base_stability,
-                e.engagement_rate
+                e.red.wins,
+                e.red.draws,
+                e.red.losses,
+                e.red.hits_per_minute,
+                e.red.landing_rate,
+                e.red.falls,
+                e.red.base_stability,
+                e.red.engagement_rate
             )),
         }
         },
@@ -119,12 +125,12 @@ pub fn train(args: WarmupArgs, config: Config, seed: u64) -> Result<()> {
         summary.iterations,
         summary.env_steps,
         summary.wall_s,
-        a.hits_per_minute,
-        b.hits_per_minute,
-        a.landing_rate,
-        b.landing_rate,
-        a.falls,
-        b.falls,
+        a.red.hits_per_minute,
+        b.red.hits_per_minute,
+        a.red.landing_rate,
+        b.red.landing_rate,
+        a.red.falls,
+        b.red.falls,
         b.bouts,
         summary.run_dir.display()
     );
@@ -133,12 +139,15 @@ pub fn train(args: WarmupArgs, config: Config, seed: u64) -> Result<()> {
 
 #[derive(clap::Args, Debug)]
 pub struct EvalBoutArgs {
-    /// The red corner: a `striker train warmup` run folder (its
+    /// The red corner: a `striker train warmup` run folder or model (its
     /// `config.toml` and latest checkpoint).
     #[arg(long)]
     pub red: PathBuf,
-    /// The blue corner: `standing` (the high-stiffness standing controller).
-    #[arg(long, default_value = "standing", value_parser = ["standing"])]
+    /// The blue corner: `standing` (the high-stiffness standing
+    /// controller), `clip:NAME[,NAME...]` (the scripted boxer replaying
+    /// built-in clips in a loop, e.g. `clip:guard,jab,cross`), or a warmup
+    /// run folder (a frozen policy).
+    #[arg(long, default_value = "standing")]
     pub blue: String,
     /// Bouts (seeded spawns, no domain randomisation).
     #[arg(long, default_value_t = 20)]
@@ -150,62 +159,118 @@ pub struct EvalBoutArgs {
     pub json: bool,
 }
 
-/// `striker eval bout`: a warmup policy's bouts against the standing opponent.
-pub fn eval_bout(args: EvalBoutArgs, overrides: &[String]) -> Result<()> {
-    let cfg_path = args.red.join("config.toml");
-    let config = crate::config::load(Some(&cfg_path), overrides).with_context(|| {
-        format!(
-            "--red {}: reading {}",
-            args.red.display(),
-            cfg_path.display()
-        )
-    })?;
-    let path = latest_checkpoint(&args.red)?;
+/// A warmup run folder or model as a frozen policy; its `config.toml` gives
+/// the network shapes (and, for red, the bout's configuration).
+pub fn frozen_warmup(dir: &Path, overrides: &[String]) -> Result<(CornerSpec, Config)> {
+    let cfg_path = dir.join("config.toml");
+    let config = crate::config::load(Some(&cfg_path), overrides)
+        .with_context(|| format!("{}: reading {}", dir.display(), cfg_path.display()))?;
+    let path = latest_checkpoint(dir)?;
+    let (policy, variant, corner) =
+        warmup::load_warmup(&g1(), &config.boxing_config(), &config.warmup.ppo, &path)
+            .with_context(|| format!("{}", dir.display()))?;
+    let name = format!("{} ({})", dir.display(), variant.name());
+    let controller = Box::new(FrozenPolicy::new(&name, policy));
+    Ok((
+        CornerSpec {
+            corner,
+            controller,
+            name,
+        },
+        config,
+    ))
+}
+
+/// `--blue`: `standing`, `clip:NAMES` or a warmup run folder.
+fn blue_corner(spec: &str, boxing: &BoxingConfig, overrides: &[String]) -> Result<CornerSpec> {
     let model = g1();
-    let boxing = config.boxing_config();
-    let (policy, variant, corner) = warmup::load_warmup(&model, &boxing, &config.warmup.ppo, &path)
-        .with_context(|| format!("--red {}", args.red.display()))?;
+    if spec == "standing" {
+        let (corner, controller) = warmup::standing_opponent(&model);
+        return Ok(CornerSpec {
+            corner,
+            controller,
+            name: "standing".into(),
+        });
+    }
+    if let Some(names) = spec.strip_prefix("clip:") {
+        let names: Vec<&str> = names.split(',').filter(|n| !n.is_empty()).collect();
+        let library = MotionLibrary::builtin(&model);
+        let (corner, replayer) = clip_opponent(&model, boxing, &library, &names)
+            .with_context(|| format!("--blue {spec}"))?;
+        return Ok(CornerSpec {
+            corner,
+            name: replayer.describe(),
+            controller: Box::new(replayer),
+        });
+    }
+    let dir = Path::new(spec);
+    if !dir.is_dir() {
+        bail!("--blue {spec}: not `standing`, `clip:NAME[,NAME...]` or a run folder");
+    }
+    Ok(frozen_warmup(dir, overrides)
+        .with_context(|| format!("--blue {spec}"))?
+        .0)
+}
+
+/// `striker eval bout`: a warmup policy's bouts against the blue corner.
+pub fn eval_bout(args: EvalBoutArgs, overrides: &[String]) -> Result<()> {
     if args.bouts == 0 {
         bail!("--bouts must be at least 1");
     }
+    let (mut red, config) = frozen_warmup(&args.red, overrides)
+        .with_context(|| format!("--red {}", args.red.display()))?;
+    let boxing = config.boxing_config();
+    let mut blue = blue_corner(&args.blue, &boxing, overrides)?;
     let e = warmup::evaluate_bouts(
-        &model,
+        &g1(),
         &boxing,
-        &corner,
-        &policy,
+        [red.corner.clone(), blue.corner.clone()],
+        [red.controller.as_mut(), blue.controller.as_mut()],
         args.bouts,
         args.record.as_deref(),
     )?;
     if args.json {
         return super::print_json(&e);
     }
+    println!(
+        "red: {} vs blue: {}; {} bouts, mean {:.1} s",
+        red.name, blue.name, e.bouts, e.mean_bout_s
+    );
+    println!(
+        "| corner | win | draw | loss | hits/min | eta_hit | ER | BOS | TS_tau (N m) | falls |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     let n = e.bouts as f64;
-    println!(
-        "red: {} ({}) vs blue: {}",
-        args.red.display(),
-        variant.name(),
-        args.blue
-    );
-    println!(
-        "| bouts | win | draw | loss | hits/min | eta_hit | ER | BOS | TS_tau (N m) | red falls | mean bout (s) |"
-    );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
-    println!(
-        "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.3} | {:.3} | {:.3} | {:.2} | {:.2} | {:.1} |",
-        e.bouts,
-        e.wins as f64 / n,
-        e.draws as f64 / n,
-        e.losses as f64 / n,
-        e.hits_per_minute,
-        e.landing_rate,
-        e.engagement_rate,
-        e.base_stability,
-        e.torque_smoothness,
-        e.falls as f64 / n,
-        e.mean_bout_s
-    );
+    for (corner, f) in [("red", &e.red), ("blue", &e.blue)] {
+        println!(
+            "| {corner} | {:.2} | {:.2} | {:.2} | {:.2} | {:.3} | {:.3} | {:.3} | {:.2} | {:.2} |",
+            f.wins as f64 / n,
+            f.draws as f64 / n,
+            f.losses as f64 / n,
+            f.hits_per_minute,
+            f.landing_rate,
+            f.engagement_rate,
+            f.base_stability,
+            f.torque_smoothness,
+            f.falls as f64 / n,
+        );
+    }
     if let Some(r) = &args.record {
         println!("first bout recorded to {}", r.display());
     }
+    Ok(())
+}
+
+/// `striker eval warmup-curves`: the runs' curves in one PNG.
+pub fn curves(runs: &[PathBuf], out: &Path) -> Result<()> {
+    let labelled: Vec<(String, &Path)> = runs
+        .iter()
+        .map(|r| {
+            let name = r.file_name().unwrap_or(r.as_os_str());
+            (name.to_string_lossy().into_owned(), r.as_path())
+        })
+        .collect();
+    warmup::plot_compared(&labelled, out)?;
+    println!("{} runs drawn to {}", runs.len(), out.display());
     Ok(())
 }

@@ -383,6 +383,8 @@ pub struct BoxingEnv {
     amp_state: [Vec<f32>; 2],
     amp_transition: [Vec<f32>; 2],
     targets: [Vec<f64>; 2],
+    /// The hits that started on the last step.
+    hits: Vec<Hit>,
 }
 
 /// Observation values per seat: proprioception, goal, opponent root.
@@ -458,6 +460,7 @@ impl BoxingEnv {
             amp_transition: [vec![0.0; extras], vec![0.0; extras]],
             amp,
             targets: [vec![0.0; joints], vec![0.0; joints]],
+            hits: Vec::new(),
         };
         for r in 0..2 {
             let c = match env.corners[r] {
@@ -475,6 +478,10 @@ impl BoxingEnv {
     }
     pub fn config(&self) -> &BoxingConfig {
         &self.config
+    }
+    /// The hits that started on the last step.
+    pub fn last_hits(&self) -> &[Hit] {
+        &self.hits
     }
     /// Seat `seat`'s unweighted terms of the last step.
     pub fn terms(&self, seat: usize) -> &Terms {
@@ -612,6 +619,7 @@ impl Env for BoxingEnv {
         self.terms = [Terms::default(); 2];
         self.episode = [Terms::default(); 2];
         self.down = [false; 2];
+        self.hits.clear();
         for r in 0..2 {
             self.write_amp_state(r);
         }
@@ -673,6 +681,7 @@ impl Env for BoxingEnv {
                 truncated,
             };
         }
+        self.hits = info.hits;
         self.write_obs(obs);
     }
 

@@ -9,11 +9,12 @@
 //! - [`amp`]: the AMP discriminator's features of a robot state, from the
 //!   arena or from clips replayed kinematically.
 //! - [`boxing`]: the two-seat boxing bout over the arena (raw, latent,
-//!   scripted or standing corners), per-seat reward terms and outcomes.
+//!   scripted or standing corners), per-seat reward terms and outcomes;
+//!   [`bout`]: bouts played between two seat controllers, and their figures.
 //! - [`latent`]: Stage II's latent motion space (encoder, decoder, prior), the
 //!   [`latent::LatentPolicy`] seam and the teacher-labelled tracker.
 //! - [`Controlled`]: seats driven elsewhere (a [`SeatController`]: a script,
-//!   a [`FrozenPolicy`]), hidden from the learner.
+//!   a [`FrozenPolicy`], the [`ClipReplayer`]), hidden from the learner.
 //! - [`classic`]: Gymnasium's CartPole-v1 and Pendulum-v1, step for step.
 //! - [`tracker`]: Stage I motion tracking on the G1 arena.
 //! - [`registry`]: tasks by name, the versioned, hashed [`TaskSpec`] the
@@ -43,6 +44,7 @@
 //! ```
 
 pub mod amp;
+pub mod bout;
 pub mod boxing;
 pub mod classic;
 mod duel;
@@ -58,4 +60,6 @@ pub use classic::{CartPole, Classic, Pendulum};
 pub use duel::{CATCH_DISTANCE, DUEL_STEPS, Duel};
 pub use env::{ActionSpace, Env, Seat, StateError, Step, check_len, check_state, check_steps};
 pub use registry::{EnvMaker, Task, TaskError, TaskRegistry, TaskSpec};
-pub use seats::{ConstantAction, Controlled, FrozenPolicy, SeatController};
+pub use seats::{
+    ANKLE_GAIN, ClipReplayer, ConstantAction, Controlled, FrozenPolicy, ScriptError, SeatController,
+};

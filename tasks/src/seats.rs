@@ -10,6 +10,10 @@
 
 use crate::env::{Env, Seat, Step};
 use crate::policy::{AcWorkspace, Policy};
+use nalgebra::Vector3;
+use striker_sim::motion::{MotionClip, MotionLibrary};
+use striker_sim::obs::ObsLayout;
+use striker_sim::robot::RobotModel;
 
 /// Something that acts for one seat: a script, a frozen checkpoint, a
 /// replayed clip.
@@ -58,6 +62,153 @@ impl SeatController for ConstantAction {
     }
     fn act(&mut self, _obs: &[f32], action: &mut [f32]) {
         action.copy_from_slice(&self.0);
+    }
+}
+
+/// Gain of the [`ClipReplayer`]'s ankle stabiliser, rad/rad: each ankle's
+/// pitch (roll) target is offset by it times the base's pitch (roll) tilt.
+/// The kinematic clips carry no balance; a sweep found 0 falls within 2 s
+/// in guard at 2.
+pub const ANKLE_GAIN: f64 = 2.0;
+
+/// A clip name [`ClipReplayer::new`] could not use.
+#[derive(Debug, thiserror::Error)]
+pub enum ScriptError {
+    #[error("the motion library has no clip `{0}`")]
+    MissingClip(String),
+    #[error("the robot model has no joint `{0}`")]
+    MissingJoint(String),
+    #[error("a clip replayer needs at least one clip")]
+    NoClips,
+    #[error(transparent)]
+    Arena(#[from] striker_sim::arena::ArenaError),
+}
+
+/// The scripted boxer: plays motion-library clips one after another, looping,
+/// as joint targets for a stiff-PD seat (the boxing task's `Scripted`
+/// corner), with an ankle stabiliser ([`ANKLE_GAIN`]) on the base tilt.
+/// As a [`SeatController`] it reads the tilt from the seat's projected
+/// gravity and writes action units `(q* − offset) / scale`: the targets
+/// themselves unless [`in_action_units`](Self::in_action_units) says
+/// otherwise.
+pub struct ClipReplayer {
+    clips: Vec<MotionClip>,
+    offset: Vec<f64>,
+    scale: f64,
+    control_dt: f64,
+    gravity_at: usize,
+    /// (pitch, roll) joint index of each ankle.
+    ankles: [(usize, usize); 2],
+    /// Clip index and time in it.
+    cursor: (usize, f64),
+    targets: Vec<f64>,
+}
+
+impl ClipReplayer {
+    /// Plays `names` (clips of `library`) in order at `control_dt` per step.
+    pub fn new(
+        model: &RobotModel,
+        library: &MotionLibrary,
+        names: &[&str],
+        control_dt: f64,
+    ) -> Result<Self, ScriptError> {
+        if names.is_empty() {
+            return Err(ScriptError::NoClips);
+        }
+        let clips = names
+            .iter()
+            .map(|n| {
+                library
+                    .get(n)
+                    .cloned()
+                    .ok_or_else(|| ScriptError::MissingClip(n.to_string()))
+            })
+            .collect::<Result<_, _>>()?;
+        let joint = |n: &str| {
+            model
+                .joint_index(n)
+                .ok_or_else(|| ScriptError::MissingJoint(n.to_string()))
+        };
+        let ankles = [
+            (
+                joint("left_ankle_pitch_joint")?,
+                joint("left_ankle_roll_joint")?,
+            ),
+            (
+                joint("right_ankle_pitch_joint")?,
+                joint("right_ankle_roll_joint")?,
+            ),
+        ];
+        let layout = ObsLayout::proprio(model.num_joints());
+        let gravity_at = layout
+            .fields
+            .iter()
+            .find(|f| f.name == "projected_gravity")
+            .expect("proprioception has the projected gravity")
+            .offset;
+        Ok(ClipReplayer {
+            clips,
+            offset: vec![0.0; model.num_joints()],
+            scale: 1.0,
+            control_dt,
+            gravity_at,
+            ankles,
+            cursor: (0, 0.0),
+            targets: Vec::new(),
+        })
+    }
+
+    /// Acts in the units of a seat whose targets are `offset + scale · a`
+    /// (the boxing task's `q_default` and `action_scale`).
+    pub fn in_action_units(mut self, offset: &[f64], scale: f64) -> Self {
+        self.offset = offset.to_vec();
+        self.scale = scale;
+        self
+    }
+
+    /// The clip being played.
+    pub fn clip(&self) -> &MotionClip {
+        &self.clips[self.cursor.0]
+    }
+
+    /// This step's joint targets for a base whose projected gravity (root
+    /// frame) is `g`, then one control step on.
+    pub fn targets(&mut self, g: &Vector3<f64>) -> &[f64] {
+        let (i, t) = &mut self.cursor;
+        let clip = &self.clips[*i];
+        self.targets = clip.sample(*t).joints;
+        let (pitch, roll) = (g.x.atan2(-g.z), (-g.y).atan2(-g.z));
+        for &(p, r) in &self.ankles {
+            self.targets[p] += ANKLE_GAIN * pitch;
+            self.targets[r] += ANKLE_GAIN * roll;
+        }
+        *t += self.control_dt;
+        if *t > clip.duration() {
+            *i = (*i + 1) % self.clips.len();
+            *t = 0.0;
+        }
+        &self.targets
+    }
+}
+
+impl SeatController for ClipReplayer {
+    fn describe(&self) -> String {
+        let names: Vec<&str> = self.clips.iter().map(|c| c.name.as_str()).collect();
+        format!("clip replayer {}", names.join(","))
+    }
+
+    fn reset(&mut self) {
+        self.cursor = (0, 0.0);
+    }
+
+    fn act(&mut self, obs: &[f32], action: &mut [f32]) {
+        let g = &obs[self.gravity_at..self.gravity_at + 3];
+        let g = Vector3::new(g[0] as f64, g[1] as f64, g[2] as f64);
+        let scale = self.scale;
+        self.targets(&g);
+        for ((a, t), o) in action.iter_mut().zip(&self.targets).zip(&self.offset) {
+            *a = ((t - o) / scale) as f32;
+        }
     }
 }
 

@@ -21,7 +21,7 @@ use super::config::DistillConfig;
 use super::dagger::Dagger;
 use super::student::Student;
 use crate::tracker::{
-    EvalSummary, JobError, Recording, csv_file, eval_summary, io, plot_run, rollout_poses,
+    Chart, EvalSummary, JobError, Recording, csv_file, eval_summary, io, plot_run, rollout_poses,
     write_checkpoint, write_eval,
 };
 use rand::SeedableRng;
@@ -332,10 +332,10 @@ pub fn plot(dir: &Path) -> Result<(), JobError> {
     plot_run(
         dir,
         &[
-            ("reconstruction |a* - a|^2 (action units^2)", true, 3),
-            ("KL(encoder || prior) (nats)", true, 4),
-            ("evaluation MPKPE (mm)", false, 2),
-            ("evaluation fall rate", false, 3),
+            Chart::train("reconstruction |a* - a|^2 (action units^2)", 3, 1),
+            Chart::train("KL(encoder || prior) (nats)", 4, 1),
+            Chart::eval("evaluation MPKPE (mm)", 2),
+            Chart::eval("evaluation fall rate", 3),
         ],
     )
 }
