@@ -427,11 +427,13 @@ fn distill_through_a_learner_and_an_actor_process_over_zenoh() {
     assert!(r["final_eval"]["episodes"] == 2, "{}", r["final_eval"]);
 }
 
-/// The boxing task with the AMP style reward through the services: the
-/// actor's chunks carry each step's AMP transition over Zenoh (wire
-/// schema 3), the learner trains its discriminator on them.
+/// The warmup's task through the services: red acting in the committed
+/// latent space (`--latent`, its checkpoint loaded by the actor), the
+/// actor's chunks carrying each step's AMP transition over Zenoh (wire
+/// schema 3), the learner training its discriminator on them.
 #[test]
 fn boxing_with_amp_through_a_learner_and_an_actor_process_over_zenoh() {
+    let latent = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/latent-d32");
     let r = learner_with_one_actor(
         &[
             "--set",
@@ -445,12 +447,20 @@ fn boxing_with_amp_through_a_learner_and_an_actor_process_over_zenoh() {
             "--set",
             "learner.amp.minibatch=64",
         ],
-        &["--task", "boxing", "--max-updates", "4"],
+        &[
+            "--task",
+            "boxing",
+            "--latent",
+            latent.to_str().unwrap(),
+            "--max-updates",
+            "4",
+        ],
     );
     assert_eq!(
         (r["task"].as_str(), r["updates"].as_u64()),
         (Some("boxing"), Some(4))
     );
+    assert_eq!(r["curve"][0]["samples"], 64);
     for u in r["curve"].as_array().unwrap() {
         let amp = &u["amp"];
         let acc = amp["disc_accuracy"]

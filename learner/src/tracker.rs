@@ -603,28 +603,36 @@ impl Chart {
     }
 }
 
-/// Draws `charts` for each of `runs` (legend label, run folder) into `out`,
-/// one line per run.
-pub(crate) fn plot_runs(
-    runs: &[(String, &Path)],
-    charts: &[Chart],
-    out: &Path,
-) -> Result<(), JobError> {
-    let mut data = Vec::new();
-    for (_, dir) in runs {
-        data.push((read_csv(dir, "train.csv")?, read_csv(dir, "eval.csv")?));
+/// A run's curves: its label (the legend's) and the rows of its
+/// `train.csv` and `eval.csv` (or tables of the same columns).
+pub(crate) struct RunCurves {
+    pub label: String,
+    pub train: Vec<Vec<f64>>,
+    pub eval: Vec<Vec<f64>>,
+}
+
+impl RunCurves {
+    pub fn read(label: String, dir: &Path) -> Result<Self, JobError> {
+        Ok(RunCurves {
+            label,
+            train: read_csv(dir, "train.csv")?,
+            eval: read_csv(dir, "eval.csv")?,
+        })
     }
+}
+
+/// Draws `charts` for each of `runs` into `out`, one line per run.
+pub(crate) fn plot_runs(runs: &[RunCurves], charts: &[Chart], out: &Path) -> Result<(), JobError> {
     let series: Vec<Series> = charts
         .iter()
         .map(|c| Series {
             title: c.title,
             lines: runs
                 .iter()
-                .zip(&data)
-                .map(|((label, _), (train, eval))| {
+                .map(|run| {
                     let rows = match c.source {
-                        Source::Train { .. } => train,
-                        Source::Eval => eval,
+                        Source::Train { .. } => &run.train,
+                        Source::Eval => &run.eval,
                     };
                     let points: Vec<(f64, f64)> = rows
                         .iter()
@@ -636,7 +644,7 @@ pub(crate) fn plot_runs(
                         Source::Eval => points,
                     };
                     Line {
-                        label: label.clone(),
+                        label: run.label.clone(),
                         points,
                     }
                 })
@@ -651,7 +659,8 @@ pub(crate) fn plot_runs(
 
 /// Redraws `dir/curves.png`.
 pub(crate) fn plot_run(dir: &Path, charts: &[Chart]) -> Result<(), JobError> {
-    plot_runs(&[(String::new(), dir)], charts, &dir.join("curves.png"))
+    let run = RunCurves::read(String::new(), dir)?;
+    plot_runs(&[run], charts, &dir.join("curves.png"))
 }
 
 /// Redraws `curves.png` from the CSV files.

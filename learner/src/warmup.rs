@@ -25,7 +25,9 @@
 
 use crate::amp::{AmpConfig, AmpShaper, Discriminator, ShapeLog};
 use crate::ppo::{PpoConfig, Trainer};
-use crate::tracker::{Chart, JobError, csv_file, io, plot_run, plot_runs, write_checkpoint};
+use crate::tracker::{
+    Chart, JobError, RunCurves, csv_file, io, plot_run, plot_runs, write_checkpoint,
+};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -552,7 +554,9 @@ pub const CURVE_SMOOTHING: usize = 50;
 
 /// The warmup's curves: per-iteration rates from training (moving means
 /// over [`CURVE_SMOOTHING`] iterations) and the evaluations' figures.
-const CHARTS: [Chart; 8] = [
+const CHARTS: [Chart; 10] = [
+    Chart::train("mean return (training, last 100 episodes)", 3, 1),
+    Chart::train("approx. KL per update (training)", 10, CURVE_SMOOTHING),
     Chart::train("hits per minute (training)", 4, CURVE_SMOOTHING),
     Chart::train("falls per minute (training)", 5, CURVE_SMOOTHING),
     Chart::train("style reward (training)", 8, CURVE_SMOOTHING),
@@ -568,10 +572,51 @@ pub fn plot(dir: &std::path::Path) -> Result<(), JobError> {
     plot_run(dir, &CHARTS)
 }
 
-/// The curves of several runs (legend label, run folder) in one PNG.
+/// The curves of several runs (legend label, run folder) in one PNG: a
+/// `striker train warmup` folder, or a `striker learner --task boxing`
+/// one (its `updates.jsonl`: mean return, style reward and discriminator
+/// accuracy per update; it has no evaluations).
 pub fn plot_compared(
     runs: &[(String, &std::path::Path)],
     out: &std::path::Path,
 ) -> Result<(), JobError> {
-    plot_runs(runs, &CHARTS, out)
+    let runs = runs
+        .iter()
+        .map(|(label, dir)| {
+            if dir.join("train.csv").is_file() {
+                RunCurves::read(label.clone(), dir)
+            } else {
+                learner_curves(label.clone(), dir)
+            }
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    plot_runs(&runs, &CHARTS, out)
+}
+
+/// A learner run's `updates.jsonl` as rows of `train.csv`'s columns (the
+/// columns it has no figure for are NaN).
+fn learner_curves(label: String, dir: &std::path::Path) -> Result<RunCurves, JobError> {
+    let path = dir.join("updates.jsonl");
+    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+    let mut train = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let u: serde_json::Value = serde_json::from_str(line)
+            .map_err(|e| JobError::Config(format!("{}:{}: {e}", path.display(), i + 1)))?;
+        let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+        let (log, amp) = (&u["log"], &u["amp"]);
+        let mut row = vec![f64::NAN; 13];
+        row[0] = f(&u["version"]);
+        row[1] = f(&log["env_steps"]);
+        row[3] = f(&log["mean_return"]);
+        row[8] = f(&amp["style_reward"]);
+        row[9] = f(&amp["disc_accuracy"]);
+        row[10] = f(&log["approx_kl"]);
+        row[11] = f(&log["learning_rate"]);
+        train.push(row);
+    }
+    Ok(RunCurves {
+        label,
+        train,
+        eval: Vec::new(),
+    })
 }

@@ -60,6 +60,11 @@ pub struct LearnerArgs {
     /// checked).
     #[arg(long)]
     pub teacher: Option<PathBuf>,
+    /// For `--task boxing`: red acts in the latent space of this Stage II
+    /// run folder or model (e.g. `models/latent-d32`; its checkpoint's path
+    /// goes into the task spec as given) instead of with 29 PD targets.
+    #[arg(long)]
+    pub latent: Option<PathBuf>,
     /// The tracker's clips (`learner.task_config.motions`): `builtin`, a
     /// LAFAN-style G1 CSV or a folder of them.
     #[arg(long)]
@@ -142,10 +147,33 @@ pub fn run(args: LearnerArgs, mut config: Config, seed: Option<u64>) -> Result<(
         lc.task_config.insert("tracking".into(), tracking.into());
         lc.task_config
             .insert("teacher".into(), teacher_ref(dir, &teacher)?.into());
+    } else if lc.task == "boxing" {
+        // The bout of `[boxing]` on `[arena]`, randomised as the local
+        // warmup trains (`warmup.randomize`).
+        let mut boxing = config.boxing_config();
+        boxing.arena.randomization.enabled = config.warmup.randomize;
+        let lc = &mut config.learner;
+        let tc = &mut lc.task_config;
+        tc.entry("boxing").or_insert(toml::Value::try_from(boxing)?);
+        if let Some(dir) = &args.latent {
+            let path = striker_learner::tracker::latest_checkpoint(dir)?;
+            let r = striker_tasks::registry::ModelRef {
+                checkpoint: path.display().to_string(),
+                digest: None,
+            };
+            tc.insert("action".into(), "latent".into());
+            tc.insert("latent".into(), toml::Table::try_from(r)?.into());
+        }
     } else if args.motions.is_some() || args.clip_seconds.is_some() {
         bail!(
             "--motions and --clip-seconds are tracker settings (the task is `{}`)",
             lc.task
+        );
+    }
+    if args.latent.is_some() && config.learner.task != "boxing" {
+        bail!(
+            "--latent is a setting of --task boxing (the task is `{}`)",
+            config.learner.task
         );
     }
     if args.teacher.is_some() && config.learner.task != "distill" {
