@@ -720,9 +720,10 @@ fn train_warmup_runs_a_variant_and_reports_its_bouts() {
     assert_eq!(e["mean_bout_s"], v["last_eval"]["mean_bout_s"]);
     let r = json(&["replay", mcap.to_str().unwrap(), "--json"]);
     assert!(r.to_string().contains("/tf"), "{r}");
-    // Blue as the scripted boxer, and as the same policy frozen (a mirror bout).
+    // Blue as the scripted boxer, and as the same policy frozen (a mirror
+    // bout); blues that cannot be made are named.
     let versus = |blue: &str| {
-        json(&[
+        striker(&[
             "--set",
             "arena.bout.max_seconds=1.0",
             "eval",
@@ -737,7 +738,9 @@ fn train_warmup_runs_a_variant_and_reports_its_bouts() {
         ])
     };
     for blue in ["clip:guard,jab", run.to_str().unwrap()] {
-        let e = versus(blue);
+        let (ok, out, err) = versus(blue);
+        assert!(ok, "{blue}: {err}");
+        let e: Value = serde_json::from_str(&out).unwrap();
         assert_eq!(e["wins"], e["blue"]["losses"], "{blue}: {e}");
         assert!(
             e["blue"]["base_stability"].as_f64().unwrap() > 0.0,
@@ -748,14 +751,7 @@ fn train_warmup_runs_a_variant_and_reports_its_bouts() {
         ("clip:guard,moonwalk", "moonwalk"),
         ("/nonexistent", "/nonexistent"),
     ] {
-        let (ok, _, err) = striker(&[
-            "eval",
-            "bout",
-            "--red",
-            run.to_str().unwrap(),
-            "--blue",
-            blue,
-        ]);
+        let (ok, _, err) = versus(blue);
         assert!(!ok && err.contains(named), "{blue}: {err}");
     }
     // The demo puts a warmup policy in the red corner against the scripted boxer.

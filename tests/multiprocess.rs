@@ -18,7 +18,7 @@ mod common;
 
 use common::{ChildGuard, all_logs, spawn_striker, stopped_training, unique_prefix, wait_json};
 use serde_json::Value;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use striker_proto::transport::Iceoryx2Config;
 use striker_proto::transport::iceoryx2::resource_files;
@@ -324,7 +324,12 @@ fn train_cartpole_with_two_supervised_actors() {
 /// --json` and one `striker actor --envs 4` connected to it over Zenoh on
 /// loopback, until the learner stops training; both stopped gracefully.
 /// Returns the learner's report.json.
-fn learner_with_one_actor(settings: &[&str], learner_args: &[&str]) -> Value {
+/// The learner's report and its run folder (in a temporary directory, kept
+/// while the handle lives).
+fn learner_with_one_actor(
+    settings: &[&str],
+    learner_args: &[&str],
+) -> (Value, PathBuf, tempfile::TempDir) {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
     let endpoint = format!("tcp/127.0.0.1:{}", common::free_port());
@@ -369,7 +374,7 @@ fn learner_with_one_actor(settings: &[&str], learner_args: &[&str]) -> Value {
     learner.wait_success(STOP);
     let r = common::read_json(&run.join("report.json")).expect("report.json");
     assert_eq!(r["identity_holds"], true, "{}", r["identity_error"]);
-    r
+    (r, run, dir)
 }
 
 /// Stage II through the services: `striker learner --task distill` on
@@ -381,7 +386,7 @@ fn learner_with_one_actor(settings: &[&str], learner_args: &[&str]) -> Value {
 fn distill_through_a_learner_and_an_actor_process_over_zenoh() {
     let start = Instant::now();
     let teacher = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/tracker");
-    let r = learner_with_one_actor(
+    let (r, _, _dir) = learner_with_one_actor(
         &[
             "--set",
             "learner.eval_episodes=2",
@@ -434,7 +439,7 @@ fn distill_through_a_learner_and_an_actor_process_over_zenoh() {
 #[test]
 fn boxing_with_amp_through_a_learner_and_an_actor_process_over_zenoh() {
     let latent = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/latent-d32");
-    let r = learner_with_one_actor(
+    let (r, run, _dir) = learner_with_one_actor(
         &[
             "--set",
             "learner.eval_episodes=1",
@@ -461,6 +466,23 @@ fn boxing_with_amp_through_a_learner_and_an_actor_process_over_zenoh() {
         (Some("boxing"), Some(4))
     );
     assert_eq!(r["curve"][0]["samples"], 64);
+    // The learner's policy in bouts, as `eval bout` reads a warmup run.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_striker"))
+        .args([
+            "--set",
+            "arena.bout.max_seconds=1.0",
+            "eval",
+            "bout",
+            "--red",
+        ])
+        .arg(&run)
+        .args(["--bouts", "1", "--json"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let e: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(e["bouts"], 1, "{e}");
     for u in r["curve"].as_array().unwrap() {
         let amp = &u["amp"];
         let acc = amp["disc_accuracy"]

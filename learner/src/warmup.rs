@@ -267,19 +267,76 @@ pub fn load_warmup(
             .metadata("warmup.latent")
             .ok_or_else(|| bad("a latent policy without `warmup.latent`"))?;
         let lp = crate::tracker::latest_checkpoint(std::path::Path::new(src))?;
-        let m = LatentModel::load(&Checkpoint::load(&lp)?)
-            .map_err(|e| bad(&format!("the latent model `{src}`: {e}")))?;
-        Some(Arc::new(m))
+        Some(load_latent(&lp).map_err(|e| bad(&format!("the latent model `{src}`: {e}")))?)
     } else {
         None
     };
-    let corner = red_corner(variant, &latent)?;
+    let (policy, corner) = red_policy(model, boxing, ppo, variant, &latent, &ck)?;
+    Ok((policy, variant, corner))
+}
+
+/// A `striker learner --task boxing` checkpoint's policy, the variant it
+/// trained and red's corner, from the learner's configuration `lc` (the
+/// task table's `action` and `latent`, `ppo`'s network shapes, `amp`).
+pub fn load_learner_boxing(
+    model: &RobotModel,
+    boxing: &BoxingConfig,
+    lc: &crate::service::LearnerServiceConfig,
+    path: &std::path::Path,
+) -> Result<(Policy, Variant, Corner), JobError> {
+    let bad = |what: String| JobError::Config(format!("{}: {what}", path.display()));
+    if lc.task != "boxing" {
+        return Err(bad(format!(
+            "a learner of task `{}`, not `boxing`",
+            lc.task
+        )));
+    }
+    let tc = &lc.task_config;
+    let latent = match tc.get("action").and_then(|v| v.as_str()).unwrap_or("raw") {
+        "raw" => None,
+        "latent" => {
+            let file = tc
+                .get("latent")
+                .and_then(|t| t.get("checkpoint"))
+                .and_then(|v| v.as_str())
+                .ok_or_else(|| bad("a latent task without `latent.checkpoint`".into()))?;
+            Some(load_latent(std::path::Path::new(file)).map_err(|e| bad(format!("{file}: {e}")))?)
+        }
+        other => return Err(bad(format!("task action `{other}`"))),
+    };
+    let variant = match (latent.is_some(), lc.amp.is_some()) {
+        (true, true) => Variant::Latent,
+        (true, false) => Variant::LatentNoAmp,
+        (false, false) => Variant::Raw,
+        (false, true) => Variant::RawAmp,
+    };
+    let ck = Checkpoint::load(path)?;
+    let (policy, corner) = red_policy(model, boxing, &lc.ppo, variant, &latent, &ck)?;
+    Ok((policy, variant, corner))
+}
+
+fn load_latent(path: &std::path::Path) -> Result<Arc<LatentModel>, JobError> {
+    let m =
+        LatentModel::load(&Checkpoint::load(path)?).map_err(|e| JobError::Config(e.to_string()))?;
+    Ok(Arc::new(m))
+}
+
+/// Red's policy (networks shaped by `ppo`) loaded from `ck`, and its corner.
+fn red_policy(
+    model: &RobotModel,
+    boxing: &BoxingConfig,
+    ppo: &PpoConfig,
+    variant: Variant,
+    latent: &Option<Arc<LatentModel>>,
+    ck: &Checkpoint,
+) -> Result<(Policy, Corner), JobError> {
+    let corner = red_corner(variant, latent)?;
     let probe = BoxingEnv::new(model, boxing.clone(), [corner.clone(), Corner::Standing], 0)
         .map_err(|e| JobError::Config(e.to_string()))?;
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let mut policy = Policy::new(&ppo.net(), &probe.seats()[0], &mut rng);
-    policy.load(&ck)?;
-    Ok((policy, variant, corner))
+    policy.load(ck)?;
+    Ok((policy, corner))
 }
 
 /// `bouts` bouts between the corners (spawns from seeds `1_000_000 + k`,

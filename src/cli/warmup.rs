@@ -159,16 +159,21 @@ pub struct EvalBoutArgs {
     pub json: bool,
 }
 
-/// A warmup run folder or model as a frozen policy; its `config.toml` gives
-/// the network shapes (and, for red, the bout's configuration).
+/// A warmup run folder or model, or a `striker learner --task boxing` run
+/// folder, as a frozen policy; its `config.toml` gives the network shapes
+/// (and, for red, the bout's configuration).
 pub fn frozen_warmup(dir: &Path, overrides: &[String]) -> Result<(CornerSpec, Config)> {
     let cfg_path = dir.join("config.toml");
     let config = crate::config::load(Some(&cfg_path), overrides)
         .with_context(|| format!("{}: reading {}", dir.display(), cfg_path.display()))?;
     let path = latest_checkpoint(dir)?;
-    let (policy, variant, corner) =
-        warmup::load_warmup(&g1(), &config.boxing_config(), &config.warmup.ppo, &path)
-            .with_context(|| format!("{}", dir.display()))?;
+    let (model, boxing) = (g1(), config.boxing_config());
+    let loaded = if dir.join("updates.jsonl").is_file() {
+        warmup::load_learner_boxing(&model, &boxing, &config.learner, &path)
+    } else {
+        warmup::load_warmup(&model, &boxing, &config.warmup.ppo, &path)
+    };
+    let (policy, variant, corner) = loaded.with_context(|| format!("{}", dir.display()))?;
     let name = format!("{} ({})", dir.display(), variant.name());
     let controller = Box::new(FrozenPolicy::new(&name, policy));
     Ok((

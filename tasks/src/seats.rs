@@ -71,7 +71,7 @@ impl SeatController for ConstantAction {
 /// in guard at 2.
 pub const ANKLE_GAIN: f64 = 2.0;
 
-/// A clip name [`ClipReplayer::new`] could not use.
+/// Why a [`ClipReplayer`] could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum ScriptError {
     #[error("the motion library has no clip `{0}`")]
