@@ -242,7 +242,7 @@ pub fn scripted_boxer(
         .iter()
         .map(|n| match seat {
             0 => n.to_string(),
-            _ => striker_sim::motion::mirror_name(n),
+            _ => format!("{n}{}", striker_sim::motion::MIRROR_SUFFIX),
         })
         .collect();
     let names: Vec<&str> = names.iter().map(String::as_str).collect();

@@ -239,7 +239,7 @@ fn demo_runs_a_recorded_bout() {
     assert!(steps > 0 && steps <= 100, "2 s at 50 Hz: {steps}");
     let corners = v["corners"].to_string();
     assert!(
-        corners.contains("clip replayer guard,slip"),
+        corners.contains("clip replayer guard_mirror,slip_mirror"),
         "blue: {corners}"
     );
     if !std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/models/warmup-latent")).is_dir()

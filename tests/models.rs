@@ -1,8 +1,9 @@
-//! The committed Stage I and II models (`models/`) load and still evaluate
+//! The committed Stage I, II and IIIa models (`models/`) load and still evaluate
 //! within the bounds `models/README.md` states, on the MuJoCo engine they
 //! were trained on: the teacher on 10 s windows of the built-in training and held-out
 //! chains, the d = 32 latent model on the same windows and in the thesis
-//! check. A change to the tracker, the arena or the networks that breaks
+//! check, the warmup policy in bouts against the standing opponent. A
+//! change to the tracker, the arena, the bout or the networks that breaks
 //! them fails here. Needs the `mujoco` feature (`scripts/test` has it).
 #![cfg(feature = "mujoco")]
 
@@ -111,4 +112,29 @@ fn the_committed_latent_model_tracks_like_its_teacher_and_its_prior_keeps_the_ro
     assert!(by("prior", "mean_upright_s") > 2.0 * by("raw", "mean_upright_s"));
     assert!(by("prior_mean", "mean_upright_s") >= 8.0);
     assert_eq!(by("raw", "fall_rate"), 1.0, "random joint targets fall");
+}
+
+/// The committed warmup policy (Stage IIIa, latent + AMP) on the 20 seeded
+/// bouts of its last training evaluation against the standing opponent
+/// (`models/README.md`: 6 falls, 0.5 hits per bout, BOS 0.987, TS_τ
+/// 1.53 N·m).
+#[test]
+fn the_committed_warmup_policy_stays_up_and_lands_hits_on_the_standing_opponent() {
+    let e = striker(&[
+        "--engine",
+        "mujoco",
+        "eval",
+        "bout",
+        "--red",
+        "models/warmup-latent",
+        "--bouts",
+        "20",
+        "--json",
+    ]);
+    let f = |k: &str| e[k].as_f64().unwrap_or_else(|| panic!("{k}: {e}"));
+    assert_eq!(f("wins") + f("draws") + f("losses"), 20.0, "{e}");
+    assert!(f("falls") <= 8.0, "{e}");
+    assert!(f("hits_per_bout") >= 0.2, "{e}");
+    assert!(f("base_stability") >= 0.97, "{e}");
+    assert!(f("torque_smoothness") <= 3.0, "{e}");
 }

@@ -200,15 +200,17 @@ fn demo(
     use striker_sim::record::{Recorder, RobotVisual};
     let model = striker_sim::robot::g1();
     let library = striker_sim::motion::MotionLibrary::builtin(&model);
-    let (red, config) = match &red {
-        Some(dir) => warmup::frozen_warmup(dir, overrides)
-            .with_context(|| format!("demo red corner {}", dir.display()))?,
-        None => {
-            let red = crate::jobs::scripted_boxer(&model, &config.boxing_config(), &library, 0)?;
-            (red, config)
-        }
-    };
+    // The bout is this command's configuration (engine included); a
+    // policy's run folder gives only its networks.
     let boxing = config.boxing_config();
+    let red = match &red {
+        Some(dir) => {
+            warmup::frozen_warmup(dir, overrides)
+                .with_context(|| format!("demo red corner {}", dir.display()))?
+                .0
+        }
+        None => crate::jobs::scripted_boxer(&model, &boxing, &library, 0)?,
+    };
     let blue = crate::jobs::scripted_boxer(&model, &boxing, &library, 1)?;
     let recorder = match &record {
         Some(path) => {
