@@ -720,7 +720,7 @@ fn train_warmup_runs_a_variant_and_reports_its_bouts() {
     assert_eq!(e["mean_bout_s"], v["last_eval"]["mean_bout_s"]);
     let r = json(&["replay", mcap.to_str().unwrap(), "--json"]);
     assert!(r.to_string().contains("/tf"), "{r}");
-    // Blue as the scripted boxer, and as the same policy frozen (a mirror
+    // Blue as the scripted boxer, the idle latent policy and the same policy frozen (a mirror
     // bout); blues that cannot be made are named.
     let versus = |blue: &str| {
         striker(&[
@@ -737,7 +737,7 @@ fn train_warmup_runs_a_variant_and_reports_its_bouts() {
             "--json",
         ])
     };
-    for blue in ["clip:guard,jab", run.to_str().unwrap()] {
+    for blue in ["clip:guard,jab", "idle", run.to_str().unwrap()] {
         let (ok, out, err) = versus(blue);
         assert!(ok, "{blue}: {err}");
         let e: Value = serde_json::from_str(&out).unwrap();

@@ -5,8 +5,7 @@ use super::train::bar;
 use crate::config::Config;
 use crate::jobs::CornerSpec;
 use anyhow::{Context, Result, bail};
-use std::path::Path;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use striker_learner::tracker::latest_checkpoint;
 use striker_learner::warmup::{self, Variant, WarmupOptions, WarmupProgress};
@@ -14,9 +13,9 @@ use striker_nn::Checkpoint;
 use striker_sim::motion::MotionLibrary;
 use striker_sim::robot::g1;
 use striker_tasks::bout::clip_opponent;
-use striker_tasks::boxing::BoxingConfig;
+use striker_tasks::boxing::{BoxingConfig, Corner};
 use striker_tasks::latent::LatentModel;
-use striker_tasks::{FrozenPolicy, SeatController};
+use striker_tasks::{ConstantAction, FrozenPolicy, SeatController};
 
 #[derive(clap::Args, Debug)]
 pub struct WarmupArgs {
@@ -144,9 +143,11 @@ pub struct EvalBoutArgs {
     #[arg(long)]
     pub red: PathBuf,
     /// The blue corner: `standing` (the high-stiffness standing
-    /// controller), `clip:NAME[,NAME...]` (the scripted boxer replaying
-    /// built-in clips in a loop, e.g. `clip:guard,jab,cross`), or a warmup
-    /// run folder (a frozen policy).
+    /// controller), `idle` (the idle latent policy: Δz = 0 on
+    /// models/latent-d32's prior), `clip:NAME[,NAME...]` (the scripted
+    /// boxer replaying built-in clips in a loop, e.g.
+    /// `clip:guard,jab,cross`), or a warmup or `learner --task boxing` run
+    /// folder (a frozen policy).
     #[arg(long, default_value = "standing")]
     pub blue: String,
     /// Bouts (seeded spawns, no domain randomisation).
@@ -186,7 +187,10 @@ pub fn frozen_warmup(dir: &Path, overrides: &[String]) -> Result<(CornerSpec, Co
     ))
 }
 
-/// `--blue`: `standing`, `clip:NAMES` or a warmup run folder.
+/// The Stage II model of `--blue idle`.
+const IDLE_LATENT: &str = "models/latent-d32";
+
+/// `--blue`: `standing`, `idle`, `clip:NAMES` or a warmup run folder.
 fn blue_corner(spec: &str, boxing: &BoxingConfig, overrides: &[String]) -> Result<CornerSpec> {
     let model = g1();
     if spec == "standing" {
@@ -195,6 +199,20 @@ fn blue_corner(spec: &str, boxing: &BoxingConfig, overrides: &[String]) -> Resul
             corner,
             controller,
             name: "standing".into(),
+        });
+    }
+    if spec == "idle" {
+        // The idle latent policy: Δz = 0, the Stage II prior's mean latent
+        // through the decoder (a calm, upright stance).
+        let dir = Path::new(IDLE_LATENT);
+        let path = latest_checkpoint(dir).with_context(|| format!("--blue idle: {IDLE_LATENT}"))?;
+        let m = LatentModel::load(&Checkpoint::load(&path)?)
+            .with_context(|| format!("--blue idle: {}", path.display()))?;
+        let dim = m.latent_dim();
+        return Ok(CornerSpec {
+            corner: Corner::Latent(Arc::new(m)),
+            controller: Box::new(ConstantAction(vec![0.0; dim])),
+            name: format!("idle latent policy ({IDLE_LATENT}, prior mean)"),
         });
     }
     if let Some(names) = spec.strip_prefix("clip:") {
@@ -210,7 +228,7 @@ fn blue_corner(spec: &str, boxing: &BoxingConfig, overrides: &[String]) -> Resul
     }
     let dir = Path::new(spec);
     if !dir.is_dir() {
-        bail!("--blue {spec}: not `standing`, `clip:NAME[,NAME...]` or a run folder");
+        bail!("--blue {spec}: not `standing`, `idle`, `clip:NAME[,NAME...]` or a run folder");
     }
     Ok(frozen_warmup(dir, overrides)
         .with_context(|| format!("--blue {spec}"))?
