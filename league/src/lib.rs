@@ -1,0 +1,24 @@
+//! # striker-league
+//!
+//! The league: who boxes, what every bout gave, and (to come) the ratings
+//! and tournaments built on them.
+//!
+//! - [`store`]: the durable store, SQLite in WAL mode with full fsync and a
+//!   versioned schema: participants ([`PolicyRecord`]: checkpoints with
+//!   their sha256, or scripted opponents) and bouts ([`BoutRecord`], one row
+//!   per deterministic [`bout_id`], so a result delivered twice is stored
+//!   once and a conflicting one is refused).
+//!
+//! ```
+//! use striker_league::store::{Participant, Store};
+//! let dir = tempfile::tempdir().unwrap();
+//! let mut store = Store::open(&dir.path().join("league.db")).unwrap();
+//! let id = store.add_policy(&Participant::scripted("standing", "standing")).unwrap();
+//! assert_eq!(store.policy(id).unwrap().name, "standing");
+//! ```
+
+pub mod store;
+
+pub use store::{
+    BoutRecord, Kind, Outcome, Participant, PolicyRecord, Store, StoreError, Stored, bout_id,
+};

@@ -1,0 +1,214 @@
+//! The league store: durable across reopenings (WAL, full fsync), results
+//! stored exactly once by their deterministic ids, conflicting and hostile
+//! results refused with the bout and field named, checkpoints hashed, and
+//! the schema migrated forward but never from a newer build's file.
+
+use striker_league::store::{
+    BoutRecord, Kind, MIGRATIONS, Outcome, Participant, SCHEMA_VERSION, Store, StoreError, Stored,
+    bout_id,
+};
+use striker_sim::metrics::BoutMetrics;
+
+fn metrics(hits: u32) -> BoutMetrics {
+    BoutMetrics {
+        steps: 500,
+        hits,
+        attempts: 4,
+        landed: 1,
+        landing_rate: 0.25,
+        engagement_rate: 0.5,
+        base_stability: 0.95,
+        torque_smoothness: 1.5,
+        max_hit_force: 40.0,
+    }
+}
+
+fn bout(red: i64, blue: i64, round: u32, corner: u8) -> BoutRecord {
+    BoutRecord {
+        tournament: "rr-1".into(),
+        pairing: 3,
+        round,
+        corner,
+        red,
+        blue,
+        seed: u64::MAX - round as u64,
+        engine: "mujoco".into(),
+        config_hash: "00ff".into(),
+        binary_version: "0.1.0".into(),
+        outcome: Outcome::Red,
+        metrics: [metrics(3), metrics(0)],
+        duration_s: 12.5,
+        actor: "actor-0/run-7".into(),
+    }
+}
+
+/// A store with two participants.
+fn store(dir: &tempfile::TempDir) -> (Store, i64, i64) {
+    let mut s = Store::open(&dir.path().join("league.db")).unwrap();
+    let a = s
+        .add_policy(&Participant::scripted("standing", "standing"))
+        .unwrap();
+    let b = s
+        .add_policy(&Participant::scripted("boxer", "clip:guard,jab"))
+        .unwrap();
+    (s, a, b)
+}
+
+#[test]
+fn results_survive_reopening_and_are_stored_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut s, a, b) = store(&dir);
+    // A second connection sees the modes the store set on the file.
+    let c = rusqlite::Connection::open(dir.path().join("league.db")).unwrap();
+    let journal: String = c
+        .pragma_query_value(None, "journal_mode", |r| r.get(0))
+        .unwrap();
+    assert_eq!(journal, "wal");
+    let sync: i64 = s.pragma("synchronous").unwrap();
+    assert_eq!(sync, 2, "FULL");
+    for r in 0..3 {
+        assert_eq!(s.record_bout(&bout(a, b, r, 0)).unwrap(), Stored::New);
+        assert_eq!(s.record_bout(&bout(b, a, r, 1)).unwrap(), Stored::New);
+    }
+    drop(s);
+    let mut s = Store::open(&dir.path().join("league.db")).unwrap();
+    assert_eq!(s.bout_count().unwrap(), 6);
+    // Re-delivered, even by another actor: stored once.
+    let mut again = bout(a, b, 1, 0);
+    again.actor = "actor-1/run-2".into();
+    assert_eq!(s.record_bout(&again).unwrap(), Stored::Duplicate);
+    assert_eq!(s.bout_count().unwrap(), 6);
+    let stored = s.bouts("rr-1").unwrap();
+    assert_eq!(stored.len(), 6);
+    assert_eq!(
+        stored[2],
+        bout(a, b, 1, 0),
+        "the first delivery is kept, seed and all"
+    );
+    assert_eq!(stored[2].seed, u64::MAX - 1);
+    assert_eq!(
+        stored
+            .iter()
+            .map(|b| (b.round, b.corner))
+            .collect::<Vec<_>>(),
+        [(0, 0), (0, 1), (1, 0), (1, 1), (2, 0), (2, 1)]
+    );
+    assert_eq!(
+        s.bout(&bout_id("rr-1", 3, 2, 1)).unwrap(),
+        Some(bout(b, a, 2, 1))
+    );
+    assert_eq!(s.integrity_check().unwrap(), "ok");
+}
+
+#[test]
+fn a_conflicting_result_is_refused_and_the_stored_one_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut s, a, b) = store(&dir);
+    s.record_bout(&bout(a, b, 0, 0)).unwrap();
+    let mut other = bout(a, b, 0, 0);
+    other.outcome = Outcome::Draw;
+    match s.record_bout(&other) {
+        Err(StoreError::Conflict { id, field }) => {
+            assert_eq!((id.as_str(), field), ("rr-1/3/0/0", "outcome"));
+        }
+        r => panic!("{r:?}"),
+    }
+    other = bout(a, b, 0, 0);
+    other.metrics[1].hits = 1;
+    let e = s.record_bout(&other).unwrap_err().to_string();
+    assert!(e.contains("rr-1/3/0/0") && e.contains("metrics"), "{e}");
+    assert_eq!(s.bouts("rr-1").unwrap(), [bout(a, b, 0, 0)]);
+}
+
+/// What a hostile sender changes in an honest result.
+type Spoil = fn(&mut BoutRecord);
+
+#[test]
+fn hostile_results_are_refused_naming_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut s, a, b) = store(&dir);
+    let cases: [(&str, Spoil); 8] = [
+        ("duration_s", |r| r.duration_s = f64::NAN),
+        ("duration_s", |r| r.duration_s = -1.0),
+        ("base_stability", |r| {
+            r.metrics[0].base_stability = f64::INFINITY
+        }),
+        ("landing_rate", |r| r.metrics[1].landing_rate = 1.5),
+        ("torque_smoothness", |r| {
+            r.metrics[1].torque_smoothness = f64::NAN
+        }),
+        ("corner", |r| r.corner = 2),
+        ("tournament", |r| r.tournament = "x".repeat(5000)),
+        ("actor", |r| r.actor.clear()),
+    ];
+    for (field, spoil) in cases {
+        let mut r = bout(a, b, 0, 0);
+        spoil(&mut r);
+        let e = s.record_bout(&r).unwrap_err();
+        assert!(
+            matches!(&e, StoreError::Invalid { field: f, .. } if *f == field),
+            "{field}: {e}"
+        );
+    }
+    let e = s.record_bout(&bout(a, 99, 0, 0)).unwrap_err();
+    assert!(matches!(e, StoreError::UnknownPolicy(99)), "{e}");
+    assert_eq!(
+        s.bout_count().unwrap(),
+        0,
+        "nothing of a refused result is stored"
+    );
+}
+
+#[test]
+fn checkpoints_are_registered_with_their_sha256_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut s, _, _) = store(&dir);
+    let file = dir.path().join("policy.safetensors");
+    std::fs::write(&file, b"abc").unwrap();
+    let p = Participant::checkpoint("warmup-latent", "models/warmup-latent", &file, "latent-32");
+    let id = s.add_policy(&p).unwrap();
+    assert_eq!(s.add_policy(&p).unwrap(), id, "the same participant again");
+    let rec = s.policy(id).unwrap();
+    assert_eq!(rec.kind, Kind::Checkpoint);
+    assert_eq!(
+        rec.sha256.as_deref(),
+        Some("ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"),
+        "sha256(\"abc\")"
+    );
+    std::fs::write(&file, b"abd").unwrap();
+    let e = s.add_policy(&p).unwrap_err();
+    assert!(
+        matches!(e, StoreError::NameTaken { id: i, .. } if i == id),
+        "{e}"
+    );
+    let missing = Participant::checkpoint("gone", "x", &dir.path().join("nope"), "raw-29");
+    let e = s.add_policy(&missing).unwrap_err().to_string();
+    assert!(e.contains("nope"), "{e}");
+    assert_eq!(s.policies().unwrap().len(), 3);
+}
+
+#[test]
+fn the_schema_migrates_forward_and_refuses_a_newer_file() {
+    assert_eq!(MIGRATIONS.len() as i64, SCHEMA_VERSION);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("league.db");
+    // An empty file at version 0 is migrated; reopening changes nothing.
+    std::fs::write(&path, b"").unwrap();
+    let s = Store::open(&path).unwrap();
+    assert_eq!(s.schema_version().unwrap(), SCHEMA_VERSION);
+    drop(s);
+    let s = Store::open(&path).unwrap();
+    assert_eq!(s.schema_version().unwrap(), SCHEMA_VERSION);
+    drop(s);
+    // A file from a newer build.
+    let newer = dir.path().join("newer.db");
+    drop(Store::open(&newer).unwrap());
+    let c = rusqlite::Connection::open(&newer).unwrap();
+    c.pragma_update(None, "user_version", 99).unwrap();
+    drop(c);
+    match Store::open(&newer) {
+        Err(StoreError::NewerSchema { found: 99, path }) => assert!(path.ends_with("newer.db")),
+        Err(e) => panic!("{e}"),
+        Ok(_) => panic!("a newer schema was opened"),
+    }
+}
