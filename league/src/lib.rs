@@ -8,6 +8,8 @@
 //!   their sha256, or scripted opponents) and bouts ([`BoutRecord`], one row
 //!   per deterministic [`bout_id`], so a result delivered twice is stored
 //!   once and a conflicting one is refused).
+//! - [`ratings`]: Bradley–Terry maximum-likelihood ratings on the Elo scale
+//!   with bootstrap intervals.
 //!
 //! ```
 //! use striker_league::store::{Participant, Store};
@@ -17,6 +19,7 @@
 //! assert_eq!(store.policy(id).unwrap().name, "standing");
 //! ```
 
+pub mod ratings;
 pub mod store;
 
 pub use store::{
