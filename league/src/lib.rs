@@ -10,6 +10,8 @@
 //!   once and a conflicting one is refused).
 //! - [`ratings`]: Bradley–Terry maximum-likelihood ratings on the Elo scale
 //!   with bootstrap intervals.
+//! - [`sprt`]: the pentanomial GSPRT with normalised-Elo bounds, for a
+//!   gauntlet's early stop.
 //!
 //! ```
 //! use striker_league::store::{Participant, Store};
@@ -20,6 +22,7 @@
 //! ```
 
 pub mod ratings;
+pub mod sprt;
 pub mod store;
 
 pub use store::{
