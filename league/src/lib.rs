@@ -10,6 +10,8 @@
 //!   once and a conflicting one is refused).
 //! - [`ratings`]: Bradley–Terry maximum-likelihood ratings on the Elo scale
 //!   with bootstrap intervals.
+//! - [`payoff`]: the payoff matrix with Wilson intervals, and the cycles
+//!   of its majority graph.
 //! - [`sprt`]: the pentanomial GSPRT with normalised-Elo bounds, for a
 //!   gauntlet's early stop.
 //!
@@ -21,6 +23,7 @@
 //! assert_eq!(store.policy(id).unwrap().name, "standing");
 //! ```
 
+pub mod payoff;
 pub mod ratings;
 pub mod sprt;
 pub mod store;

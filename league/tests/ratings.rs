@@ -209,3 +209,79 @@ fn results_without_a_finite_maximum_name_the_participant() {
         Err(RatingError::BadParticipant { .. })
     ));
 }
+
+#[test]
+fn the_payoff_matrix_is_zero_sum_and_its_cycles_are_found() {
+    use striker_league::payoff::{cycles, payoff, wilson};
+    // Rock (0) beats scissors (2) beats paper (1) beats rock, 7 of 10 each,
+    // and 3 loses 6 of 10 to everyone.
+    let mut games = Vec::new();
+    for (w, l) in [(0, 2), (2, 1), (1, 0)] {
+        games.extend(vec![
+            Game {
+                a: w,
+                b: l,
+                score: 1.0
+            };
+            7
+        ]);
+        games.extend(vec![
+            Game {
+                a: l,
+                b: w,
+                score: 1.0
+            };
+            3
+        ]);
+    }
+    for i in 0..3 {
+        games.extend(vec![
+            Game {
+                a: i,
+                b: 3,
+                score: 1.0
+            };
+            6
+        ]);
+        games.extend(vec![
+            Game {
+                a: 3,
+                b: i,
+                score: 0.5
+            };
+            8
+        ]);
+    }
+    let m = payoff(4, &games);
+    for i in 0..4 {
+        for j in 0..4 {
+            let (c, d) = (m[i * 4 + j], m[j * 4 + i]);
+            assert_eq!(c.games, d.games);
+            if i != j {
+                assert!((c.score + d.score - 1.0).abs() < 1e-12, "{i} {j}");
+                assert!(c.lo <= c.score && c.score <= c.hi);
+            }
+        }
+    }
+    let cell = |i: usize, j: usize| m[i * 4 + j];
+    assert_eq!(cell(0, 2).score, 0.7);
+    assert_eq!(cell(3, 1).score, 4.0 / 14.0);
+    assert_eq!(cycles(4, &m), [[0, 2, 1]]);
+    // Without the cycle (rock also beats paper), none.
+    games.extend(vec![
+        Game {
+            a: 0,
+            b: 1,
+            score: 1.0
+        };
+        10
+    ]);
+    assert!(cycles(4, &payoff(4, &games)).is_empty());
+    // Wilson 95 % for 8 of 10: [0.490, 0.943].
+    let (lo, hi) = wilson(8.0, 10);
+    assert!(
+        (lo - 0.4902).abs() < 1e-4 && (hi - 0.9433).abs() < 1e-4,
+        "{lo} {hi}"
+    );
+    assert_eq!(wilson(0.0, 0), (0.0, 1.0));
+}
