@@ -3,6 +3,7 @@
 mod actor;
 mod bench;
 mod distill;
+mod league;
 mod learner;
 mod local;
 mod motion;
@@ -54,6 +55,9 @@ pub enum Command {
     /// Benchmarks: PPO update throughput, transport hand-offs.
     #[command(subcommand)]
     Bench(bench::BenchCmd),
+    /// The league's store: bout results in.
+    #[command(subcommand)]
+    League(league::LeagueCmd),
     /// Motion library: inspect, play, built-in clips.
     #[command(subcommand)]
     Motion(motion::MotionCmd),
@@ -146,6 +150,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Train(c) => train::run(c, config, &globals),
         Command::Eval(c) => train::eval(c, config, &overrides),
         Command::Bench(c) => bench::run(c, seed),
+        Command::League(c) => league::run(c),
         Command::Learner(a) => learner::run(a, config, cli.seed),
         Command::Actor(a) => actor::run(a, config, cli.seed),
         Command::Status(a) => status::run(a, config),
