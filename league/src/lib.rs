@@ -1,7 +1,7 @@
 //! # striker-league
 //!
-//! The league: who boxes, what every bout gave, and (to come) the ratings
-//! and tournaments built on them.
+//! The league: who boxes, what every bout gave, the ratings and tests
+//! built on them, and (to come) the tournaments that play them.
 //!
 //! - [`store`]: the durable store, SQLite in WAL mode with full fsync and a
 //!   versioned schema: participants ([`PolicyRecord`]: checkpoints with
@@ -12,6 +12,8 @@
 //!   with bootstrap intervals.
 //! - [`payoff`]: the payoff matrix with Wilson intervals, and the cycles
 //!   of its majority graph.
+//! - [`standings`]: stored bouts as rating games, and each participant's
+//!   safety co-ratings (falls per minute, BOS, TS_τ, η_hit, ER).
 //! - [`sprt`]: the pentanomial GSPRT with normalised-Elo bounds, for a
 //!   gauntlet's early stop.
 //!
@@ -26,6 +28,7 @@
 pub mod payoff;
 pub mod ratings;
 pub mod sprt;
+pub mod standings;
 pub mod store;
 
 pub use store::{

@@ -9,7 +9,7 @@
 //! | table | rows |
 //! |---|---|
 //! | `policies` | participants: id, unique name, kind (`checkpoint` / `scripted`), origin (run folder or scripted spec), checkpoint path and its sha256, action space, created |
-//! | `bouts` | one per [`bout_id`]: tournament, pairing, round, corner, red and blue policy ids, seed, engine, config hash, binary version, outcome, per-seat metrics (JSON), duration, the actor that played it, stored |
+//! | `bouts` | one per [`bout_id`]: tournament, pairing, round, corner, red and blue policy ids, seed, engine, config hash, binary version, outcome, who went down (bit 0 red, bit 1 blue), per-seat metrics (JSON), duration, the actor that played it, stored |
 //! | `ratings` | rating snapshots: tournament, time, the table as JSON |
 //!
 //! **Results exactly once.** A bout's id is a function of (tournament,
@@ -53,6 +53,7 @@ CREATE TABLE bouts (
     config_hash TEXT NOT NULL,
     binary_version TEXT NOT NULL,
     outcome TEXT NOT NULL CHECK (outcome IN ('red', 'blue', 'draw')),
+    fallen INTEGER NOT NULL CHECK (fallen BETWEEN 0 AND 3),
     metrics TEXT NOT NULL,
     duration_s REAL NOT NULL,
     actor TEXT NOT NULL,
@@ -219,6 +220,8 @@ pub struct BoutRecord {
     pub config_hash: String,
     pub binary_version: String,
     pub outcome: Outcome,
+    /// Whether red, blue went down.
+    pub fallen: [bool; 2],
     /// Red's and blue's metrics.
     pub metrics: [BoutMetrics; 2],
     pub duration_s: f64,
@@ -466,8 +469,9 @@ impl Store {
         let inserted = tx
             .execute(
                 "INSERT OR IGNORE INTO bouts (id, tournament, pairing, round, corner, red, blue, seed,
-                   engine, config_hash, binary_version, outcome, metrics, duration_s, actor, stored_unix)
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16)",
+                   engine, config_hash, binary_version, outcome, fallen, metrics, duration_s, actor,
+                   stored_unix)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17)",
                 params![
                     id,
                     b.tournament,
@@ -481,6 +485,7 @@ impl Store {
                     b.config_hash,
                     b.binary_version,
                     b.outcome.as_str(),
+                    b.fallen[0] as u8 | (b.fallen[1] as u8) << 1,
                     metrics,
                     b.duration_s,
                     b.actor,
@@ -506,13 +511,14 @@ impl Store {
 
     const BOUT_COLUMNS: &'static str =
         "tournament, pairing, round, corner, red, blue, seed, engine,
-        config_hash, binary_version, outcome, metrics, duration_s, actor";
+        config_hash, binary_version, outcome, fallen, metrics, duration_s, actor";
 
     fn bout_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<BoutRecord> {
-        let metrics: String = r.get(11)?;
+        let metrics: String = r.get(12)?;
         let metrics = serde_json::from_str(&metrics).map_err(|e| {
-            rusqlite::Error::FromSqlConversionFailure(11, rusqlite::types::Type::Text, Box::new(e))
+            rusqlite::Error::FromSqlConversionFailure(12, rusqlite::types::Type::Text, Box::new(e))
         })?;
+        let fallen: u8 = r.get(11)?;
         Ok(BoutRecord {
             tournament: r.get(0)?,
             pairing: r.get(1)?,
@@ -525,9 +531,10 @@ impl Store {
             config_hash: r.get(8)?,
             binary_version: r.get(9)?,
             outcome: Outcome::parse(&r.get::<_, String>(10)?),
+            fallen: [fallen & 1 != 0, fallen & 2 != 0],
             metrics,
-            duration_s: r.get(12)?,
-            actor: r.get(13)?,
+            duration_s: r.get(13)?,
+            actor: r.get(14)?,
         })
     }
 
@@ -580,6 +587,7 @@ fn differing_field(a: &BoutRecord, b: &BoutRecord) -> Option<&'static str> {
         ("config_hash", a.config_hash == b.config_hash),
         ("binary_version", a.binary_version == b.binary_version),
         ("outcome", a.outcome == b.outcome),
+        ("fallen", a.fallen == b.fallen),
         ("metrics", a.metrics == b.metrics),
         ("duration_s", a.duration_s == b.duration_s),
     ]

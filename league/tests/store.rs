@@ -36,6 +36,7 @@ fn bout(red: i64, blue: i64, round: u32, corner: u8) -> BoutRecord {
         config_hash: "00ff".into(),
         binary_version: "0.1.0".into(),
         outcome: Outcome::Red,
+        fallen: [false, true],
         metrics: [metrics(3), metrics(0)],
         duration_s: 12.5,
         actor: "actor-0/run-7".into(),
@@ -211,4 +212,36 @@ fn the_schema_migrates_forward_and_refuses_a_newer_file() {
         Err(e) => panic!("{e}"),
         Ok(_) => panic!("a newer schema was opened"),
     }
+}
+
+#[test]
+fn stored_bouts_become_rating_games_and_co_ratings() {
+    use striker_league::ratings::{bradley_terry, elo};
+    use striker_league::standings::{co_ratings, games};
+    let dir = tempfile::tempdir().unwrap();
+    let (mut s, a, b) = store(&dir);
+    // a wins 3 of 4 as red, b wins 1; in the one b wins, a goes down.
+    for r in 0..4 {
+        let mut x = bout(a, b, r, 0);
+        if r == 3 {
+            x.outcome = Outcome::Blue;
+            x.fallen = [true, false];
+        }
+        x.metrics[0].attempts = 4;
+        x.metrics[0].landed = 2;
+        s.record_bout(&x).unwrap();
+    }
+    let stored = s.bouts("rr-1").unwrap();
+    let (ids, g) = games(&stored);
+    assert_eq!(ids, [a, b]);
+    assert_eq!(g.iter().map(|g| g.score).sum::<f64>(), 3.0);
+    let e = elo(&bradley_terry(2, &g).unwrap(), 1);
+    assert!((e[0] - 400.0 * 3f64.log10()).abs() < 1e-6, "{e:?}");
+    let c = co_ratings(&stored);
+    let minutes = 4.0 * 12.5 / 60.0;
+    assert_eq!(c[&a].bouts, 4);
+    assert!((c[&a].falls_per_minute - 1.0 / minutes).abs() < 1e-12);
+    assert!((c[&b].falls_per_minute - 3.0 / minutes).abs() < 1e-12);
+    assert_eq!(c[&a].landing_rate, 0.5);
+    assert_eq!(c[&b].base_stability, 0.95);
 }
