@@ -8,6 +8,8 @@
 //! The `choix` check needs `python3 -m pip install choix` (scripts/test
 //! does it); `STRIKER_SKIP_PYTHON=1` skips it.
 
+mod common;
+
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use striker_league::ratings::{
@@ -38,8 +40,7 @@ fn synthetic(theta: &[f64], games: usize, draw: f64, seed: u64) -> Vec<Game> {
 
 #[test]
 fn the_fit_matches_choix_maximum_likelihood() {
-    if std::env::var("STRIKER_SKIP_PYTHON").as_deref() == Ok("1") {
-        eprintln!("STRIKER_SKIP_PYTHON=1: skipping the choix cross-check");
+    if common::skip_python("the choix cross-check") {
         return;
     }
     let theta = [0.0, 0.5, -0.3, 1.0, -1.0, 0.2];
@@ -60,16 +61,7 @@ fn the_fit_matches_choix_maximum_likelihood() {
         theta.len(),
         pairs
     );
-    let out = std::process::Command::new("python3")
-        .args(["-c", &script])
-        .output()
-        .expect("python3");
-    assert!(
-        out.status.success(),
-        "python3 with `choix` is needed (pip install choix, or STRIKER_SKIP_PYTHON=1): {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let theirs: Vec<f64> = serde_json::from_slice(&out.stdout).unwrap();
+    let theirs = common::python_floats(&script, "choix");
     let mean = theirs.iter().sum::<f64>() / theirs.len() as f64;
     let worst = ours
         .iter()

@@ -7,6 +7,8 @@
 //! The reference needs `python3` with SciPy (scripts/test installs it with
 //! `choix`); `STRIKER_SKIP_PYTHON=1` skips that test.
 
+mod common;
+
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use striker_league::sprt::{Decision, Sprt, constrained_mle, frequencies, nelo_per_t, t_value};
@@ -20,8 +22,7 @@ const COUNTS: [[u64; 5]; 4] = [
 
 #[test]
 fn the_constrained_maximum_matches_a_scipy_reference() {
-    if std::env::var("STRIKER_SKIP_PYTHON").as_deref() == Ok("1") {
-        eprintln!("STRIKER_SKIP_PYTHON=1: skipping the SciPy reference");
+    if common::skip_python("the SciPy reference") {
         return;
     }
     let ts = [-0.1, -0.02, 0.0, 0.015, 0.08];
@@ -65,16 +66,7 @@ for f in {freqs:?}:
 print(json.dumps(out))
 "#
     );
-    let out = std::process::Command::new("python3")
-        .args(["-c", &script])
-        .output()
-        .expect("python3");
-    assert!(
-        out.status.success(),
-        "python3 with SciPy is needed (pip install scipy, or STRIKER_SKIP_PYTHON=1): {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let theirs: Vec<f64> = serde_json::from_slice(&out.stdout).unwrap();
+    let theirs = common::python_floats(&script, "scipy");
     for (k, (a, b)) in ours.iter().zip(&theirs).enumerate() {
         // SLSQP finds a local maximum: ours must be at least as high, and
         // equal where the reference converged to the same point.
