@@ -16,6 +16,9 @@
 //!   safety co-ratings (falls per minute, BOS, TS_τ, η_hit, ER).
 //! - [`sprt`]: the pentanomial GSPRT with normalised-Elo bounds, for a
 //!   gauntlet's early stop.
+//! - [`tournament`]: TOML manifests (round robin, gauntlet) and the bouts
+//!   they schedule: seeded pairs with the corners swapped, resumable from
+//!   the store.
 //!
 //! ```
 //! use striker_league::store::{Participant, Store};
@@ -30,6 +33,7 @@ pub mod ratings;
 pub mod sprt;
 pub mod standings;
 pub mod store;
+pub mod tournament;
 
 pub use store::{
     BoutRecord, Kind, Outcome, Participant, PolicyRecord, Store, StoreError, Stored, bout_id,
