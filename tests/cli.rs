@@ -784,3 +784,69 @@ fn train_warmup_runs_a_variant_and_reports_its_bouts() {
     ]);
     assert!(!ok && err.contains("/nonexistent"), "{err}");
 }
+
+#[test]
+fn league_add_ingest_and_standings_through_the_cli() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("league.db");
+    let db_s = db.to_str().unwrap();
+    let add = |name: &str, spec: &str| {
+        let (ok, out, err) = striker(&["league", "add", "--db", db_s, name, "--scripted", spec]);
+        assert!(ok, "{err}");
+        out.trim().parse::<i64>().unwrap()
+    };
+    let (a, b) = (add("standing", "standing"), add("boxer", "clip:guard,jab"));
+    assert_eq!(add("standing", "standing"), a, "the same participant again");
+    let m = serde_json::to_value(striker_sim::metrics::BoutMetrics::default()).unwrap();
+    let lines: Vec<String> = (0..10)
+        .map(|k| {
+            serde_json::json!({
+                "tournament": "t", "pairing": 0, "round": k, "corner": 0, "red": a, "blue": b,
+                "seed": k, "engine": "rapier", "config_hash": "0", "binary_version": "0.1.0",
+                "outcome": if k < 7 { "red" } else { "blue" }, "fallen": [k >= 7, k < 7],
+                "metrics": [m, m], "duration_s": 10.0, "actor": "a0",
+            })
+            .to_string()
+        })
+        .collect();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_striker"))
+        .args(["league", "ingest", "--db", db_s])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    use std::io::Write;
+    let mut stdin = child.stdin.take().unwrap();
+    writeln!(stdin, "{}\nnot json\n{}", lines.join("\n"), lines[0]).unwrap();
+    drop(stdin);
+    let out = child.wait_with_output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let last: Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+    assert_eq!(
+        last,
+        serde_json::json!({"new": 10, "duplicate": 1, "refused": 1}),
+        "{text}"
+    );
+    assert!(
+        text.contains("\"refused\":11"),
+        "the bad line is named by number: {text}"
+    );
+    let v = json(&[
+        "league",
+        "standings",
+        "--db",
+        db_s,
+        "--resamples",
+        "50",
+        "--json",
+    ]);
+    assert_eq!(v["bouts"], 10);
+    let s = v["standings"].as_array().unwrap();
+    assert_eq!(
+        (s[0]["name"].as_str(), s[0]["elo"].as_f64()),
+        (Some("standing"), Some(0.0))
+    );
+    let elo = s[1]["elo"].as_f64().unwrap();
+    assert!((elo + 400.0 * (7.0f64 / 3.0).log10()).abs() < 1e-6, "{elo}");
+    assert!((s[1]["co"]["falls_per_minute"].as_f64().unwrap() - 7.0 / (100.0 / 60.0)).abs() < 1e-9);
+}

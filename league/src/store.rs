@@ -560,6 +560,17 @@ impl Store {
         rows.collect::<Result<_, _>>().map_err(|e| self.sql(e))
     }
 
+    /// Every stored bout, in (tournament, pairing, round, corner) order.
+    pub fn all_bouts(&self) -> Result<Vec<BoutRecord>, StoreError> {
+        let q = format!(
+            "SELECT {} FROM bouts ORDER BY tournament, pairing, round, corner",
+            Self::BOUT_COLUMNS
+        );
+        let mut st = self.conn.prepare(&q).map_err(|e| self.sql(e))?;
+        let rows = st.query_map([], Self::bout_row).map_err(|e| self.sql(e))?;
+        rows.collect::<Result<_, _>>().map_err(|e| self.sql(e))
+    }
+
     /// Bouts stored, over all tournaments.
     pub fn bout_count(&self) -> Result<u64, StoreError> {
         self.conn

@@ -55,7 +55,7 @@ pub enum Command {
     /// Benchmarks: PPO update throughput, transport hand-offs.
     #[command(subcommand)]
     Bench(bench::BenchCmd),
-    /// The league's store: bout results in.
+    /// The league's store: participants and bout results in, standings out.
     #[command(subcommand)]
     League(league::LeagueCmd),
     /// Motion library: inspect, play, built-in clips.
