@@ -462,10 +462,13 @@ impl Store {
         }
         let id = b.id();
         let metrics = serde_json::to_string(&b.metrics).expect("metrics serialise");
-        let tx = self.conn.transaction().map_err(|e| StoreError::Sqlite {
-            path: self.path.clone(),
-            source: e,
-        })?;
+        // `tx` borrows the connection: errors are made without `self.sql`.
+        let path = self.path.clone();
+        let sql = |source| StoreError::Sqlite {
+            path: path.clone(),
+            source,
+        };
+        let tx = self.conn.transaction().map_err(sql)?;
         let inserted = tx
             .execute(
                 "INSERT OR IGNORE INTO bouts (id, tournament, pairing, round, corner, red, blue, seed,
@@ -492,11 +495,8 @@ impl Store {
                     now()
                 ],
             )
-            .map_err(|e| StoreError::Sqlite {
-                path: self.path.clone(),
-                source: e,
-            })?;
-        tx.commit().map_err(|e| self.sql(e))?;
+            .map_err(sql)?;
+        tx.commit().map_err(sql)?;
         if inserted == 1 {
             return Ok(Stored::New);
         }
@@ -549,25 +549,27 @@ impl Store {
 
     /// A tournament's bouts in (pairing, round, corner) order.
     pub fn bouts(&self, tournament: &str) -> Result<Vec<BoutRecord>, StoreError> {
-        let q = format!(
-            "SELECT {} FROM bouts WHERE tournament = ?1 ORDER BY pairing, round, corner",
-            Self::BOUT_COLUMNS
-        );
-        let mut st = self.conn.prepare(&q).map_err(|e| self.sql(e))?;
-        let rows = st
-            .query_map([tournament], Self::bout_row)
-            .map_err(|e| self.sql(e))?;
-        rows.collect::<Result<_, _>>().map_err(|e| self.sql(e))
+        self.select_bouts("WHERE tournament = ?1", [tournament])
     }
 
     /// Every stored bout, in (tournament, pairing, round, corner) order.
     pub fn all_bouts(&self) -> Result<Vec<BoutRecord>, StoreError> {
+        self.select_bouts("", [])
+    }
+
+    fn select_bouts<P: rusqlite::Params>(
+        &self,
+        filter: &str,
+        params: P,
+    ) -> Result<Vec<BoutRecord>, StoreError> {
         let q = format!(
-            "SELECT {} FROM bouts ORDER BY tournament, pairing, round, corner",
+            "SELECT {} FROM bouts {filter} ORDER BY tournament, pairing, round, corner",
             Self::BOUT_COLUMNS
         );
         let mut st = self.conn.prepare(&q).map_err(|e| self.sql(e))?;
-        let rows = st.query_map([], Self::bout_row).map_err(|e| self.sql(e))?;
+        let rows = st
+            .query_map(params, Self::bout_row)
+            .map_err(|e| self.sql(e))?;
         rows.collect::<Result<_, _>>().map_err(|e| self.sql(e))
     }
 
