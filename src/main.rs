@@ -2,6 +2,7 @@
 //! the configuration and calls into the library crates.
 
 mod bench;
+mod bouts;
 mod cli;
 mod config;
 mod jobs;

@@ -1,7 +1,7 @@
 //! # striker-league
 //!
 //! The league: who boxes, what every bout gave, the ratings and tests
-//! built on them, and (to come) the tournaments that play them.
+//! built on them, and the tournaments that play them.
 //!
 //! - [`store`]: the durable store, SQLite in WAL mode with full fsync and a
 //!   versioned schema: participants ([`PolicyRecord`]: checkpoints with
@@ -19,6 +19,11 @@
 //! - [`tournament`]: TOML manifests (round robin, gauntlet) and the bouts
 //!   they schedule: seeded pairs with the corners swapped, resumable from
 //!   the store.
+//! - [`dispatch`]: a tournament's bouts lent to actors, taken back from
+//!   actors that are gone.
+//! - [`wire`]: the server's messages to and from actors.
+//! - [`report`]: standings, payoff matrix, cycles, progress and Table I,
+//!   for every way the standings are shown.
 //!
 //! ```
 //! use striker_league::store::{Participant, Store};
@@ -28,13 +33,21 @@
 //! assert_eq!(store.policy(id).unwrap().name, "standing");
 //! ```
 
+pub mod dispatch;
 pub mod payoff;
 pub mod ratings;
+pub mod report;
 pub mod sprt;
 pub mod standings;
 pub mod store;
 pub mod tournament;
+pub mod wire;
+
+/// The standings page `striker league serve --http` serves: plain HTML and
+/// JS that polls the server's JSON (no build step).
+pub const STANDINGS_PAGE: &str = include_str!("standings.html");
 
 pub use store::{
-    BoutRecord, Kind, Outcome, Participant, PolicyRecord, Store, StoreError, Stored, bout_id,
+    BoutRecord, Kind, Outcome, Participant, PolicyRecord, Store, StoreError, Stored,
+    TournamentRecord, bout_id,
 };

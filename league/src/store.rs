@@ -11,6 +11,8 @@
 //! | `policies` | participants: id, unique name, kind (`checkpoint` / `scripted`), origin (run folder or scripted spec), checkpoint path and its sha256, action space, created |
 //! | `bouts` | one per [`bout_id`]: tournament, pairing, round, corner, red and blue policy ids, seed, engine, config hash, binary version, outcome, who went down (bit 0 red, bit 1 blue), per-seat metrics (JSON), duration, the actor that played it, stored |
 //! | `ratings` | rating snapshots: tournament, time, the table as JSON |
+//! | `tournaments` | name, manifest (TOML), the bout configuration every bout ran (TOML) and its sha256 (the bouts' `config_hash`) |
+//! | `sprt_decisions` | a gauntlet pairing's SPRT stop: decision, LLR, pairs |
 //!
 //! **Results exactly once.** A bout's id is a function of (tournament,
 //! pairing, round, corner) alone, so [`Store::record_bout`] stores a
@@ -26,10 +28,11 @@ use std::path::{Path, PathBuf};
 use striker_sim::metrics::BoutMetrics;
 
 /// The schema this build writes.
-pub const SCHEMA_VERSION: i64 = 1;
+pub const SCHEMA_VERSION: i64 = 2;
 
 /// `MIGRATIONS[v]` takes a file from version `v` to `v + 1`.
-pub const MIGRATIONS: [&str; 1] = [r#"
+pub const MIGRATIONS: [&str; 2] = [
+    r#"
 CREATE TABLE policies (
     id INTEGER PRIMARY KEY,
     name TEXT NOT NULL UNIQUE,
@@ -66,7 +69,28 @@ CREATE TABLE ratings (
     taken_unix REAL NOT NULL,
     table_json TEXT NOT NULL
 );
-"#];
+"#,
+    // 2: tournaments (manifest and bout configuration, for resuming and
+    // re-simulating) and gauntlet SPRT decisions.
+    r#"
+CREATE TABLE tournaments (
+    name TEXT PRIMARY KEY,
+    manifest TEXT NOT NULL,
+    config TEXT NOT NULL,
+    config_hash TEXT NOT NULL,
+    created_unix REAL NOT NULL
+);
+CREATE TABLE sprt_decisions (
+    tournament TEXT NOT NULL REFERENCES tournaments(name),
+    pairing INTEGER NOT NULL,
+    decision TEXT NOT NULL CHECK (decision IN ('H0', 'H1')),
+    llr REAL NOT NULL,
+    pairs INTEGER NOT NULL,
+    decided_unix REAL NOT NULL,
+    PRIMARY KEY (tournament, pairing)
+);
+"#,
+];
 
 /// The longest name, origin, tournament or other text field stored.
 pub const MAX_TEXT: usize = 1024;
@@ -103,6 +127,53 @@ pub enum StoreError {
     },
     #[error("bout {id}: a result is stored already and this one differs in `{field}`")]
     Conflict { id: String, field: &'static str },
+    #[error(
+        "tournament `{name}` is stored already with another {what}: give the new one another name"
+    )]
+    TournamentChanged { name: String, what: &'static str },
+}
+
+/// A registered tournament.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TournamentRecord {
+    pub name: String,
+    /// The manifest's TOML.
+    pub manifest: String,
+    /// The bout configuration's TOML and its hex sha256.
+    pub config: String,
+    pub config_hash: String,
+    pub created_unix: f64,
+}
+
+/// A gauntlet pairing's SPRT stop.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SprtDecision {
+    pub pairing: u32,
+    /// `H0` or `H1`.
+    pub decision: String,
+    pub llr: f64,
+    pub pairs: u64,
+}
+
+/// A stored rating snapshot.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RatingSnapshot {
+    pub taken_unix: f64,
+    pub table: serde_json::Value,
+}
+
+/// Hex sha256 of `bytes`.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    format!("{:x}", Sha256::digest(bytes))
+}
+
+/// Hex sha256 of the file at `path`.
+pub fn file_sha256(path: &Path) -> Result<String, StoreError> {
+    let bytes = std::fs::read(path).map_err(|source| StoreError::Checkpoint {
+        path: path.display().to_string(),
+        source,
+    })?;
+    Ok(sha256_hex(&bytes))
 }
 
 /// What a participant is.
@@ -166,7 +237,7 @@ impl Participant {
 }
 
 /// A registered participant.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PolicyRecord {
     pub id: i64,
     pub name: String,
@@ -369,13 +440,7 @@ impl Store {
     /// the same participant again returns the id it has.
     pub fn add_policy(&mut self, p: &Participant) -> Result<i64, StoreError> {
         let sha256 = match &p.checkpoint {
-            Some(file) => {
-                let bytes = std::fs::read(file).map_err(|source| StoreError::Checkpoint {
-                    path: file.display().to_string(),
-                    source,
-                })?;
-                Some(format!("{:x}", Sha256::digest(&bytes)))
-            }
+            Some(file) => Some(file_sha256(file)?),
             None => None,
         };
         let checkpoint = p.checkpoint.as_ref().map(|f| f.display().to_string());
@@ -573,12 +638,187 @@ impl Store {
         rows.collect::<Result<_, _>>().map_err(|e| self.sql(e))
     }
 
+    /// A tournament's `limit` most recently stored bouts, newest first.
+    pub fn recent_bouts(
+        &self,
+        tournament: &str,
+        limit: usize,
+    ) -> Result<Vec<BoutRecord>, StoreError> {
+        let q = format!(
+            "SELECT {} FROM bouts WHERE tournament = ?1 ORDER BY stored_unix DESC, id LIMIT ?2",
+            Self::BOUT_COLUMNS
+        );
+        let mut st = self.conn.prepare(&q).map_err(|e| self.sql(e))?;
+        let rows = st
+            .query_map(params![tournament, limit as i64], Self::bout_row)
+            .map_err(|e| self.sql(e))?;
+        rows.collect::<Result<_, _>>().map_err(|e| self.sql(e))
+    }
+
+    /// Bouts stored of one tournament.
+    pub fn count_bouts(&self, tournament: &str) -> Result<u64, StoreError> {
+        self.conn
+            .query_row(
+                "SELECT COUNT(*) FROM bouts WHERE tournament = ?1",
+                [tournament],
+                |r| r.get::<_, i64>(0),
+            )
+            .map(|n| n as u64)
+            .map_err(|e| self.sql(e))
+    }
+
     /// Bouts stored, over all tournaments.
     pub fn bout_count(&self) -> Result<u64, StoreError> {
         self.conn
             .query_row("SELECT COUNT(*) FROM bouts", [], |r| r.get::<_, i64>(0))
             .map(|n| n as u64)
             .map_err(|e| self.sql(e))
+    }
+
+    /// Registers tournament `name` with its manifest and bout
+    /// configuration (TOML texts) and returns its record; the same again
+    /// returns the stored one, a different manifest or configuration under
+    /// a stored name is refused (its bouts would not be one tournament).
+    pub fn register_tournament(
+        &mut self,
+        name: &str,
+        manifest: &str,
+        config: &str,
+    ) -> Result<TournamentRecord, StoreError> {
+        if let Some(old) = self.tournament(name)? {
+            let what = if old.manifest != manifest {
+                "manifest"
+            } else if old.config != config {
+                "bout configuration"
+            } else {
+                return Ok(old);
+            };
+            return Err(StoreError::TournamentChanged {
+                name: name.into(),
+                what,
+            });
+        }
+        let t = TournamentRecord {
+            name: name.into(),
+            manifest: manifest.into(),
+            config: config.into(),
+            config_hash: sha256_hex(config.as_bytes()),
+            created_unix: now(),
+        };
+        self.conn
+            .execute(
+                "INSERT INTO tournaments (name, manifest, config, config_hash, created_unix)
+                 VALUES (?1, ?2, ?3, ?4, ?5)",
+                params![t.name, t.manifest, t.config, t.config_hash, t.created_unix],
+            )
+            .map_err(|e| self.sql(e))?;
+        Ok(t)
+    }
+
+    pub fn tournament(&self, name: &str) -> Result<Option<TournamentRecord>, StoreError> {
+        self.conn
+            .query_row(
+                "SELECT name, manifest, config, config_hash, created_unix FROM tournaments WHERE name = ?1",
+                [name],
+                |r| {
+                    Ok(TournamentRecord {
+                        name: r.get(0)?,
+                        manifest: r.get(1)?,
+                        config: r.get(2)?,
+                        config_hash: r.get(3)?,
+                        created_unix: r.get(4)?,
+                    })
+                },
+            )
+            .optional()
+            .map_err(|e| self.sql(e))
+    }
+
+    /// Every tournament's name, oldest first.
+    pub fn tournament_names(&self) -> Result<Vec<String>, StoreError> {
+        let mut st = self
+            .conn
+            .prepare("SELECT name FROM tournaments ORDER BY created_unix, name")
+            .map_err(|e| self.sql(e))?;
+        let rows = st.query_map([], |r| r.get(0)).map_err(|e| self.sql(e))?;
+        rows.collect::<Result<_, _>>().map_err(|e| self.sql(e))
+    }
+
+    /// Records a pairing's SPRT stop (the first decision stands).
+    pub fn record_decision(
+        &mut self,
+        tournament: &str,
+        d: &SprtDecision,
+    ) -> Result<(), StoreError> {
+        self.conn
+            .execute(
+                "INSERT OR IGNORE INTO sprt_decisions (tournament, pairing, decision, llr, pairs, decided_unix)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+                params![tournament, d.pairing, d.decision, d.llr, d.pairs as i64, now()],
+            )
+            .map_err(|e| self.sql(e))?;
+        Ok(())
+    }
+
+    /// A tournament's SPRT stops, by pairing.
+    pub fn decisions(&self, tournament: &str) -> Result<Vec<SprtDecision>, StoreError> {
+        let mut st = self
+            .conn
+            .prepare(
+                "SELECT pairing, decision, llr, pairs FROM sprt_decisions WHERE tournament = ?1 ORDER BY pairing",
+            )
+            .map_err(|e| self.sql(e))?;
+        let rows = st
+            .query_map([tournament], |r| {
+                Ok(SprtDecision {
+                    pairing: r.get(0)?,
+                    decision: r.get(1)?,
+                    llr: r.get(2)?,
+                    pairs: r.get::<_, i64>(3)? as u64,
+                })
+            })
+            .map_err(|e| self.sql(e))?;
+        rows.collect::<Result<_, _>>().map_err(|e| self.sql(e))
+    }
+
+    /// Stores a rating snapshot of `tournament` (for Elo over time).
+    pub fn record_ratings(
+        &mut self,
+        tournament: &str,
+        table: &serde_json::Value,
+    ) -> Result<(), StoreError> {
+        self.conn
+            .execute(
+                "INSERT INTO ratings (tournament, taken_unix, table_json) VALUES (?1, ?2, ?3)",
+                params![tournament, now(), table.to_string()],
+            )
+            .map_err(|e| self.sql(e))?;
+        Ok(())
+    }
+
+    /// A tournament's rating snapshots, oldest first.
+    pub fn rating_history(&self, tournament: &str) -> Result<Vec<RatingSnapshot>, StoreError> {
+        let mut st = self
+            .conn
+            .prepare("SELECT taken_unix, table_json FROM ratings WHERE tournament = ?1 ORDER BY id")
+            .map_err(|e| self.sql(e))?;
+        let rows = st
+            .query_map([tournament], |r| {
+                let text: String = r.get(1)?;
+                let table = serde_json::from_str(&text).map_err(|e| {
+                    rusqlite::Error::FromSqlConversionFailure(
+                        1,
+                        rusqlite::types::Type::Text,
+                        Box::new(e),
+                    )
+                })?;
+                Ok(RatingSnapshot {
+                    taken_unix: r.get(0)?,
+                    table,
+                })
+            })
+            .map_err(|e| self.sql(e))?;
+        rows.collect::<Result<_, _>>().map_err(|e| self.sql(e))
     }
 
     /// `PRAGMA integrity_check`'s verdict (`"ok"` for a sound file).

@@ -7,6 +7,17 @@
 //! bouts_per_pairing = 100       # even: pairs with the corners swapped
 //! seed = 1
 //! engine = "mujoco"
+//!
+//! [bout]                        # optional; what is absent keeps the server's config
+//! spawn_distance = [0.6, 1.5]   # root distance at the start, uniform in [min, max], m
+//! seconds = 20.0                # the clock
+//! randomization = false         # the arena's domain randomisation
+//!
+//! [sprt]                        # optional, gauntlets only: stop a pairing early
+//! elo0 = 0.0                    # H0 / H1 in normalised Elo of the challenger
+//! elo1 = 5.0
+//! alpha = 0.05
+//! beta = 0.05
 //! ```
 //!
 //! A pairing `p` (its two participants in manifest order) plays rounds
@@ -16,8 +27,9 @@
 //! [`bout_id`](crate::store::bout_id)`(name, p, r, corner)`, so the store is
 //! the tournament's progress: [`pending`] is what it has not stored yet.
 
+use crate::sprt::Sprt;
 use crate::store::{Store, StoreError, bout_id};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// The most bouts one pairing may ask for.
 pub const MAX_BOUTS_PER_PAIRING: u32 = 1_000_000;
@@ -25,7 +37,7 @@ pub const MAX_BOUTS_PER_PAIRING: u32 = 1_000_000;
 pub const MAX_PARTICIPANTS: usize = 256;
 
 /// A tournament's manifest.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Manifest {
     pub name: String,
@@ -37,10 +49,66 @@ pub struct Manifest {
     pub challenger: Option<String>,
     pub bouts_per_pairing: u32,
     pub seed: u64,
+    /// `rapier` or `mujoco`: what every bout of the tournament runs on.
     pub engine: String,
+    /// Bout settings over the server's configuration.
+    #[serde(default)]
+    pub bout: BoutSettings,
+    /// A gauntlet's sequential stop, per pairing.
+    #[serde(default)]
+    pub sprt: Option<SprtSettings>,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+/// A manifest's `[bout]` table: each key set replaces the server's
+/// configuration value.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoutSettings {
+    /// `boxing.spawn_distance`, m.
+    pub spawn_distance: Option<[f64; 2]>,
+    /// `arena.bout.max_seconds`.
+    pub seconds: Option<f64>,
+    /// `arena.randomization.enabled`.
+    pub randomization: Option<bool>,
+}
+
+/// A manifest's `[sprt]` table ([`Sprt`]'s defaults for what is absent).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SprtSettings {
+    pub elo0: f64,
+    pub elo1: f64,
+    pub alpha: f64,
+    pub beta: f64,
+}
+
+impl Default for SprtSettings {
+    fn default() -> Self {
+        let s = Sprt::default();
+        SprtSettings {
+            elo0: s.elo0,
+            elo1: s.elo1,
+            alpha: s.alpha,
+            beta: s.beta,
+        }
+    }
+}
+
+impl SprtSettings {
+    pub fn test(&self) -> Sprt {
+        Sprt {
+            elo0: self.elo0,
+            elo1: self.elo1,
+            alpha: self.alpha,
+            beta: self.beta,
+        }
+    }
+}
+
+/// The longest bout clock a manifest may set, s.
+pub const MAX_BOUT_SECONDS: f64 = 600.0;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Format {
     RoundRobin,
@@ -97,6 +165,46 @@ impl Manifest {
             return Err(bad(format!(
                 "bouts_per_pairing = {b}: an even number from 2 to {MAX_BOUTS_PER_PAIRING}"
             )));
+        }
+        if !["rapier", "mujoco"].contains(&self.engine.as_str()) {
+            return Err(bad(format!(
+                "engine `{}`: `rapier` or `mujoco`",
+                self.engine
+            )));
+        }
+        let bt = &self.bout;
+        if let Some([lo, hi]) = bt.spawn_distance
+            && !(0.3 <= lo && lo <= hi && hi <= 5.0)
+        {
+            return Err(bad(format!(
+                "bout.spawn_distance = [{lo}, {hi}]: 0.3 ≤ min ≤ max ≤ 5 m"
+            )));
+        }
+        if let Some(t) = bt.seconds
+            && !(t > 0.0 && t <= MAX_BOUT_SECONDS)
+        {
+            return Err(bad(format!(
+                "bout.seconds = {t}: above 0 and at most {MAX_BOUT_SECONDS}"
+            )));
+        }
+        if let Some(s) = &self.sprt {
+            if self.format != Format::Gauntlet {
+                return Err(bad(
+                    "[sprt] stops a gauntlet's pairings: set format = \"gauntlet\"".into(),
+                ));
+            }
+            let rate = |v: f64| v > 0.0 && v < 0.5;
+            if !(rate(s.alpha)
+                && rate(s.beta)
+                && s.elo0.is_finite()
+                && s.elo0 < s.elo1
+                && s.elo1.is_finite())
+            {
+                return Err(bad(format!(
+                    "sprt: elo0 = {}, elo1 = {}, alpha = {}, beta = {}: elo0 < elo1, alpha and beta in (0, 0.5)",
+                    s.elo0, s.elo1, s.alpha, s.beta
+                )));
+            }
         }
         match (self.format, &self.challenger) {
             (Format::Gauntlet, Some(c)) if self.participants.contains(c) => Ok(()),
@@ -169,4 +277,26 @@ pub fn pending(manifest: &Manifest, store: &Store) -> Result<Vec<Scheduled>, Sto
         }
     }
     Ok(out)
+}
+
+/// The pentanomial counts ([`crate::sprt::OUTCOMES`] order) of the pairs
+/// in `bouts` (one pairing's, in round order) whose two bouts are both
+/// stored, scored for the pairing's first participant (a gauntlet's
+/// challenger): its half-points over the pair (win 2, draw 1) index them.
+pub fn pair_counts(bouts: &[crate::BoutRecord]) -> [u64; 5] {
+    let mut n = [0u64; 5];
+    for pair in bouts.windows(2) {
+        let [a, b] = pair else { continue };
+        if a.round != b.round || (a.corner, b.corner) != (0, 1) {
+            continue;
+        }
+        // Corner 0: the first participant is red; corner 1: blue.
+        let points = |b: &crate::BoutRecord, seat: usize| match (b.outcome, seat) {
+            (crate::Outcome::Draw, _) => 1,
+            (crate::Outcome::Red, 0) | (crate::Outcome::Blue, 1) => 2,
+            _ => 0,
+        };
+        n[points(a, 0) + points(b, 1)] += 1;
+    }
+    n
 }

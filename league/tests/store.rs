@@ -245,3 +245,76 @@ fn stored_bouts_become_rating_games_and_co_ratings() {
     assert_eq!(c[&a].landing_rate, 0.5);
     assert_eq!(c[&b].base_stability, 0.95);
 }
+
+#[test]
+fn a_version_1_file_migrates_to_2_keeping_its_bouts() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("v1.db");
+    // What a version-1 build wrote: its schema and a bout.
+    let c = rusqlite::Connection::open(&path).unwrap();
+    c.execute_batch(MIGRATIONS[0]).unwrap();
+    c.pragma_update(None, "user_version", 1).unwrap();
+    c.execute_batch(
+        "INSERT INTO policies VALUES (1, 'a', 'scripted', 'standing', NULL, NULL, 'scripted', 0);
+         INSERT INTO policies VALUES (2, 'b', 'scripted', 'idle', NULL, NULL, 'scripted', 0);",
+    )
+    .unwrap();
+    drop(c);
+    let mut s = Store::open(&path).unwrap();
+    s.record_bout(&bout(1, 2, 0, 0)).unwrap();
+    drop(s);
+    let mut s = Store::open(&path).unwrap();
+    assert_eq!(s.schema_version().unwrap(), 2);
+    assert_eq!(s.bout_count().unwrap(), 1);
+    // Version 2's tables work.
+    let t = s.register_tournament("t", "manifest", "config").unwrap();
+    assert_eq!(t.config_hash.len(), 64);
+    assert_eq!(s.integrity_check().unwrap(), "ok");
+}
+
+#[test]
+fn a_tournament_is_registered_once_and_a_changed_one_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut s, _, _) = store(&dir);
+    let t = s.register_tournament("rr", "m1", "c1").unwrap();
+    assert_eq!(t.config_hash, striker_league::store::sha256_hex(b"c1"));
+    assert_eq!(
+        s.register_tournament("rr", "m1", "c1").unwrap(),
+        t,
+        "the same again"
+    );
+    for (m, c, what) in [("m2", "c1", "manifest"), ("m1", "c2", "bout configuration")] {
+        let e = s.register_tournament("rr", m, c).unwrap_err().to_string();
+        assert!(e.contains(what) && e.contains("rr"), "{e}");
+    }
+    assert_eq!(s.tournament_names().unwrap(), ["rr"]);
+    // SPRT decisions: the first stands.
+    let d = striker_league::store::SprtDecision {
+        pairing: 3,
+        decision: "H1".into(),
+        llr: 3.1,
+        pairs: 40,
+    };
+    s.record_decision("rr", &d).unwrap();
+    s.record_decision(
+        "rr",
+        &striker_league::store::SprtDecision {
+            decision: "H0".into(),
+            ..d.clone()
+        },
+    )
+    .unwrap();
+    assert_eq!(s.decisions("rr").unwrap(), [d]);
+    // Rating snapshots in order.
+    s.record_ratings("rr", &serde_json::json!({"bouts": 1}))
+        .unwrap();
+    s.record_ratings("rr", &serde_json::json!({"bouts": 2}))
+        .unwrap();
+    let h = s.rating_history("rr").unwrap();
+    assert_eq!(
+        h.iter()
+            .map(|r| r.table["bouts"].clone())
+            .collect::<Vec<_>>(),
+        [1, 2]
+    );
+}

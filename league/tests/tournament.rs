@@ -87,6 +87,26 @@ fn bad_manifests_are_refused_naming_the_problem() {
         ("format = \"round-robin\"", "format = \"swiss\"", "swiss"),
         ("seed = 1", "seed = 1\nbogus = 2", "bogus"),
         ("name = \"warmup-rr\"", "name = \"a/b\"", "without `/`"),
+        (
+            "engine = \"mujoco\"",
+            "engine = \"bullet\"",
+            "engine `bullet`",
+        ),
+        (
+            "engine = \"mujoco\"",
+            "engine = \"mujoco\"\n[bout]\nspawn_distance = [1.5, 0.6]",
+            "spawn_distance",
+        ),
+        (
+            "engine = \"mujoco\"",
+            "engine = \"mujoco\"\n[bout]\nseconds = nan",
+            "bout.seconds",
+        ),
+        (
+            "engine = \"mujoco\"",
+            "engine = \"mujoco\"\n[sprt]\nelo1 = 5.0",
+            "gauntlet",
+        ),
     ] {
         let text = RR.replace(from, to);
         let e = Manifest::parse(&text).unwrap_err().to_string();
@@ -131,4 +151,64 @@ fn the_store_is_the_progress() {
     let left = pending(&m, &store).unwrap();
     assert_eq!(left.len(), 1000);
     assert!(left.iter().all(|s| store.bout(&s.id).unwrap().is_none()));
+}
+
+#[test]
+fn bout_settings_and_a_gauntlets_sprt_are_read() {
+    let text = RR.replace(
+        "format = \"round-robin\"",
+        "format = \"gauntlet\"\nchallenger = \"raw\"",
+    ) + "[bout]\nseconds = 12.5\nrandomization = true\n[sprt]\nelo1 = 10.0\n";
+    let m = Manifest::parse(&text).unwrap();
+    assert_eq!(m.bout.seconds, Some(12.5));
+    assert_eq!(m.bout.randomization, Some(true));
+    assert_eq!(m.bout.spawn_distance, None);
+    let s = m.sprt.unwrap();
+    assert_eq!((s.elo0, s.elo1, s.alpha, s.beta), (0.0, 10.0, 0.05, 0.05));
+    for bad in ["alpha = 0.7", "elo0 = 20.0"] {
+        let e = Manifest::parse(&(text.clone() + bad))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("sprt"), "{bad}: {e}");
+    }
+}
+
+#[test]
+fn complete_pairs_are_counted_for_the_first_participant() {
+    use striker_league::tournament::pair_counts;
+    let b = |round: u32, corner: u8, outcome| BoutRecord {
+        tournament: "g".into(),
+        pairing: 0,
+        round,
+        corner,
+        red: 1,
+        blue: 2,
+        seed: round as u64,
+        engine: "rapier".into(),
+        config_hash: "0".into(),
+        binary_version: "0".into(),
+        outcome,
+        fallen: [false, false],
+        metrics: Default::default(),
+        duration_s: 1.0,
+        actor: "a".into(),
+    };
+    use Outcome::{Blue, Draw, Red};
+    let bouts = [
+        // Round 0: the first wins as red and as blue: 4 half-points.
+        b(0, 0, Red),
+        b(0, 1, Blue),
+        // Round 1: wins as red, loses as blue: 2.
+        b(1, 0, Red),
+        b(1, 1, Red),
+        // Round 2: a draw and a win as blue: 3.
+        b(2, 0, Draw),
+        b(2, 1, Blue),
+        // Round 3: only one corner stored: not a pair yet.
+        b(3, 0, Red),
+        // Round 4: two losses: 0.
+        b(4, 0, Blue),
+        b(4, 1, Red),
+    ];
+    assert_eq!(pair_counts(&bouts), [1, 0, 1, 1, 1]);
 }

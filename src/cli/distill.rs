@@ -163,7 +163,7 @@ pub fn train(args: DistillArgs, overrides: &[String], seed: u64) -> Result<()> {
                     l.iteration, l.env_steps, l.recon, l.kl, l.terminated_fraction
                 ));
             }
-            DistillProgress::Eval(e) => pb.println(eval_line(e)),
+            DistillProgress::Eval(e) => super::say(&pb, eval_line(e)),
         },
     )?;
     pb.finish_and_clear();

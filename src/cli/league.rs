@@ -4,8 +4,7 @@
 use anyhow::{Context, Result};
 use std::io::{BufRead, Write};
 use std::path::PathBuf;
-use striker_league::ratings::elo_with_intervals;
-use striker_league::standings::{co_ratings, games};
+use striker_league::report::report;
 use striker_league::{BoutRecord, Participant, Store, Stored};
 
 #[derive(clap::Subcommand, Debug)]
@@ -33,11 +32,21 @@ pub enum LeagueCmd {
         run: Option<PathBuf>,
     },
     /// Bradley–Terry Elo (anchored on the lowest id, 95 % bootstrap
-    /// intervals) and safety co-ratings of the stored bouts.
+    /// intervals), safety co-ratings, the payoff matrix and its cycles:
+    /// from the store (`--db`) or from a running league server
+    /// (`--connect`, over Zenoh).
     Standings {
+        #[arg(long, required_unless_present = "connect", conflicts_with = "connect")]
+        db: Option<PathBuf>,
+        /// A league server's Zenoh endpoint, e.g. `tcp/league-host:7447`.
+        #[arg(long, value_name = "ENDPOINT")]
+        connect: Option<String>,
         #[arg(long)]
-        db: PathBuf,
-        /// Only this tournament's bouts (default: all).
+        prefix: Option<String>,
+        #[command(flatten)]
+        security: super::transports::ClientSecurityArgs,
+        /// Only this tournament's bouts (default: all; a server reports
+        /// the tournament it runs).
         #[arg(long)]
         tournament: Option<String>,
         /// Bootstrap resamples.
@@ -46,10 +55,19 @@ pub enum LeagueCmd {
         #[arg(long)]
         json: bool,
     },
+    /// The league server: runs a tournament manifest by handing its bouts
+    /// to `striker league actor` processes over Zenoh (any machine, the
+    /// learner's security options), stores their results, answers
+    /// standings over Zenoh and, with --http, on a web page.
+    Serve(super::league_serve::ServeArgs),
+    /// An actor of the league server: plays the bouts it is lent.
+    Actor(super::league_serve::ActorArgs),
 }
 
-pub fn run(cmd: LeagueCmd) -> Result<()> {
+pub fn run(cmd: LeagueCmd, config: crate::config::Config) -> Result<()> {
     match cmd {
+        LeagueCmd::Serve(args) => super::league_serve::serve(args, config),
+        LeagueCmd::Actor(args) => super::league_serve::actor(args, config),
         LeagueCmd::Ingest { db } => ingest(&db),
         LeagueCmd::Add {
             db,
@@ -77,59 +95,78 @@ pub fn run(cmd: LeagueCmd) -> Result<()> {
         }
         LeagueCmd::Standings {
             db,
+            connect,
+            prefix,
+            security,
             tournament,
             resamples,
             json,
-        } => standings(&db, tournament.as_deref(), resamples, json),
+        } => {
+            let v = match (db, connect) {
+                (Some(db), _) => {
+                    let store = Store::open(&db)?;
+                    serde_json::to_value(report(&store, tournament.as_deref(), resamples)?)?
+                }
+                (None, Some(endpoint)) => query_standings(config, &endpoint, prefix, &security)?,
+                (None, None) => unreachable!("clap requires one"),
+            };
+            if json {
+                return super::print_json(&v);
+            }
+            print_standings(&v)
+        }
     }
 }
 
-fn standings(
-    db: &std::path::Path,
-    tournament: Option<&str>,
-    resamples: usize,
-    json: bool,
-) -> Result<()> {
-    let store = Store::open(db)?;
-    let bouts = match tournament {
-        Some(t) => store.bouts(t)?,
-        None => store.all_bouts()?,
-    };
-    let (ids, g) = games(&bouts);
-    if ids.len() < 2 {
-        anyhow::bail!("{}: fewer than two participants have bouts", db.display());
+/// A running league server's standings, over Zenoh.
+fn query_standings(
+    mut config: crate::config::Config,
+    endpoint: &str,
+    prefix: Option<String>,
+    security: &super::transports::ClientSecurityArgs,
+) -> Result<serde_json::Value> {
+    let z = &mut config.transport.zenoh;
+    z.mode = striker_proto::transport::zenoh::ZenohMode::Client;
+    if let Some(p) = prefix {
+        z.prefix = p;
     }
-    let rated = elo_with_intervals(ids.len(), &g, 0, resamples, 0)?;
-    let co = co_ratings(&bouts);
-    let mut rows = Vec::new();
-    for (k, id) in ids.iter().enumerate() {
-        let p = store.policy(*id)?;
-        let (elo, lo, hi) = rated[k];
-        rows.push(serde_json::json!({
-            "id": id, "name": p.name, "elo": elo, "elo_lo": lo, "elo_hi": hi, "co": co[id],
-        }));
+    super::transports::connect_with(z, &[endpoint.to_string()], security);
+    let t = striker_proto::transport::zenoh::ZenohTransport::open(z.clone())
+        .with_context(|| format!("connecting to the league server at {endpoint}"))?;
+    let bytes = t
+        .request(
+            "league/standings",
+            Vec::new(),
+            std::time::Duration::from_secs(30),
+        )?
+        .with_context(|| format!("no league server answered at {endpoint} within 30 s"))?;
+    let v: serde_json::Value = serde_json::from_slice(&bytes).context("the server's standings")?;
+    if let Some(e) = v.get("error") {
+        anyhow::bail!("the league server: {e}");
     }
-    rows.sort_by(|a, b| {
-        b["elo"]
-            .as_f64()
-            .unwrap()
-            .total_cmp(&a["elo"].as_f64().unwrap())
-    });
-    if json {
-        return super::print_json(&serde_json::json!({ "bouts": bouts.len(), "standings": rows }));
+    Ok(v)
+}
+
+fn print_standings(v: &serde_json::Value) -> Result<()> {
+    let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    match v["tournament"].as_str() {
+        Some(t) => print!("tournament {t}: "),
+        None => print!("all tournaments: "),
     }
-    println!(
-        "{} bouts; Elo anchored on {} = 0",
-        bouts.len(),
-        store.policy(ids[0])?.name
-    );
+    match v["elo_error"].as_str() {
+        Some(e) => println!("{} bouts; no Elo yet: {e}", v["bouts"]),
+        None => println!(
+            "{} bouts; Elo anchored on {} = 0",
+            v["bouts"],
+            v["anchor"].as_str().unwrap_or("")
+        ),
+    }
     println!(
         "| participant | Elo | 95 % | bouts | falls/min | BOS | TS_tau (N m) | eta_hit | ER |"
     );
     println!("|---|---|---|---|---|---|---|---|---|");
-    for r in &rows {
+    for r in v["standings"].as_array().into_iter().flatten() {
         let c = &r["co"];
-        let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
         println!(
             "| {} | {:.0} | [{:.0}, {:.0}] | {} | {:.2} | {:.3} | {:.2} | {:.3} | {:.3} |",
             r["name"].as_str().unwrap_or(""),
@@ -143,6 +180,18 @@ fn standings(
             f(&c["landing_rate"]),
             f(&c["engagement_rate"]),
         );
+    }
+    let cycles: Vec<String> = v["cycles"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|c| {
+            let n = |i: usize| c[i].as_str().unwrap_or("").to_string();
+            format!("{} > {} > {} > {}", n(0), n(1), n(2), n(0))
+        })
+        .collect();
+    if !cycles.is_empty() {
+        println!("cycles of the majority graph: {}", cycles.join("; "));
     }
     Ok(())
 }

@@ -337,7 +337,7 @@ pub fn serve(s: Serve) -> Result<LearnerReport> {
                         f();
                     }
                     if let Err(e) = r.write_json(&path) {
-                        bar.println(format!("warning: {}: {e}", path.display()));
+                        super::say(&bar, format!("warning: {}: {e}", path.display()));
                     }
                     bar.set_message(progress_line(&r));
                     if r.phase == Phase::Done || done.is_triggered() {

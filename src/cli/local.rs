@@ -93,7 +93,7 @@ pub fn run(opts: LocalRun, mut config: Config, g: &Globals) -> Result<()> {
         specs,
         &run_dir.join("actors.json"),
         &shutdown,
-        Box::new(move |line| events.println(line)),
+        Box::new(move |line| super::say(&events, line)),
     )?;
     let result = learner::serve(Serve {
         config: config.learner.clone(),

@@ -2,8 +2,10 @@
 
 mod actor;
 mod bench;
+mod bout;
 mod distill;
 mod league;
+mod league_serve;
 mod learner;
 mod local;
 mod motion;
@@ -11,9 +13,11 @@ mod robot;
 mod sim;
 mod status;
 mod supervise;
+mod tournament;
 mod train;
 mod transports;
 mod warmup;
+mod web;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
@@ -55,9 +59,16 @@ pub enum Command {
     /// Benchmarks: PPO update throughput, transport hand-offs.
     #[command(subcommand)]
     Bench(bench::BenchCmd),
-    /// The league's store: participants and bout results in, standings out.
+    /// The league: participants and results in the store, the server that
+    /// hands tournaments' bouts to actors, its actors, standings out.
     #[command(subcommand)]
     League(league::LeagueCmd),
+    /// Tournaments: run a manifest with local actors, print its Table I.
+    #[command(subcommand)]
+    Tournament(tournament::TournamentCmd),
+    /// Stored league bouts: re-simulate one bit for bit.
+    #[command(subcommand)]
+    Bout(bout::BoutCmd),
     /// Motion library: inspect, play, built-in clips.
     #[command(subcommand)]
     Motion(motion::MotionCmd),
@@ -150,7 +161,9 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Train(c) => train::run(c, config, &globals),
         Command::Eval(c) => train::eval(c, config, &overrides),
         Command::Bench(c) => bench::run(c, seed),
-        Command::League(c) => league::run(c),
+        Command::League(c) => league::run(c, config),
+        Command::Tournament(c) => tournament::run(c, config, &globals),
+        Command::Bout(c) => bout::run(c),
         Command::Learner(a) => learner::run(a, config, cli.seed),
         Command::Actor(a) => actor::run(a, config, cli.seed),
         Command::Status(a) => status::run(a, config),
@@ -184,6 +197,17 @@ pub fn run(cli: Cli) -> Result<()> {
     }
 }
 
+/// A log line above a progress bar, or on stderr when the bar is hidden
+/// (not a terminal, e.g. under nohup: indicatif then drops its own
+/// `println`, and the line would be lost).
+pub fn say(pb: &indicatif::ProgressBar, line: String) {
+    if pb.is_hidden() {
+        eprintln!("{line}");
+    } else {
+        pb.println(line);
+    }
+}
+
 /// Prints a value as pretty JSON.
 pub fn print_json<T: serde::Serialize>(value: &T) -> Result<()> {
     println!("{}", serde_json::to_string_pretty(value)?);
@@ -210,7 +234,7 @@ fn demo(
     let boxing = config.boxing_config();
     let red = match &red {
         Some(dir) => {
-            warmup::frozen_warmup(dir, overrides)
+            crate::bouts::frozen_policy(dir, None, overrides)
                 .with_context(|| format!("demo red corner {}", dir.display()))?
                 .0
         }

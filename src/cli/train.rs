@@ -273,7 +273,7 @@ pub fn run(cmd: TrainCmd, config: Config, g: &super::Globals) -> Result<()> {
                             l.steps_per_s
                         ));
                     }
-                    Progress::Eval(e) => pb.println(eval_line(e)),
+                    Progress::Eval(e) => super::say(&pb, eval_line(e)),
                 },
             )?;
             pb.finish_and_clear();

@@ -158,7 +158,7 @@ fn set_prefix(config: &mut Config, prefix: Option<&str>) {
 }
 
 /// A connecting node's endpoints and credentials.
-fn connect_with(z: &mut ZenohConfig, connect: &[String], s: &ClientSecurityArgs) {
+pub fn connect_with(z: &mut ZenohConfig, connect: &[String], s: &ClientSecurityArgs) {
     if !connect.is_empty() {
         z.connect = connect.to_vec();
     }

@@ -3,19 +3,14 @@
 
 use super::train::bar;
 use crate::config::Config;
-use crate::jobs::CornerSpec;
 use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use striker_learner::tracker::latest_checkpoint;
 use striker_learner::warmup::{self, Variant, WarmupOptions, WarmupProgress};
 use striker_nn::Checkpoint;
-use striker_sim::motion::MotionLibrary;
 use striker_sim::robot::g1;
-use striker_tasks::bout::clip_opponent;
-use striker_tasks::boxing::{BoxingConfig, Corner};
 use striker_tasks::latent::LatentModel;
-use striker_tasks::{ConstantAction, FrozenPolicy, SeatController};
 
 #[derive(clap::Args, Debug)]
 pub struct WarmupArgs {
@@ -82,8 +77,7 @@ pub fn train(args: WarmupArgs, config: Config, seed: u64) -> Result<()> {
         variant,
         latent,
         &opts,
-        |p| {
-            match p {
+        |p| match p {
             WarmupProgress::Iteration(l) => {
                 pb.set_position(start.elapsed().as_secs());
                 pb.set_message(format!(
@@ -97,20 +91,22 @@ pub fn train(args: WarmupArgs, config: Config, seed: u64) -> Result<()> {
                     l.steps_per_s
                 ));
             }
-            WarmupProgress::Eval(e) => pb.println(format!(
-                "eval @ {} steps: {} bouts, won {} drawn {} lost {}, hits/min {:.2}, eta_hit {:.3}, falls {}, BOS {:.3}, ER {:.3}",
-                e.env_steps,
-                e.bouts,
-                e.red.wins,
-                e.red.draws,
-                e.red.losses,
-                e.red.hits_per_minute,
-                e.red.landing_rate,
-                e.red.falls,
-                e.red.base_stability,
-                e.red.engagement_rate
-            )),
-        }
+            WarmupProgress::Eval(e) => super::say(
+                &pb,
+                format!(
+                    "eval @ {} steps: {} bouts, won {} drawn {} lost {}, hits/min {:.2}, eta_hit {:.3}, falls {}, BOS {:.3}, ER {:.3}",
+                    e.env_steps,
+                    e.bouts,
+                    e.red.wins,
+                    e.red.draws,
+                    e.red.losses,
+                    e.red.hits_per_minute,
+                    e.red.landing_rate,
+                    e.red.falls,
+                    e.red.base_stability,
+                    e.red.engagement_rate
+                ),
+            ),
         },
     )?;
     pb.finish_and_clear();
@@ -160,90 +156,16 @@ pub struct EvalBoutArgs {
     pub json: bool,
 }
 
-/// A warmup run folder or model, or a `striker learner --task boxing` run
-/// folder, as a frozen policy; its `config.toml` gives the network shapes
-/// (and, for red, the bout's configuration).
-pub fn frozen_warmup(dir: &Path, overrides: &[String]) -> Result<(CornerSpec, Config)> {
-    let cfg_path = dir.join("config.toml");
-    let config = crate::config::load(Some(&cfg_path), overrides)
-        .with_context(|| format!("{}: reading {}", dir.display(), cfg_path.display()))?;
-    let path = latest_checkpoint(dir)?;
-    let (model, boxing) = (g1(), config.boxing_config());
-    let loaded = if dir.join("updates.jsonl").is_file() {
-        warmup::load_learner_boxing(&model, &boxing, &config.learner, &path)
-    } else {
-        warmup::load_warmup(&model, &boxing, &config.warmup.ppo, &path)
-    };
-    let (policy, variant, corner) = loaded.with_context(|| format!("{}", dir.display()))?;
-    let name = format!("{} ({})", dir.display(), variant.name());
-    let controller = Box::new(FrozenPolicy::new(&name, policy));
-    Ok((
-        CornerSpec {
-            corner,
-            controller,
-            name,
-        },
-        config,
-    ))
-}
-
-/// The Stage II model of `--blue idle`.
-const IDLE_LATENT: &str = "models/latent-d32";
-
-/// `--blue`: `standing`, `idle`, `clip:NAMES` or a warmup run folder.
-fn blue_corner(spec: &str, boxing: &BoxingConfig, overrides: &[String]) -> Result<CornerSpec> {
-    let model = g1();
-    if spec == "standing" {
-        let (corner, controller) = warmup::standing_opponent(&model);
-        return Ok(CornerSpec {
-            corner,
-            controller,
-            name: "standing".into(),
-        });
-    }
-    if spec == "idle" {
-        // The idle latent policy: Δz = 0, the Stage II prior's mean latent
-        // through the decoder (a calm, upright stance).
-        let dir = Path::new(IDLE_LATENT);
-        let path = latest_checkpoint(dir).with_context(|| format!("--blue idle: {IDLE_LATENT}"))?;
-        let m = LatentModel::load(&Checkpoint::load(&path)?)
-            .with_context(|| format!("--blue idle: {}", path.display()))?;
-        let dim = m.latent_dim();
-        return Ok(CornerSpec {
-            corner: Corner::Latent(Arc::new(m)),
-            controller: Box::new(ConstantAction(vec![0.0; dim])),
-            name: format!("idle latent policy ({IDLE_LATENT}, prior mean)"),
-        });
-    }
-    if let Some(names) = spec.strip_prefix("clip:") {
-        let names: Vec<&str> = names.split(',').filter(|n| !n.is_empty()).collect();
-        let library = MotionLibrary::builtin(&model);
-        let (corner, replayer) = clip_opponent(&model, boxing, &library, &names)
-            .with_context(|| format!("--blue {spec}"))?;
-        return Ok(CornerSpec {
-            corner,
-            name: replayer.describe(),
-            controller: Box::new(replayer),
-        });
-    }
-    let dir = Path::new(spec);
-    if !dir.is_dir() {
-        bail!("--blue {spec}: not `standing`, `idle`, `clip:NAME[,NAME...]` or a run folder");
-    }
-    Ok(frozen_warmup(dir, overrides)
-        .with_context(|| format!("--blue {spec}"))?
-        .0)
-}
-
 /// `striker eval bout`: a warmup policy's bouts against the blue corner.
 pub fn eval_bout(args: EvalBoutArgs, overrides: &[String]) -> Result<()> {
     if args.bouts == 0 {
         bail!("--bouts must be at least 1");
     }
-    let (mut red, config) = frozen_warmup(&args.red, overrides)
+    let (mut red, config) = crate::bouts::frozen_policy(&args.red, None, overrides)
         .with_context(|| format!("--red {}", args.red.display()))?;
     let boxing = config.boxing_config();
-    let mut blue = blue_corner(&args.blue, &boxing, overrides)?;
+    let mut blue = crate::bouts::corner_spec(&args.blue, &boxing, overrides)
+        .with_context(|| format!("--blue {}", args.blue))?;
     let e = warmup::evaluate_bouts(
         &g1(),
         &boxing,

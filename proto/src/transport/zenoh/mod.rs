@@ -9,6 +9,8 @@
 //! | control | `{prefix}/control/{actor_id}` | reliable, in order per actor, bounded |
 //! | policy | `{prefix}/policy` | latest value; late joiners get the current snapshot |
 //! | status | `{prefix}/status` | query: [`ZenohTransport::serve_status`] / [`query_status`] |
+//! | any service | `{prefix}/{name}` | query: [`ZenohTransport::serve`] / [`ZenohTransport::request`] (the league server's) |
+//! | liveliness | `{prefix}/{dir}/{name}` | token: [`ZenohTransport::live_token`] / [`ZenohTransport::watch_tokens`] |
 //!
 //! The learner's subscribers cover every actor (`{prefix}/traj/*`);
 //! [`crate::transport::Received::from_actor`] is the id in the key the
@@ -155,4 +157,6 @@ mod transport;
 
 pub use acl::{AclActor, AclConfig, AclIdentity};
 pub use config::{TlsConfig, ZenohConfig, ZenohMode};
-pub use transport::{StatusServer, ZenohTransport, query_status};
+pub use transport::{
+    LiveToken, QueryServer, StatusServer, TokenWatch, ZenohTransport, query_status,
+};

@@ -97,38 +97,139 @@ impl ZenohTransport {
         &self,
         f: impl Fn() -> Vec<u8> + Send + Sync + 'static,
     ) -> Result<StatusServer, TransportError> {
-        let key = self.keys.status();
+        self.serve("status", move |_| f())
+    }
+
+    /// Answers queries on `{prefix}/{name}` with `f(payload)` (an empty
+    /// payload for a query without one) until the returned server is
+    /// dropped. `f` runs on zenoh's thread, one query at a time per
+    /// server.
+    pub fn serve(
+        &self,
+        name: &str,
+        f: impl Fn(&[u8]) -> Vec<u8> + Send + Sync + 'static,
+    ) -> Result<QueryServer, TransportError> {
+        let key = format!("{}/{name}", self.keys.prefix);
         let failed = Arc::new(AtomicU64::new(0));
         let counter = failed.clone();
         let reply_key = key.clone();
+        let serial = std::sync::Mutex::new(());
         let queryable = self
             .session
             .declare_queryable(key.clone())
             .callback(move |query| {
-                if query.reply(reply_key.clone(), f()).wait().is_err() {
+                let reply = {
+                    let _one = serial.lock().unwrap_or_else(|e| e.into_inner());
+                    let payload = query.payload().map(|p| p.to_bytes().into_owned());
+                    f(payload.as_deref().unwrap_or(&[]))
+                };
+                if query.reply(reply_key.clone(), reply).wait().is_err() {
                     counter.fetch_add(1, Ordering::Relaxed);
                 }
             })
             .wait()
-            .map_err(|e| session_error(&format!("status queryable on `{key}`"), e))?;
-        Ok(StatusServer {
+            .map_err(|e| session_error(&format!("queryable on `{key}`"), e))?;
+        Ok(QueryServer {
             _queryable: queryable,
             failed,
         })
     }
+
+    /// One query on `{prefix}/{name}` carrying `payload`: the first reply
+    /// within `timeout`, or `None` when nothing answered in time.
+    pub fn request(
+        &self,
+        name: &str,
+        payload: Vec<u8>,
+        timeout: Duration,
+    ) -> Result<Option<Vec<u8>>, TransportError> {
+        let key = format!("{}/{name}", self.keys.prefix);
+        let replies = self
+            .session
+            .get(key.clone())
+            .payload(payload)
+            .consolidation(ConsolidationMode::None)
+            .timeout(timeout)
+            .wait()
+            .map_err(|e| session_error(&format!("query on `{key}`"), e))?;
+        match replies.recv() {
+            Ok(reply) => match reply.result() {
+                Ok(sample) => Ok(Some(sample.payload().to_bytes().into_owned())),
+                Err(e) => Err(session_error(
+                    &format!("query on `{key}`"),
+                    format!("error reply: {}", e.payload().to_bytes().escape_ascii()),
+                )),
+            },
+            // The channel closes when the query is over (timed out).
+            Err(_) => Ok(None),
+        }
+    }
+
+    /// Declares the liveliness token `{prefix}/{name}`: others see it
+    /// while the returned token lives and this session's link does.
+    pub fn live_token(&self, name: &str) -> Result<LiveToken, TransportError> {
+        let key = format!("{}/{name}", self.keys.prefix);
+        let token = self
+            .session
+            .liveliness()
+            .declare_token(key.clone())
+            .wait()
+            .map_err(|e| session_error(&format!("liveliness token `{key}`"), e))?;
+        Ok(LiveToken { _token: token })
+    }
+
+    /// Calls `f(name, alive)` for every liveliness token `{prefix}/{dir}/NAME`
+    /// there already (alive) and every one that appears or vanishes
+    /// afterwards, until the returned watch is dropped.
+    pub fn watch_tokens(
+        &self,
+        dir: &str,
+        f: impl Fn(&str, bool) + Send + Sync + 'static,
+    ) -> Result<TokenWatch, TransportError> {
+        let base = format!("{}/{dir}/", self.keys.prefix);
+        let strip = base.clone();
+        let subscriber = self
+            .session
+            .liveliness()
+            .declare_subscriber(format!("{base}*"))
+            .history(true)
+            .callback(move |sample| {
+                let key = sample.key_expr().as_str();
+                let name = key.strip_prefix(&strip).unwrap_or(key);
+                f(name, sample.kind() == ::zenoh::sample::SampleKind::Put);
+            })
+            .wait()
+            .map_err(|e| session_error(&format!("liveliness subscriber on `{base}*`"), e))?;
+        Ok(TokenWatch {
+            _subscriber: subscriber,
+        })
+    }
 }
 
-/// Answers status queries while alive ([`ZenohTransport::serve_status`]).
-pub struct StatusServer {
+/// The learner's status queryable ([`ZenohTransport::serve_status`]).
+pub type StatusServer = QueryServer;
+
+/// Answers queries while alive ([`ZenohTransport::serve`]).
+pub struct QueryServer {
     _queryable: ::zenoh::query::Queryable<()>,
     failed: Arc<AtomicU64>,
 }
 
-impl StatusServer {
+impl QueryServer {
     /// Replies that could not be sent (the querier had gone).
     pub fn failed_replies(&self) -> u64 {
         self.failed.load(Ordering::Relaxed)
     }
+}
+
+/// A liveliness token ([`ZenohTransport::live_token`]).
+pub struct LiveToken {
+    _token: ::zenoh::liveliness::LivelinessToken,
+}
+
+/// A liveliness watch ([`ZenohTransport::watch_tokens`]).
+pub struct TokenWatch {
+    _subscriber: ::zenoh::pubsub::Subscriber<()>,
 }
 
 /// Queries `{prefix}/status` through a client session built from `config`

@@ -1,0 +1,382 @@
+//! The league server and its actors as processes: a round robin of three
+//! scripted participants played by two `striker league actor`s over
+//! Zenoh, one actor SIGKILLed (its bout is lent again), the server
+//! SIGKILLed and started again on the same store (it resumes), a third
+//! actor joining; in the end every scheduled bout is stored exactly once
+//! and none is missing, the standings answer over a Zenoh query, and a
+//! stored bout re-simulates bit for bit into an MCAP.
+
+mod common;
+
+use common::{ChildGuard, all_logs, free_port, spawn_striker, unique_prefix, wait_for};
+use std::path::Path;
+use std::time::Duration;
+use striker_league::Store;
+use striker_league::tournament::{Manifest, pending};
+
+const MANIFEST: &str = r#"
+name = "serve-test"
+participants = ["standing", "idle", "boxer"]
+format = "round-robin"
+bouts_per_pairing = 12
+seed = 5
+engine = "rapier"
+
+[bout]
+seconds = 3.0
+spawn_distance = [0.7, 0.9]
+"#;
+
+fn striker(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_striker"))
+        .args(args)
+        .output()
+        .expect("run striker")
+}
+
+fn stored(db: &Path) -> usize {
+    Store::open(db)
+        .and_then(|s| s.count_bouts("serve-test"))
+        .unwrap_or(0) as usize
+}
+
+#[test]
+fn a_tournament_survives_a_killed_actor_and_a_killed_server_and_replays_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let db = d.join("league.db");
+    let dbs = db.to_str().unwrap();
+    for (name, spec) in [
+        ("standing", "standing"),
+        ("idle", "idle"),
+        ("boxer", "clip:guard,jab,cross"),
+    ] {
+        let out = striker(&["league", "add", "--db", dbs, name, "--scripted", spec]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let manifest = d.join("t.toml");
+    std::fs::write(&manifest, MANIFEST).unwrap();
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let prefix = unique_prefix("league-serve");
+    let server = |name: &str| {
+        spawn_striker(
+            d,
+            name,
+            &[
+                "league",
+                "serve",
+                "--db",
+                dbs,
+                "--tournament",
+                manifest.to_str().unwrap(),
+                "--listen",
+                &endpoint,
+                "--prefix",
+                &prefix,
+                "--exit-when-done",
+                "--resamples",
+                "50",
+            ],
+        )
+    };
+    let actor = |name: &str| {
+        spawn_striker(
+            d,
+            name,
+            &[
+                "league",
+                "actor",
+                "--connect",
+                &endpoint,
+                "--prefix",
+                &prefix,
+                "--name",
+                name,
+            ],
+        )
+    };
+    let total = 3 * 12;
+    let mut s1 = server("server-1");
+    let a0 = actor("a0");
+    let mut a1 = actor("a1");
+    let logs = |extra: &[&ChildGuard]| all_logs(extra);
+
+    // One actor killed mid-tournament.
+    wait_for(
+        "4 bouts stored",
+        Duration::from_secs(120),
+        || logs(&[&s1, &a0, &a1]),
+        || (stored(&db) >= 4).then_some(()),
+    );
+    a1.kill9();
+    wait_for(
+        "the server to lend the killed actor's bouts again",
+        Duration::from_secs(30),
+        || logs(&[&s1, &a0]),
+        || {
+            let err = std::fs::read_to_string(&s1.stderr).unwrap_or_default();
+            err.contains("actor a1 is gone").then_some(())
+        },
+    );
+    // Standings over Zenoh from the running server.
+    let out = striker(&[
+        "league",
+        "standings",
+        "--connect",
+        &endpoint,
+        "--prefix",
+        &prefix,
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["tournament"], "serve-test");
+    assert!(v["bouts"].as_u64().unwrap() >= 4, "{v}");
+    assert_eq!(v["progress"]["scheduled"], total);
+    assert!(v["server"]["reassigned"].as_u64().unwrap() >= 1, "{v}");
+
+    // The server killed, and started again on the same store.
+    let before = wait_for(
+        "8 bouts stored",
+        Duration::from_secs(120),
+        || logs(&[&s1, &a0]),
+        || {
+            let n = stored(&db);
+            (n >= 8).then_some(n)
+        },
+    );
+    s1.kill9();
+    assert!(before < total, "the server was killed before the end");
+    std::thread::sleep(Duration::from_millis(500));
+    let mut s2 = server("server-2");
+    let a2 = actor("a2");
+    s2.wait_success(Duration::from_secs(300));
+    let out = s2.stdout_text();
+    assert!(
+        out.contains("tournament `serve-test` complete"),
+        "{}",
+        logs(&[&s2, &a0, &a2])
+    );
+    assert!(
+        out.contains("| row vs column | standing | idle | boxer |"),
+        "Table I: {out}"
+    );
+
+    // Every scheduled bout stored exactly once, none missing.
+    let store = Store::open(&db).unwrap();
+    let m = Manifest::parse(MANIFEST).unwrap();
+    let ids: Vec<String> = store
+        .bouts("serve-test")
+        .unwrap()
+        .iter()
+        .map(|b| b.id())
+        .collect();
+    let mut expected: Vec<String> = m.schedule().into_iter().map(|s| s.id).collect();
+    expected.sort();
+    let mut got = ids.clone();
+    got.sort();
+    assert_eq!(got, expected, "every bout once, none missing");
+    assert!(pending(&m, &store).unwrap().is_empty());
+    assert_eq!(store.integrity_check().unwrap(), "ok");
+    let actors: std::collections::BTreeSet<String> = store
+        .bouts("serve-test")
+        .unwrap()
+        .into_iter()
+        .map(|b| b.actor)
+        .collect();
+    assert!(actors.contains("a0") && actors.contains("a2"), "{actors:?}");
+
+    // A stored bout, re-simulated: identical bit for bit, and an MCAP.
+    let mcap = d.join("replay.mcap");
+    let out = striker(&[
+        "bout",
+        "resim",
+        "serve-test/2/3/1",
+        "--db",
+        dbs,
+        "--out",
+        mcap.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["identical"], true, "{v}");
+    let bytes = std::fs::read(&mcap).unwrap();
+    assert!(bytes.starts_with(b"\x89MCAP0\r\n"), "an MCAP file");
+    let out = striker(&["replay", mcap.to_str().unwrap(), "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// A client session of the test, to the server at `endpoint`.
+fn client(endpoint: &str, prefix: &str) -> striker_proto::transport::zenoh::ZenohTransport {
+    use striker_proto::transport::zenoh::{ZenohConfig, ZenohTransport};
+    let z = ZenohConfig {
+        connect: vec![endpoint.to_string()],
+        prefix: prefix.to_string(),
+        ..ZenohConfig::default()
+    };
+    wait_for(
+        "a session to the server",
+        Duration::from_secs(30),
+        String::new,
+        || ZenohTransport::open(z.clone()).ok(),
+    )
+}
+
+fn ask(
+    t: &striker_proto::transport::zenoh::ZenohTransport,
+    key: &str,
+    body: Vec<u8>,
+) -> serde_json::Value {
+    let bytes = wait_for(
+        &format!("a reply on {key}"),
+        Duration::from_secs(30),
+        String::new,
+        || {
+            t.request(key, body.clone(), Duration::from_secs(5))
+                .ok()
+                .flatten()
+        },
+    );
+    serde_json::from_slice(&bytes).expect("replies are JSON")
+}
+
+#[test]
+fn hostile_requests_are_refused_counted_and_change_nothing() {
+    use striker_league::wire::{PROTOCOL_VERSION, ResultSubmit, WorkReply};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let db = d.join("league.db");
+    let dbs = db.to_str().unwrap();
+    for (name, spec) in [
+        ("standing", "standing"),
+        ("idle", "idle"),
+        ("boxer", "clip:guard"),
+    ] {
+        assert!(
+            striker(&["league", "add", "--db", dbs, name, "--scripted", spec])
+                .status
+                .success()
+        );
+    }
+    let manifest = d.join("t.toml");
+    std::fs::write(&manifest, MANIFEST).unwrap();
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let prefix = unique_prefix("league-hostile");
+    let server = spawn_striker(
+        d,
+        "server",
+        &[
+            "league",
+            "serve",
+            "--db",
+            dbs,
+            "--tournament",
+            manifest.to_str().unwrap(),
+            "--listen",
+            &endpoint,
+            "--prefix",
+            &prefix,
+            "--resamples",
+            "10",
+        ],
+    );
+    let t = client(&endpoint, &prefix);
+    let work = |actor: &str, v: u32| {
+        serde_json::to_vec(&serde_json::json!({ "v": v, "actor": actor, "engines": ["rapier"] }))
+            .unwrap()
+    };
+    let refused = |reply: serde_json::Value, says: &str| {
+        assert_eq!(reply["reply"], "refused", "{reply}");
+        let e = reply["error"].as_str().unwrap();
+        assert!(e.contains(says), "`{e}` should name `{says}`");
+    };
+    refused(
+        ask(&t, "league/work", b"{not json".to_vec()),
+        "work request",
+    );
+    refused(ask(&t, "league/work", work("x", 99)), "protocol version 99");
+    refused(
+        ask(&t, "league/work", work("a/*", PROTOCOL_VERSION)),
+        "actor name",
+    );
+    refused(ask(&t, "league/work", vec![b' '; 100_000]), "more than");
+    refused(
+        ask(
+            &t,
+            "league/work",
+            serde_json::to_vec(&serde_json::json!({
+            "v": PROTOCOL_VERSION, "actor": "old", "engines": ["mujoco"] }))
+            .unwrap(),
+        ),
+        "runs on rapier",
+    );
+    // An honest request gets a bout; forged results of it are refused.
+    let reply: WorkReply =
+        serde_json::from_value(ask(&t, "league/work", work("probe", PROTOCOL_VERSION))).unwrap();
+    let WorkReply::Bout { bout: a, .. } = reply else {
+        panic!("{reply:?}")
+    };
+    let record = |seed: u64, round: u32| striker_league::BoutRecord {
+        tournament: a.tournament.clone(),
+        pairing: a.pairing,
+        round,
+        corner: a.corner,
+        red: a.red.id,
+        blue: a.blue.id,
+        seed,
+        engine: a.engine.clone(),
+        config_hash: a.config_hash.clone(),
+        binary_version: "forged".into(),
+        outcome: striker_league::Outcome::Red,
+        fallen: [false, true],
+        metrics: Default::default(),
+        duration_s: 1.0,
+        actor: "probe".into(),
+    };
+    let submit = |r| {
+        serde_json::to_vec(&ResultSubmit {
+            v: PROTOCOL_VERSION,
+            record: r,
+        })
+        .unwrap()
+    };
+    refused(
+        ask(&t, "league/result", submit(record(a.seed + 1, a.round))),
+        "differ from the schedule",
+    );
+    refused(
+        ask(&t, "league/result", submit(record(a.seed, 999))),
+        "not a bout of tournament",
+    );
+    let mut nan = record(a.seed, a.round);
+    nan.duration_s = f64::NAN;
+    refused(ask(&t, "league/result", submit(nan)), "bout result");
+    let mut out_of_range = record(a.seed, a.round);
+    out_of_range.metrics[0].base_stability = 7.0;
+    refused(
+        ask(&t, "league/result", submit(out_of_range)),
+        "base_stability",
+    );
+    // Nothing stored, every refusal counted.
+    assert_eq!(stored(&db), 0, "{}", server.logs());
+    let v = ask(&t, "league/standings", Vec::new());
+    assert_eq!(v["server"]["refused"], 9, "{v}");
+    assert_eq!(v["server"]["lent"], 1, "{v}");
+}
