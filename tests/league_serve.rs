@@ -380,3 +380,134 @@ fn hostile_requests_are_refused_counted_and_change_nothing() {
     assert_eq!(v["server"]["refused"], 9, "{v}");
     assert_eq!(v["server"]["lent"], 1, "{v}");
 }
+
+#[test]
+fn a_gauntlets_sprt_stops_its_pairings_and_tournament_run_reports_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let db = d.join("league.db");
+    let dbs = db.to_str().unwrap();
+    for (name, spec) in [
+        ("standing", "standing"),
+        ("idle", "idle"),
+        ("boxer", "clip:guard,jab,cross,hook,uppercut,slip"),
+    ] {
+        assert!(
+            striker(&["league", "add", "--db", dbs, name, "--scripted", spec])
+                .status
+                .success()
+        );
+    }
+    // Pairs on short bouts at close range: the pairings are lopsided, and
+    // the test stops each of them early.
+    let manifest = d.join("g.toml");
+    std::fs::write(
+        &manifest,
+        r#"
+name = "sprt-test"
+participants = ["boxer", "standing", "idle"]
+format = "gauntlet"
+challenger = "boxer"
+bouts_per_pairing = 400
+seed = 9
+engine = "rapier"
+
+[bout]
+seconds = 4.0
+spawn_distance = [0.6, 0.7]
+
+[sprt]
+elo0 = 0.0
+elo1 = 50.0
+"#,
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_striker"))
+        .args([
+            "tournament",
+            "run",
+            manifest.to_str().unwrap(),
+            "--db",
+            dbs,
+            "--actors",
+            "2",
+            "--run-dir",
+            d.join("run").to_str().unwrap(),
+            "--resamples",
+            "20",
+        ])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{text}\n{err}");
+    assert!(text.contains("tournament `sprt-test` complete"), "{text}");
+    let store = Store::open(&db).unwrap();
+    let decisions = store.decisions("sprt-test").unwrap();
+    assert_eq!(
+        decisions.len(),
+        2,
+        "both pairings stopped: {decisions:?}\n{err}"
+    );
+    let (lower, upper) = striker_league::sprt::Sprt {
+        elo1: 50.0,
+        ..Default::default()
+    }
+    .bounds();
+    let bouts = store.bouts("sprt-test").unwrap();
+    for dec in &decisions {
+        // The decision agrees with its LLR and with the pairs it saw: H1
+        // (the challenger 50 nElo stronger) only on a winning score.
+        let of: Vec<_> = bouts
+            .iter()
+            .filter(|b| b.pairing == dec.pairing)
+            .cloned()
+            .collect();
+        let n = striker_league::tournament::pair_counts(&of);
+        assert!(n.iter().sum::<u64>() >= dec.pairs, "{dec:?} {n:?}");
+        match dec.decision.as_str() {
+            "H0" => assert!(dec.llr <= lower, "{dec:?}"),
+            "H1" => {
+                assert!(dec.llr >= upper, "{dec:?}");
+                let score: f64 = n
+                    .iter()
+                    .enumerate()
+                    .map(|(k, c)| k as f64 / 4.0 * *c as f64)
+                    .sum::<f64>()
+                    / n.iter().sum::<u64>() as f64;
+                assert!(score > 0.5, "{dec:?}: score {score}");
+            }
+            other => panic!("decision {other}"),
+        }
+        assert!(
+            err.contains(&format!(
+                "pairing {}: SPRT accepts {}",
+                dec.pairing, dec.decision
+            )),
+            "{err}"
+        );
+    }
+    assert!(
+        bouts.len() < 800,
+        "stopped early: {} of 800 bouts",
+        bouts.len()
+    );
+    // The report shows the decisions.
+    let out = striker(&[
+        "tournament",
+        "report",
+        "sprt-test",
+        "--db",
+        dbs,
+        "--format",
+        "json",
+        "--resamples",
+        "10",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        v["progress"]["decisions"].as_array().unwrap().len(),
+        2,
+        "{v}"
+    );
+}

@@ -114,49 +114,88 @@ pub fn t_value(p: &[f64; 5]) -> f64 {
 }
 
 /// `max Σ f_i ln p_i` over distributions `p` with t-value `t`, and its
-/// maximiser.
+/// maximiser (`-∞` and `f` itself if no distribution with positive
+/// weights has that t-value).
 pub fn constrained_mle(f: &[f64; 5], t: f64) -> (f64, [f64; 5]) {
+    let none = (f64::NEG_INFINITY, *f);
     if t == 0.0 {
         // μ = ½ with any σ: a single linear constraint.
-        let p = el_solve(f, &OUTCOMES.map(|a| a - 0.5), None);
-        return (log_likelihood(f, &p), p);
+        return match el_solve(f, &OUTCOMES.map(|a| a - 0.5), None) {
+            Some(p) => (log_likelihood(f, &p), p),
+            None => none,
+        };
     }
-    // μ − ½ = √2 t σ, σ ≤ ½: μ lies strictly between ½ and ½ + t/√2.
+    // μ − ½ = √2 t σ with σ ≤ ½: μ lies strictly between ½ and ½ + t/√2.
     let (lo, hi) = if t > 0.0 {
         (0.5, (0.5 + t / 2f64.sqrt()).min(1.0))
     } else {
         ((0.5 + t / 2f64.sqrt()).max(0.0), 0.5)
     };
-    let at = |mu: f64| {
-        let sigma = (mu - 0.5) / (2f64.sqrt() * t);
+    let sigma = |mu: f64| (mu - 0.5) / (2f64.sqrt() * t);
+    let at = |mu: f64| -> Option<(f64, [f64; 5])> {
+        if !feasible(mu, sigma(mu)) {
+            return None;
+        }
+        let s = sigma(mu);
         let c = OUTCOMES.map(|a| a - mu);
-        let d = OUTCOMES.map(|a| (a - mu).powi(2) - sigma * sigma);
-        let p = el_solve(f, &c, Some(&d));
-        (log_likelihood(f, &p), p)
+        let d = OUTCOMES.map(|a| (a - mu).powi(2) - s * s);
+        let p = el_solve(f, &c, Some(&d))?;
+        Some((log_likelihood(f, &p), p))
     };
-    // Golden-section search for the best μ on the open interval.
+    let ll = |mu: f64| at(mu).map_or(f64::NEG_INFINITY, |r| r.0);
+    // Not every μ of the interval has a distribution of that mean and σ
+    // (near ½ the grid cannot make σ that small, near the far end that
+    // large): the best of a grid of μ, then a golden-section search
+    // around it.
+    const GRID: usize = 100;
+    let step = (hi - lo) / GRID as f64;
+    let Some((_, m)) = (1..GRID)
+        .map(|k| lo + k as f64 * step)
+        .map(|mu| (ll(mu), mu))
+        .filter(|(l, _)| l.is_finite())
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+    else {
+        return none;
+    };
     let g = (5f64.sqrt() - 1.0) / 2.0;
-    let eps = 1e-12;
-    let (mut a, mut b) = (lo + eps, hi - eps);
+    let (mut a, mut b) = ((m - step).max(lo), (m + step).min(hi));
     let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
-    let (mut f1, mut f2) = (at(x1).0, at(x2).0);
+    let (mut f1, mut f2) = (ll(x1), ll(x2));
     for _ in 0..200 {
         if f1 < f2 {
             a = x1;
             (x1, f1) = (x2, f2);
             x2 = a + g * (b - a);
-            f2 = at(x2).0;
+            f2 = ll(x2);
         } else {
             b = x2;
             (x2, f2) = (x1, f1);
             x1 = b - g * (b - a);
-            f1 = at(x1).0;
+            f1 = ll(x1);
         }
         if b - a < 1e-13 {
             break;
         }
     }
-    at(0.5 * (a + b))
+    [0.5 * (a + b), x1, x2, m]
+        .into_iter()
+        .filter_map(at)
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .unwrap_or(none)
+}
+
+/// Whether some distribution over [`OUTCOMES`] with every weight positive
+/// has mean `mu` and standard deviation `sigma`: its variance must lie
+/// strictly between the least one of that mean (the two grid points
+/// around it) and the largest (all weight on 0 and 1).
+fn feasible(mu: f64, sigma: f64) -> bool {
+    if !(0.0 < mu && mu < 1.0) {
+        return false;
+    }
+    let cell = ((mu * 4.0).floor() / 4.0).min(0.75);
+    let least = (mu - cell) * (cell + 0.25 - mu);
+    let v = sigma * sigma;
+    least < v && v < mu * (1.0 - mu)
 }
 
 fn max_log_likelihood(f: &[f64; 5], t: f64) -> f64 {
@@ -179,11 +218,11 @@ fn log_likelihood(f: &[f64; 5], p: &[f64; 5]) -> f64 {
 /// The empirical-likelihood distribution `p_i = f_i / (1 + λ·g_i)` with
 /// `Σ p_i g_i = 0` for the one or two constraint vectors `g = (c, d)`:
 /// Newton's method on the convex dual `−Σ f_i ln(1 + λ·g_i)`, halving the
-/// step to keep every `1 + λ·g_i` positive. When the constraints cannot
-/// hold with positive weights the dual is unbounded and the weights run to
-/// the boundary; the log-likelihood then falls towards −∞, which the
-/// search over μ avoids.
-fn el_solve(f: &[f64; 5], c: &[f64; 5], d: Option<&[f64; 5]>) -> [f64; 5] {
+/// step to keep every `1 + λ·g_i` positive and the dual falling. `None`
+/// when it does not converge to weights that meet the constraints (to
+/// [`TOLERANCE`]): a distribution that misses them is no answer (its
+/// likelihood can exceed the constrained maximum).
+fn el_solve(f: &[f64; 5], c: &[f64; 5], d: Option<&[f64; 5]>) -> Option<[f64; 5]> {
     let k = if d.is_some() { 2 } else { 1 };
     let g = |i: usize| -> [f64; 2] { [c[i], d.map_or(0.0, |d| d[i])] };
     let mut lam = [0.0f64; 2];
@@ -200,7 +239,7 @@ fn el_solve(f: &[f64; 5], c: &[f64; 5], d: Option<&[f64; 5]>) -> [f64; 5] {
             })
             .sum()
     };
-    for _ in 0..100 {
+    for _ in 0..500 {
         let (mut grad, mut hess) = ([0.0f64; 2], [[0.0f64; 2]; 2]);
         for (i, fi) in f.iter().enumerate() {
             let gi = g(i);
@@ -226,10 +265,16 @@ fn el_solve(f: &[f64; 5], c: &[f64; 5], d: Option<&[f64; 5]>) -> [f64; 5] {
         };
         let now = dual(&lam);
         let mut h = 1.0;
+        // Near the optimum the dual changes by less than its rounding:
+        // a step that keeps it within that is taken.
+        let slack = 1e-14 * now.abs().max(1.0);
         let next = loop {
             let cand = [lam[0] - h * step[0], lam[1] - h * step[1]];
-            if dual(&cand) <= now || h < 1e-12 {
+            if dual(&cand) <= now + slack {
                 break cand;
+            }
+            if h < 1e-12 {
+                break lam;
             }
             h *= 0.5;
         };
@@ -243,6 +288,15 @@ fn el_solve(f: &[f64; 5], c: &[f64; 5], d: Option<&[f64; 5]>) -> [f64; 5] {
         let gi = g(i);
         f[i] / (1.0 + lam[0] * gi[0] + lam[1] * gi[1])
     });
-    let s: f64 = p.iter().sum();
-    p.map(|x| x / s)
+    // At the optimum Σ p = 1 and Σ p g = 0 hold without normalising.
+    let total: f64 = p.iter().sum();
+    let miss = |v: &[f64; 5]| p.iter().zip(v).map(|(p, v)| p * v).sum::<f64>().abs();
+    let ok = p.iter().all(|&x| x > 0.0)
+        && (total - 1.0).abs() < TOLERANCE
+        && miss(c) < TOLERANCE
+        && d.is_none_or(|d| miss(d) < TOLERANCE);
+    ok.then(|| p.map(|x| x / total))
 }
+
+/// How closely [`el_solve`]'s weights must meet their constraints.
+pub const TOLERANCE: f64 = 1e-9;

@@ -13,11 +13,14 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use striker_league::sprt::{Decision, Sprt, constrained_mle, frequencies, nelo_per_t, t_value};
 
-const COUNTS: [[u64; 5]; 4] = [
+const COUNTS: [[u64; 5]; 6] = [
     [13, 37, 50, 25, 3],
     [2, 30, 120, 40, 8],
     [0, 10, 60, 12, 0],
     [40, 5, 10, 5, 40],
+    // One-sided: every pair lost, every pair won.
+    [5, 0, 0, 0, 0],
+    [0, 0, 0, 0, 40],
 ];
 
 #[test]
@@ -25,7 +28,7 @@ fn the_constrained_maximum_matches_a_scipy_reference() {
     if common::skip_python("the SciPy reference") {
         return;
     }
-    let ts = [-0.1, -0.02, 0.0, 0.015, 0.08];
+    let ts = [-0.1, -0.02, 0.0, 0.015, 0.08, 50.0 / nelo_per_t()];
     let mut ours = Vec::new();
     for n in &COUNTS {
         let f = frequencies(n);
@@ -68,9 +71,11 @@ print(json.dumps(out))
     );
     let theirs = common::python_floats(&script, "scipy");
     for (k, (a, b)) in ours.iter().zip(&theirs).enumerate() {
-        // SLSQP finds a local maximum: ours must be at least as high, and
-        // equal where the reference converged to the same point.
-        assert!(a + 1e-9 >= *b, "case {k}: ours {a} below the reference {b}");
+        // SLSQP finds a local maximum: ours must be at least as high (to
+        // 1e-6: one-sided data put the maximum near where no distribution
+        // with positive weights is left), and equal where the reference
+        // converged to the same point.
+        assert!(a + 1e-6 >= *b, "case {k}: ours {a} below the reference {b}");
         assert!((a - b).abs() < 1e-6, "case {k}: ours {a}, reference {b}");
     }
     eprintln!(
@@ -149,4 +154,26 @@ fn the_llr_is_zero_without_pairs_and_its_sign_follows_the_score() {
     assert!(sprt.llr(&[9, 30, 50, 10, 1]) < 0.0);
     let (lo, hi) = sprt.bounds();
     assert!((hi - (0.95f64 / 0.05).ln()).abs() < 1e-12 && (lo + hi).abs() < 1e-12);
+}
+
+#[test]
+fn one_sided_pairs_decide_for_the_side_they_show() {
+    // Found by a gauntlet: five lost pairs once gave H1 (the solver's
+    // unconverged weights stood in for the constrained maximum).
+    let test = Sprt {
+        elo1: 50.0,
+        ..Sprt::default()
+    };
+    for pairs in [1u64, 3, 5, 20, 200] {
+        let lost = test.llr(&[pairs, 0, 0, 0, 0]);
+        let won = test.llr(&[0, 0, 0, 0, pairs]);
+        let drawn = test.llr(&[0, 0, pairs, 0, 0]);
+        assert!(
+            lost < 0.0 && drawn < 0.0 && won > 0.0,
+            "{pairs}: {lost} {drawn} {won}"
+        );
+    }
+    assert_eq!(test.decide(&[20, 0, 0, 0, 0]), Decision::H0);
+    assert_eq!(test.decide(&[0, 0, 0, 0, 20]), Decision::H1);
+    assert_eq!(test.decide(&[0, 0, 100, 0, 0]), Decision::H0);
 }
