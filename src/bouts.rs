@@ -181,10 +181,11 @@ pub fn binary_version() -> String {
         .clone()
 }
 
-/// Participants loaded once per actor, by policy id.
+/// Participants loaded once per actor, by policy id and the bout
+/// configuration they were built for.
 #[derive(Default)]
 pub struct Roster {
-    corners: BTreeMap<i64, CornerSpec>,
+    corners: BTreeMap<(i64, String), CornerSpec>,
 }
 
 impl Roster {
@@ -215,16 +216,16 @@ impl Roster {
             );
         }
         let model = g1();
+        let key = |p: &PolicyRecord| (p.id, a.config_hash.clone());
         for p in [&a.red, &a.blue] {
-            if !self.corners.contains_key(&p.id) {
-                let spec = participant_corner(p, &boxing)?;
-                self.corners.insert(p.id, spec);
+            if let std::collections::btree_map::Entry::Vacant(e) = self.corners.entry(key(p)) {
+                e.insert(participant_corner(p, &boxing)?);
             }
         }
         // A participant against itself needs a second copy of its state.
-        let mut red = self.corners.remove(&a.red.id).expect("loaded above");
+        let mut red = self.corners.remove(&key(&a.red)).expect("loaded above");
         let mut second;
-        let blue = match self.corners.get_mut(&a.blue.id) {
+        let blue = match self.corners.get_mut(&key(&a.blue)) {
             Some(b) => b,
             None => {
                 second = participant_corner(&a.blue, &boxing)?;
@@ -252,7 +253,7 @@ impl Roster {
             }
             Ok(bout)
         })();
-        self.corners.insert(a.red.id, red);
+        self.corners.insert(key(&a.red), red);
         let bout = result.with_context(|| format!("bout {}", self::id(a)))?;
         let end = &bout.end;
         Ok(striker_league::BoutRecord {

@@ -84,8 +84,8 @@ impl Dispatcher {
         self.queue.retain(|b| b.id != id);
     }
 
-    /// `actor` is gone: its loans go back to the front of the queue, in
-    /// schedule order; how many.
+    /// `actor` is gone: its loans go back to the front of the queue (by
+    /// round, pairing, corner); how many.
     pub fn actor_gone(&mut self, actor: &str) -> usize {
         let ids: Vec<String> = self
             .lent
@@ -115,7 +115,7 @@ impl Dispatcher {
             .filter_map(|id| self.lent.remove(id))
             .map(|l| l.bout)
             .collect();
-        back.sort_by_key(|b| (b.pairing, b.round, b.corner));
+        back.sort_by_key(|b| (b.round, b.pairing, b.corner));
         for b in back.into_iter().rev() {
             self.queue.push_front(b);
         }

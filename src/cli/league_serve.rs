@@ -469,7 +469,11 @@ pub fn open_league(
                 .iter()
                 .map(|d| d.pairing)
                 .collect();
-            let mut dispatcher = Dispatcher::new(pending(&manifest, &store)?, lease);
+            // Round by round across the pairings: every pairing advances
+            // together, so the live standings mean something from the start.
+            let mut todo = pending(&manifest, &store)?;
+            todo.sort_by_key(|s| (s.round, s.pairing, s.corner));
+            let mut dispatcher = Dispatcher::new(todo, lease);
             for p in decided {
                 dispatcher.stop_pairing(p);
             }
@@ -790,8 +794,9 @@ pub fn actor(args: ActorArgs, mut config: Config) -> Result<()> {
         // Until the commit is acknowledged: a result is never dropped while
         // this actor runs (the server stores it once however often it comes).
         loop {
-            match t.request("league/result", submit.clone(), REQUEST_TIMEOUT) {
-                Ok(Some(bytes)) => match serde_json::from_slice::<ResultReply>(&bytes) {
+            // No answer (the server is down or restarting): ask again.
+            if let Ok(Some(bytes)) = t.request("league/result", submit.clone(), REQUEST_TIMEOUT) {
+                match serde_json::from_slice::<ResultReply>(&bytes) {
                     Ok(ResultReply::Stored { .. }) => {
                         stored += 1;
                         break;
@@ -801,8 +806,7 @@ pub fn actor(args: ActorArgs, mut config: Config) -> Result<()> {
                         break;
                     }
                     Err(e) => bail!("actor {name}: a result reply that does not parse: {e}"),
-                },
-                Ok(None) | Err(_) => {}
+                }
             }
             if shutdown.wait_timeout(RETRY) {
                 break;
