@@ -8,7 +8,8 @@
 
 mod common;
 
-use common::{ChildGuard, all_logs, free_port, spawn_striker, unique_prefix, wait_for};
+use common::league::{TestLeague, striker};
+use common::{ChildGuard, all_logs, wait_for};
 use std::path::Path;
 use std::time::Duration;
 use striker_league::Store;
@@ -27,12 +28,31 @@ seconds = 3.0
 spawn_distance = [0.7, 0.9]
 "#;
 
-fn striker(args: &[&str]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_striker"))
-        .args(args)
-        .output()
-        .expect("run striker")
-}
+/// The three scripted participants of these tests.
+/// A gauntlet with an SPRT stop.
+const GAUNTLET: &str = r#"
+name = "sprt-test"
+participants = ["boxer", "standing", "idle"]
+format = "gauntlet"
+challenger = "boxer"
+bouts_per_pairing = 400
+seed = 9
+engine = "rapier"
+
+[bout]
+seconds = 4.0
+spawn_distance = [0.6, 0.7]
+
+[sprt]
+elo0 = 0.0
+elo1 = 50.0
+"#;
+
+const SCRIPTED: [(&str, &str); 3] = [
+    ("standing", "standing"),
+    ("idle", "idle"),
+    ("boxer", "clip:guard,jab,cross"),
+];
 
 fn stored(db: &Path) -> usize {
     Store::open(db)
@@ -43,62 +63,11 @@ fn stored(db: &Path) -> usize {
 #[test]
 fn a_tournament_survives_a_killed_actor_and_a_killed_server_and_replays_bit_for_bit() {
     let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let db = d.join("league.db");
-    let dbs = db.to_str().unwrap();
-    for (name, spec) in [
-        ("standing", "standing"),
-        ("idle", "idle"),
-        ("boxer", "clip:guard,jab,cross"),
-    ] {
-        let out = striker(&["league", "add", "--db", dbs, name, "--scripted", spec]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-    }
-    let manifest = d.join("t.toml");
-    std::fs::write(&manifest, MANIFEST).unwrap();
-    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
-    let prefix = unique_prefix("league-serve");
-    let server = |name: &str| {
-        spawn_striker(
-            d,
-            name,
-            &[
-                "league",
-                "serve",
-                "--db",
-                dbs,
-                "--tournament",
-                manifest.to_str().unwrap(),
-                "--listen",
-                &endpoint,
-                "--prefix",
-                &prefix,
-                "--exit-when-done",
-                "--resamples",
-                "50",
-            ],
-        )
-    };
-    let actor = |name: &str| {
-        spawn_striker(
-            d,
-            name,
-            &[
-                "league",
-                "actor",
-                "--connect",
-                &endpoint,
-                "--prefix",
-                &prefix,
-                "--name",
-                name,
-            ],
-        )
-    };
+    let league = TestLeague::new(dir.path(), &SCRIPTED, MANIFEST, "league-serve");
+    let (d, db, dbs) = (dir.path(), &league.db, league.db_str());
+    let (endpoint, prefix) = (&league.endpoint, &league.prefix);
+    let server = |name: &str| league.server(name, &["--exit-when-done", "--resamples", "50"]);
+    let actor = |name: &str| league.actor(name);
     let total = 3 * 12;
     let mut s1 = server("server-1");
     let a0 = actor("a0");
@@ -261,42 +230,9 @@ fn ask(
 fn hostile_requests_are_refused_counted_and_change_nothing() {
     use striker_league::wire::{PROTOCOL_VERSION, ResultSubmit, WorkReply};
     let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let db = d.join("league.db");
-    let dbs = db.to_str().unwrap();
-    for (name, spec) in [
-        ("standing", "standing"),
-        ("idle", "idle"),
-        ("boxer", "clip:guard"),
-    ] {
-        assert!(
-            striker(&["league", "add", "--db", dbs, name, "--scripted", spec])
-                .status
-                .success()
-        );
-    }
-    let manifest = d.join("t.toml");
-    std::fs::write(&manifest, MANIFEST).unwrap();
-    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
-    let prefix = unique_prefix("league-hostile");
-    let server = spawn_striker(
-        d,
-        "server",
-        &[
-            "league",
-            "serve",
-            "--db",
-            dbs,
-            "--tournament",
-            manifest.to_str().unwrap(),
-            "--listen",
-            &endpoint,
-            "--prefix",
-            &prefix,
-            "--resamples",
-            "10",
-        ],
-    );
+    let league = TestLeague::new(dir.path(), &SCRIPTED, MANIFEST, "league-hostile");
+    let (db, endpoint, prefix) = (&league.db, &league.endpoint, &league.prefix);
+    let server = league.server("server", &["--resamples", "10"]);
     let t = client(&endpoint, &prefix);
     let work = |actor: &str, v: u32| {
         serde_json::to_vec(&serde_json::json!({ "v": v, "actor": actor, "engines": ["rapier"] }))
@@ -385,43 +321,12 @@ fn hostile_requests_are_refused_counted_and_change_nothing() {
 fn a_gauntlets_sprt_stops_its_pairings_and_tournament_run_reports_them() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let db = d.join("league.db");
-    let dbs = db.to_str().unwrap();
-    for (name, spec) in [
-        ("standing", "standing"),
-        ("idle", "idle"),
-        ("boxer", "clip:guard,jab,cross,hook,uppercut,slip"),
-    ] {
-        assert!(
-            striker(&["league", "add", "--db", dbs, name, "--scripted", spec])
-                .status
-                .success()
-        );
-    }
+    let boxer = [("boxer", "clip:guard,jab,cross,hook,uppercut,slip")];
+    let scripted = [SCRIPTED[0], SCRIPTED[1], boxer[0]];
     // Pairs on short bouts at close range: the pairings are lopsided, and
     // the test stops each of them early.
-    let manifest = d.join("g.toml");
-    std::fs::write(
-        &manifest,
-        r#"
-name = "sprt-test"
-participants = ["boxer", "standing", "idle"]
-format = "gauntlet"
-challenger = "boxer"
-bouts_per_pairing = 400
-seed = 9
-engine = "rapier"
-
-[bout]
-seconds = 4.0
-spawn_distance = [0.6, 0.7]
-
-[sprt]
-elo0 = 0.0
-elo1 = 50.0
-"#,
-    )
-    .unwrap();
+    let league = TestLeague::new(d, &scripted, GAUNTLET, "league-sprt");
+    let (db, dbs, manifest) = (&league.db, league.db_str(), &league.manifest);
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_striker"))
         .args([
             "tournament",

@@ -8,7 +8,8 @@
 
 mod common;
 
-use common::{ChildGuard, all_logs, free_port, spawn_command, spawn_striker, unique_prefix};
+use common::league::TestLeague;
+use common::{ChildGuard, all_logs, free_port, spawn_command};
 use fantoccini::{ClientBuilder, Locator};
 use std::io::{Read, Write};
 use std::path::Path;
@@ -75,44 +76,14 @@ async fn the_standings_page_fills_from_the_server_and_updates_live() {
     );
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let db = d.join("league.db");
-    let dbs = db.to_str().unwrap();
-    for (name, spec) in [
+    let scripted = [
         ("standing", "standing"),
         ("idle", "idle"),
         ("boxer", "clip:guard,jab,cross"),
-    ] {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_striker"))
-            .args(["league", "add", "--db", dbs, name, "--scripted", spec])
-            .output()
-            .unwrap();
-        assert!(out.status.success());
-    }
-    let manifest = d.join("t.toml");
-    std::fs::write(&manifest, MANIFEST).unwrap();
-    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
-    let prefix = unique_prefix("league-web");
+    ];
+    let league = TestLeague::new(d, &scripted, MANIFEST, "league-web");
     let http = format!("127.0.0.1:{}", free_port());
-    let server = spawn_striker(
-        d,
-        "server",
-        &[
-            "league",
-            "serve",
-            "--db",
-            dbs,
-            "--tournament",
-            manifest.to_str().unwrap(),
-            "--listen",
-            &endpoint,
-            "--prefix",
-            &prefix,
-            "--http",
-            &http,
-            "--resamples",
-            "100",
-        ],
-    );
+    let server = league.server("server", &["--http", &http, "--resamples", "100"]);
     let driver_port = free_port();
     let profile = d.join("chromium-profile");
     let driver = spawn_command(
@@ -185,20 +156,7 @@ async fn the_standings_page_fills_from_the_server_and_updates_live() {
     .await;
 
     // An actor plays the tournament; the page follows without a reload.
-    let actor = spawn_striker(
-        d,
-        "actor",
-        &[
-            "league",
-            "actor",
-            "--connect",
-            &endpoint,
-            "--prefix",
-            &prefix,
-            "--name",
-            "web-actor",
-        ],
-    );
+    let actor = league.actor("web-actor");
     until(
         "24 / 24 on the page",
         Duration::from_secs(300),

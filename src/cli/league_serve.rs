@@ -28,7 +28,7 @@ use striker_league::wire::{
 };
 use striker_league::{PolicyRecord, Store, Stored};
 use striker_proto::Shutdown;
-use striker_proto::transport::zenoh::{TlsConfig, ZenohConfig, ZenohTransport};
+use striker_proto::transport::zenoh::{ZenohConfig, ZenohTransport};
 
 #[derive(clap::Args, Debug)]
 pub struct ServeArgs {
@@ -506,28 +506,13 @@ pub fn open_league(
 }
 
 /// The listening side's Zenoh configuration.
-pub fn server_zenoh(
-    config: &Config,
-    listen: &[String],
-    prefix: Option<&str>,
-    s: &SecurityArgs,
-) -> Result<ZenohConfig> {
+fn server_zenoh(config: &Config, args: &ServeArgs) -> Result<ZenohConfig> {
     let mut z = config.transport.zenoh.clone();
-    z.listen = listen.to_vec();
-    if let Some(p) = prefix {
-        z.prefix = p.to_string();
+    z.listen = args.listen.clone();
+    if let Some(p) = &args.prefix {
+        z.prefix = p.clone();
     }
-    if let Some(f) = &s.users_file {
-        z.users_file = Some(f.clone());
-    }
-    if let (Some(cert), Some(key), Some(ca)) = (&s.tls_cert, &s.tls_key, &s.tls_ca) {
-        z.tls = Some(TlsConfig {
-            root_ca: ca.clone(),
-            cert: Some(cert.clone()),
-            key: Some(key.clone()),
-            mtls: s.mtls,
-        });
-    }
+    super::transports::secure_listener(&mut z, &args.security);
     z.validate()?;
     Ok(z)
 }
@@ -573,13 +558,7 @@ fn json<T: serde::Serialize>(v: &T) -> Vec<u8> {
 pub fn serve(args: ServeArgs, config: Config) -> Result<()> {
     let shutdown = Shutdown::new();
     crate::signals::stop_on_signals(&shutdown, "striker league serve")?;
-    let z = server_zenoh(
-        &config,
-        &args.listen,
-        args.prefix.as_deref(),
-        &args.security,
-    )?;
-    let server = Server::start(&args, &config, z, &shutdown)?;
+    let server = Server::start(&args, &config, &shutdown)?;
     server.run(&shutdown, args.exit_when_done, args.report_dir.as_deref())
 }
 
@@ -592,12 +571,9 @@ pub struct Server {
 }
 
 impl Server {
-    pub fn start(
-        args: &ServeArgs,
-        config: &Config,
-        z: ZenohConfig,
-        shutdown: &Shutdown,
-    ) -> Result<Server> {
+    /// Opens the store and the tournament, then the Zenoh side and the page.
+    pub fn start(args: &ServeArgs, config: &Config, shutdown: &Shutdown) -> Result<Server> {
+        let z = server_zenoh(config, args)?;
         let pb = ProgressBar::new(0);
         pb.set_style(
             ProgressStyle::with_template("{bar:40} {pos}/{len} bouts {msg} [{elapsed_precise}]")

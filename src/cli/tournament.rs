@@ -1,7 +1,7 @@
 //! `striker tournament ...`: a manifest run by local actor processes
 //! through the league server, and a stored tournament's Table I.
 
-use super::league_serve::{ServeArgs, Server, server_zenoh};
+use super::league_serve::{ServeArgs, Server};
 use super::supervise::{ChildSpec, Supervisor};
 use super::transports::SecurityArgs;
 use crate::config::Config;
@@ -103,13 +103,7 @@ pub fn run(cmd: TournamentCmd, config: Config, globals: &super::Globals) -> Resu
                 report_dir,
                 resamples,
             };
-            let z = server_zenoh(
-                &config,
-                &args.listen,
-                args.prefix.as_deref(),
-                &args.security,
-            )?;
-            let server = Server::start(&args, &config, z, &shutdown)?;
+            let server = Server::start(&args, &config, &shutdown)?;
             let exe = std::env::current_exe()?;
             let mut global = Vec::new();
             if let Some(c) = &globals.config {

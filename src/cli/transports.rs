@@ -120,18 +120,7 @@ pub fn learner_plan(config: &mut Config, args: &LearnerArgs) -> Result<LearnerPl
     if !args.listen.is_empty() {
         z.listen = args.listen.clone();
     }
-    let s = &args.security;
-    if let Some(f) = &s.users_file {
-        z.users_file = Some(f.clone());
-    }
-    if let (Some(cert), Some(key), Some(ca)) = (&s.tls_cert, &s.tls_key, &s.tls_ca) {
-        z.tls = Some(TlsConfig {
-            root_ca: ca.clone(),
-            cert: Some(cert.clone()),
-            key: Some(key.clone()),
-            mtls: s.mtls,
-        });
-    }
+    secure_listener(z, &args.security);
     if let Some(n) = args.acl_actors {
         z.acl = Some(AclConfig::for_actor_ids("learner", 0..n));
     }
@@ -147,6 +136,22 @@ pub fn learner_plan(config: &mut Config, args: &LearnerArgs) -> Result<LearnerPl
         zenoh,
         iceoryx2: args.iceoryx2 || !zenoh,
     })
+}
+
+/// A listening side's `--users-file` and `--tls-*` (the learner's, the
+/// league server's).
+pub fn secure_listener(z: &mut ZenohConfig, s: &SecurityArgs) {
+    if let Some(f) = &s.users_file {
+        z.users_file = Some(f.clone());
+    }
+    if let (Some(cert), Some(key), Some(ca)) = (&s.tls_cert, &s.tls_key, &s.tls_ca) {
+        z.tls = Some(TlsConfig {
+            root_ca: ca.clone(),
+            cert: Some(cert.clone()),
+            key: Some(key.clone()),
+            mtls: s.mtls,
+        });
+    }
 }
 
 /// `--prefix`: the iceoryx2 prefix and the Zenoh key prefix.

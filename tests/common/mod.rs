@@ -9,6 +9,8 @@
 
 #![allow(dead_code)] // each test file uses its own subset
 
+pub mod league;
+
 use serde_json::Value;
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
