@@ -4,9 +4,13 @@
 //! SIGKILLed and started again on the same store (it resumes), a third
 //! actor joining; in the end every scheduled bout is stored exactly once
 //! and none is missing, the standings answer over a Zenoh query, and a
-//! stored bout re-simulates bit for bit into an MCAP.
+//! stored bout re-simulates bit for bit into an MCAP. Also: hostile
+//! requests refused and counted, a gauntlet's SPRT stop, and the server
+//! behind TLS and passwords (an actor with a wrong password gets nothing).
 
 mod common;
+#[path = "../proto/tests/zenoh_support/pki.rs"]
+mod pki;
 
 use common::league::{TestLeague, striker};
 use common::{ChildGuard, all_logs, wait_for};
@@ -415,4 +419,84 @@ fn a_gauntlets_sprt_stops_its_pairings_and_tournament_run_reports_them() {
         2,
         "{v}"
     );
+}
+
+#[test]
+fn the_server_takes_the_learners_tls_and_password_options() {
+    let pki = pki::Pki::new(&["actor-0"]);
+    let d = pki.dir.path();
+    std::fs::write(d.join("right.password"), "right-horse-battery\n").unwrap();
+    std::fs::write(d.join("wrong.password"), "wrong-horse-battery\n").unwrap();
+    pki.users_file(&[("actor-0", "right-horse-battery")]);
+    let p = |f: &str| d.join(f).to_str().unwrap().to_string();
+    let short = MANIFEST.replace("bouts_per_pairing = 12", "bouts_per_pairing = 2");
+    let league = TestLeague::new(d, &SCRIPTED, &short, "league-tls");
+    let tls = league.endpoint.replace("tcp/", "tls/");
+    let server = common::spawn_striker(
+        d,
+        "server",
+        &[
+            "league",
+            "serve",
+            "--db",
+            league.db_str(),
+            "--tournament",
+            league.manifest.to_str().unwrap(),
+            "--listen",
+            &tls,
+            "--prefix",
+            &league.prefix,
+            "--tls-cert",
+            &p("learner.pem"),
+            "--tls-key",
+            &p("learner.key"),
+            "--tls-ca",
+            &p("ca.pem"),
+            "--users-file",
+            &p("users.txt"),
+            "--exit-when-done",
+            "--resamples",
+            "10",
+        ],
+    );
+    let actor = |name: &str, password: &str| {
+        common::spawn_striker(
+            d,
+            name,
+            &[
+                "league",
+                "actor",
+                "--connect",
+                &tls,
+                "--prefix",
+                &league.prefix,
+                "--tls-ca",
+                &p("ca.pem"),
+                "--user",
+                "actor-0",
+                "--password-file",
+                &p(password),
+                "--name",
+                name,
+            ],
+        )
+    };
+    let intruder = actor("intruder", "wrong.password");
+    wait_for(
+        "the intruder to be refused",
+        Duration::from_secs(60),
+        || all_logs(&[&server, &intruder]),
+        || {
+            let err = std::fs::read_to_string(&intruder.stderr).unwrap_or_default();
+            err.contains("cannot reach the league server").then_some(())
+        },
+    );
+    assert_eq!(stored(&league.db), 0);
+    let mut server = server;
+    let _member = actor("member", "right.password");
+    server.wait_success(Duration::from_secs(120));
+    let store = Store::open(&league.db).unwrap();
+    let bouts = store.bouts("serve-test").unwrap();
+    assert_eq!(bouts.len(), 6);
+    assert!(bouts.iter().all(|b| b.actor == "member"));
 }
