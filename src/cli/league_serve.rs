@@ -124,7 +124,7 @@ struct State {
 struct Reader {
     store: Store,
     /// The last report and the bout count it was made at.
-    cached: Option<(u64, Arc<serde_json::Value>)>,
+    cached: Option<(u64, serde_json::Value)>,
 }
 
 /// What every handler shares.
@@ -280,20 +280,19 @@ impl League {
     /// The standings JSON (recomputed when the store has new bouts), with
     /// the server's counters.
     pub fn standings(&self) -> Result<serde_json::Value> {
-        let v = {
+        let mut v = {
             let mut rd = self.read();
             let count = rd.store.bout_count()?;
             match &rd.cached {
-                Some((n, v)) if *n == count => (**v).clone(),
+                Some((n, v)) if *n == count => v.clone(),
                 _ => {
                     let r = report(&rd.store, self.tournament.as_deref(), self.resamples)?;
                     let v = serde_json::to_value(&r)?;
-                    rd.cached = Some((count, Arc::new(v.clone())));
+                    rd.cached = Some((count, v.clone()));
                     v
                 }
             }
         };
-        let mut v = v;
         v["server"] = serde_json::to_value(&self.counters)?;
         let st = self.lock();
         if let Some(run) = &st.running {
