@@ -12,7 +12,7 @@ mod common;
 #[path = "../proto/tests/zenoh_support/pki.rs"]
 mod pki;
 
-use common::league::{TestLeague, striker};
+use common::league::{TestLeague, striker, striker_json};
 use common::{ChildGuard, all_logs, wait_for};
 use std::path::Path;
 use std::time::Duration;
@@ -96,7 +96,7 @@ fn a_tournament_survives_a_killed_actor_and_a_killed_server_and_replays_bit_for_
         },
     );
     // Standings over Zenoh from the running server.
-    let out = striker(&[
+    let v = striker_json(&[
         "league",
         "standings",
         "--connect",
@@ -105,12 +105,6 @@ fn a_tournament_survives_a_killed_actor_and_a_killed_server_and_replays_bit_for_
         &prefix,
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["tournament"], "serve-test");
     assert!(v["bouts"].as_u64().unwrap() >= 4, "{v}");
     assert_eq!(v["progress"]["scheduled"], total);
@@ -169,7 +163,7 @@ fn a_tournament_survives_a_killed_actor_and_a_killed_server_and_replays_bit_for_
 
     // A stored bout, re-simulated: identical bit for bit, and an MCAP.
     let mcap = d.join("replay.mcap");
-    let out = striker(&[
+    let v = striker_json(&[
         "bout",
         "resim",
         "serve-test/2/3/1",
@@ -179,12 +173,6 @@ fn a_tournament_survives_a_killed_actor_and_a_killed_server_and_replays_bit_for_
         mcap.to_str().unwrap(),
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["identical"], true, "{v}");
     let bytes = std::fs::read(&mcap).unwrap();
     assert!(bytes.starts_with(b"\x89MCAP0\r\n"), "an MCAP file");
@@ -402,7 +390,7 @@ fn a_gauntlets_sprt_stops_its_pairings_and_tournament_run_reports_them() {
         bouts.len()
     );
     // The report shows the decisions.
-    let out = striker(&[
+    let v = striker_json(&[
         "tournament",
         "report",
         "sprt-test",
@@ -413,7 +401,6 @@ fn a_gauntlets_sprt_stops_its_pairings_and_tournament_run_reports_them() {
         "--resamples",
         "10",
     ]);
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(
         v["progress"]["decisions"].as_array().unwrap().len(),
         2,

@@ -14,6 +14,17 @@ pub fn striker(args: &[&str]) -> Output {
         .expect("run striker")
 }
 
+/// Runs `striker args...`, which must succeed, and parses its stdout as JSON.
+pub fn striker_json(args: &[&str]) -> serde_json::Value {
+    let out = striker(args);
+    assert!(
+        out.status.success(),
+        "striker {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
+}
+
 pub struct TestLeague {
     pub dir: PathBuf,
     pub db: PathBuf,
