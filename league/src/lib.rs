@@ -24,6 +24,8 @@
 //! - [`wire`]: the server's messages to and from actors.
 //! - [`report`]: standings, payoff matrix, cycles, progress and Table I,
 //!   for every way the standings are shown.
+//! - [`reservoir`]: NFSP's per-agent reservoirs (Vitter's algorithm R),
+//!   durable in the store.
 //!
 //! ```
 //! use striker_league::store::{Participant, Store};
@@ -37,6 +39,7 @@ pub mod dispatch;
 pub mod payoff;
 pub mod ratings;
 pub mod report;
+pub mod reservoir;
 pub mod sprt;
 pub mod standings;
 pub mod store;

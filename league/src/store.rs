@@ -13,6 +13,7 @@
 //! | `ratings` | rating snapshots: tournament, time, the table as JSON |
 //! | `tournaments` | name, manifest (TOML), the bout configuration every bout ran (TOML) and its sha256 (the bouts' `config_hash`) |
 //! | `sprt_decisions` | a gauntlet pairing's SPRT stop: decision, LLR, pairs |
+//! | `reservoirs`, `reservoir_slots` | NFSP's per-agent reservoirs ([`crate::reservoir`]) |
 //!
 //! **Results exactly once.** A bout's id is a function of (tournament,
 //! pairing, round, corner) alone, so [`Store::record_bout`] stores a
@@ -28,10 +29,10 @@ use std::path::{Path, PathBuf};
 use striker_sim::metrics::BoutMetrics;
 
 /// The schema this build writes.
-pub const SCHEMA_VERSION: i64 = 2;
+pub const SCHEMA_VERSION: i64 = 3;
 
 /// `MIGRATIONS[v]` takes a file from version `v` to `v + 1`.
-pub const MIGRATIONS: [&str; 2] = [
+pub const MIGRATIONS: [&str; 3] = [
     r#"
 CREATE TABLE policies (
     id INTEGER PRIMARY KEY,
@@ -88,6 +89,25 @@ CREATE TABLE sprt_decisions (
     pairs INTEGER NOT NULL,
     decided_unix REAL NOT NULL,
     PRIMARY KEY (tournament, pairing)
+);
+"#,
+    // 3: NFSP reservoirs (`crate::reservoir`): per agent its settings, the
+    // samples seen and its stream's position, and its slots.
+    r#"
+CREATE TABLE reservoirs (
+    agent TEXT PRIMARY KEY,
+    capacity INTEGER NOT NULL CHECK (capacity > 0),
+    obs_dim INTEGER NOT NULL,
+    action_dim INTEGER NOT NULL,
+    seed INTEGER NOT NULL,
+    seen INTEGER NOT NULL,
+    word_pos TEXT NOT NULL
+);
+CREATE TABLE reservoir_slots (
+    agent TEXT NOT NULL REFERENCES reservoirs(agent),
+    slot INTEGER NOT NULL,
+    sample BLOB NOT NULL,
+    PRIMARY KEY (agent, slot)
 );
 "#,
 ];
@@ -415,6 +435,17 @@ impl Store {
             tx.commit().map_err(sql)?;
         }
         Ok(Store { conn, path: name })
+    }
+
+    /// The file's path, as errors name it.
+    pub fn path(&self) -> &str {
+        &self.path
+    }
+    pub(crate) fn conn(&self) -> &Connection {
+        &self.conn
+    }
+    pub(crate) fn conn_mut(&mut self) -> &mut Connection {
+        &mut self.conn
     }
 
     fn sql(&self, source: rusqlite::Error) -> StoreError {

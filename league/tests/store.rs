@@ -247,7 +247,7 @@ fn stored_bouts_become_rating_games_and_co_ratings() {
 }
 
 #[test]
-fn a_version_1_file_migrates_to_2_keeping_its_bouts() {
+fn a_version_1_file_migrates_to_the_current_version_keeping_its_bouts() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("v1.db");
     // What a version-1 build wrote: its schema and a bout.
@@ -264,7 +264,7 @@ fn a_version_1_file_migrates_to_2_keeping_its_bouts() {
     s.record_bout(&bout(1, 2, 0, 0)).unwrap();
     drop(s);
     let mut s = Store::open(&path).unwrap();
-    assert_eq!(s.schema_version().unwrap(), 2);
+    assert_eq!(s.schema_version().unwrap(), SCHEMA_VERSION);
     assert_eq!(s.bout_count().unwrap(), 1);
     // Version 2's tables work.
     let t = s.register_tournament("t", "manifest", "config").unwrap();
