@@ -25,7 +25,7 @@
 //! - [`report`]: standings, payoff matrix, cycles, progress and Table I,
 //!   for every way the standings are shown.
 //! - [`reservoir`]: NFSP's per-agent reservoirs (Vitter's algorithm R),
-//!   durable in the store.
+//!   durable in the store, and [`average`]: the average policy fit to one.
 //!
 //! ```
 //! use striker_league::store::{Participant, Store};
@@ -35,6 +35,7 @@
 //! assert_eq!(store.policy(id).unwrap().name, "standing");
 //! ```
 
+pub mod average;
 pub mod dispatch;
 pub mod payoff;
 pub mod ratings;

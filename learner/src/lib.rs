@@ -14,6 +14,8 @@
 //!   its style reward (Stage IIIa).
 //! - [`warmup`]: Stage IIIa, the warmup against the standing opponent
 //!   (`striker train warmup`), four variants.
+//! - [`nfsp`]: Stage IIIb's self-play loops (NFSP with a PPO best
+//!   response, naive self-play) on the test game with a known answer.
 //! - [`service`]: the distributed learner ([`service::LearnerCore`],
 //!   [`service::run`]).
 //!
@@ -29,6 +31,7 @@
 pub mod amp;
 pub mod classic;
 pub mod distill;
+pub mod nfsp;
 pub mod plot;
 pub mod ppo;
 pub mod service;

@@ -46,6 +46,7 @@
 pub mod amp;
 pub mod bout;
 pub mod boxing;
+pub mod circle;
 pub mod classic;
 mod duel;
 mod env;
@@ -56,6 +57,7 @@ pub mod rollout;
 mod seats;
 pub mod tracker;
 
+pub use circle::Circle;
 pub use classic::{CartPole, Classic, Pendulum};
 pub use duel::{CATCH_DISTANCE, DUEL_STEPS, Duel};
 pub use env::{ActionSpace, Env, Seat, StateError, Step, check_len, check_state, check_steps};

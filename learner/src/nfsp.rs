@@ -1,0 +1,400 @@
+//! Neural Fictitious Self-Play with a PPO best response, and naive
+//! self-play beside it, on the test game [`Circle`] (issue 15's known
+//! answer), in one process.
+//!
+//! **Agents.** One per seat. Each has a best response `π_RL` (PPO, on its
+//! own rollouts), a reservoir `D_SL` of (observation, move) pairs from its
+//! best-response play ([`striker_league::reservoir`], algorithm R) and an
+//! average policy `π̄` ([`AveragePolicy`]) fit to the reservoir.
+//!
+//! **Acting (Algorithm 1).** An agent acts with its best response with
+//! probability `η` and with `π̄` otherwise (NFSP's definition; the paper's
+//! inline formula `σ = η·π̄ + (1 − η)·π_RL` puts `η` on the other term, and
+//! this follows the algorithm). PPO stays on-policy this way:
+//! - an agent's own rollouts are played by its best response;
+//! - the opponent in them plays its mixture `σ`, drawn per episode, and
+//!   counts as part of the environment.
+//!
+//! So every step in `D_RL` is a best-response step, and every one of them
+//! enters `D_SL`: the samples NFSP's "only best-response actions" admits.
+//! The game has one step per episode, so per-episode and per-step
+//! mixing coincide here.
+//!
+//! **Naive self-play** is the same loop with `η = 1` and no average: each
+//! best response trains against the other's latest.
+//!
+//! **Exploitability** of a strategy is what a best response earns against
+//! it: exactly [`circle::exploitability`] of a large sample of its moves,
+//! and, as a check, [`budgeted_best_response`] (a fresh PPO agent trained
+//! against the frozen strategy for a given number of iterations).
+
+use crate::ppo::{PpoConfig, Schedule, TrainError, Trainer};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+use std::sync::{Arc, Mutex};
+use striker_league::Store;
+use striker_league::average::AveragePolicy;
+use striker_league::reservoir::{Reservoir, ReservoirSpec};
+use striker_tasks::circle::{self, Circle};
+use striker_tasks::policy::{AcWorkspace, Policy};
+use striker_tasks::rollout::VecEnv;
+use striker_tasks::{Controlled, Env, SeatController};
+
+/// A best response's stochastic actions for row-major observations.
+fn sample_policy<R: Rng + ?Sized>(
+    p: &Policy,
+    ws: &mut AcWorkspace,
+    obs: &[f32],
+    rng: &mut R,
+    out: &mut [f32],
+) {
+    let d = p.obs_dim();
+    let b = obs.len() / d;
+    p.load_obs(ws, faer::MatRef::from_row_major_slice(obs, b, d));
+    p.actor_forward(ws);
+    let mut lp = vec![0.0f32; b];
+    p.actor.act(&ws.actor, rng, false, out, &mut lp);
+}
+
+/// What an agent plays as an opponent: its best response, and its
+/// average (none in naive self-play).
+struct Strategy {
+    br: Policy,
+    avg: Option<AveragePolicy>,
+}
+
+/// An agent as the other's opponent: `σ = η·π_RL + (1 − η)·π̄`, drawn per
+/// episode (or a frozen strategy to be exploited).
+struct Opponent {
+    strategy: Arc<Mutex<Strategy>>,
+    eta: f64,
+    use_br: bool,
+    rng: ChaCha8Rng,
+    ws: AcWorkspace,
+}
+
+impl SeatController for Opponent {
+    fn describe(&self) -> String {
+        format!("NFSP opponent (η = {})", self.eta)
+    }
+    fn reset(&mut self) {
+        self.use_br = self.rng.random::<f64>() < self.eta;
+    }
+    fn act(&mut self, obs: &[f32], action: &mut [f32]) {
+        let mut s = self.strategy.lock().unwrap_or_else(|e| e.into_inner());
+        let Strategy { br, avg } = &mut *s;
+        match avg {
+            // The average's latent, as the move it points to.
+            Some(avg) if !self.use_br => {
+                let mut z = [0.0f32; 2];
+                avg.sample(obs, &mut self.rng, &mut z);
+                action[0] = circle::angle(&z) as f32;
+            }
+            _ => sample_policy(br, &mut self.ws, obs, &mut self.rng, action),
+        }
+    }
+}
+
+/// Which self-play.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// NFSP: best responses against `σ`, averages from the reservoirs.
+    LsNfsp,
+    /// Each best response against the other's latest.
+    NaiveSp,
+}
+
+/// The run's settings.
+#[derive(Clone, Debug)]
+pub struct CircleRun {
+    pub method: Method,
+    pub iterations: usize,
+    /// `η`, the anticipatory parameter.
+    pub eta: f64,
+    /// `K` per agent.
+    pub reservoir: u64,
+    /// Iterations between exploitability measurements.
+    pub eval_every: usize,
+    /// Adam steps of `π̄` per iteration, on minibatches of `sl_batch`.
+    pub sl_steps: usize,
+    pub sl_batch: usize,
+    /// The best responses' PPO ([`circle_ppo`] by default).
+    pub ppo: PpoConfig,
+    pub seed: u64,
+}
+
+impl Default for CircleRun {
+    fn default() -> Self {
+        CircleRun {
+            method: Method::LsNfsp,
+            iterations: 2000,
+            eval_every: 10,
+            eta: 0.1,
+            reservoir: 2_000,
+            sl_steps: 20,
+            sl_batch: 128,
+            ppo: circle_ppo(),
+            seed: 0,
+        }
+    }
+}
+
+/// One measurement's figures.
+#[derive(Clone, Debug, Serialize)]
+pub struct CirclePoint {
+    pub iteration: usize,
+    /// Exploitability of each agent's latest best response and of its
+    /// average (NaN without one), from 4,096 moves each.
+    pub br: [f64; 2],
+    pub avg: [f64; 2],
+    /// Red's best response's mean move, as an angle.
+    pub br_angle: f64,
+}
+
+/// The best responses' PPO settings on the one-step game.
+pub fn circle_ppo() -> PpoConfig {
+    PpoConfig {
+        num_envs: 16,
+        steps_per_env: 8,
+        epochs: 5,
+        minibatches: 2,
+        entropy_coef: 0.0,
+        // A fixed, large step: the adaptive schedule's KL bound holds a
+        // near-pure best response to tiny moves round the circle.
+        learning_rate: 0.03,
+        schedule: Schedule::Fixed,
+        normalize_observations: false,
+        init_noise_std: 0.5,
+        actor_hidden: vec![16],
+        critic_hidden: vec![16],
+        activation: "tanh".into(),
+        ..PpoConfig::default()
+    }
+}
+
+/// Agent `seat`'s training envs: the game with the other seat played by
+/// `opponent`'s strategy.
+fn envs(seat: usize, opponent: &Arc<Mutex<Strategy>>, eta: f64, seed: u64, n: usize) -> VecEnv {
+    let lanes = (0..n)
+        .map(|i| {
+            let opp = Opponent {
+                strategy: opponent.clone(),
+                eta,
+                use_br: true,
+                rng: ChaCha8Rng::seed_from_u64(seed ^ (i as u64 + 1) << 8),
+                ws: AcWorkspace::default(),
+            };
+            let mut c: Vec<Option<Box<dyn SeatController>>> = vec![None, None];
+            c[1 - seat] = Some(Box::new(opp));
+            Box::new(Controlled::new(Box::new(Circle::new()), c)) as Box<dyn Env>
+        })
+        .collect();
+    VecEnv::new(lanes, 1)
+}
+
+/// Moves drawn per exploitability measurement.
+pub const EVAL_MOVES: usize = 4096;
+
+/// [`EVAL_MOVES`] moves of a best response (observation `[1]`).
+fn br_moves(p: &Policy, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    let obs = vec![1.0f32; EVAL_MOVES];
+    let mut a = vec![0.0f32; EVAL_MOVES];
+    sample_policy(p, &mut AcWorkspace::default(), &obs, rng, &mut a);
+    a.into_iter().map(|t| t as f64).collect()
+}
+
+/// [`EVAL_MOVES`] moves of an average policy: its latents' directions.
+fn avg_moves(avg: &mut AveragePolicy, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    let mut z = [0.0f32; 2];
+    (0..EVAL_MOVES)
+        .map(|_| {
+            avg.sample(&[1.0], rng, &mut z);
+            circle::angle(&z)
+        })
+        .collect()
+}
+
+/// A finished run: its measurements and each agent's final best
+/// response and average (none in naive self-play).
+pub struct CircleResult {
+    pub points: Vec<CirclePoint>,
+    pub br: Vec<Policy>,
+    pub avg: Vec<Option<AveragePolicy>>,
+}
+
+/// Trains both agents by `run.method`; `on_point` sees every measurement.
+pub fn train_circle(
+    run: &CircleRun,
+    mut on_point: impl FnMut(&CirclePoint),
+) -> Result<CircleResult, TrainError> {
+    let cfg = run.ppo.clone();
+    let nfsp = run.method == Method::LsNfsp;
+    let eta = if nfsp { run.eta } else { 1.0 };
+    let mut rng = ChaCha8Rng::seed_from_u64(run.seed);
+    let probe = Circle::new();
+    let seat = |k: usize| probe.seats()[k].clone();
+    // Each agent's strategy as the other sees it, refreshed per iteration.
+    let shared: Vec<Arc<Mutex<Strategy>>> = (0..2)
+        .map(|k| {
+            Arc::new(Mutex::new(Strategy {
+                br: Policy::new(&cfg.net(), &seat(k), &mut rng),
+                avg: nfsp.then(|| AveragePolicy::new(1, 2, 3e-3, &mut rng)),
+            }))
+        })
+        .collect();
+    let mut trainers = Vec::new();
+    for k in 0..2 {
+        let env = envs(
+            k,
+            &shared[1 - k],
+            eta,
+            run.seed + 10 * k as u64,
+            cfg.num_envs,
+        );
+        trainers.push(Trainer::new(cfg.clone(), env, run.seed + 100 + k as u64)?);
+    }
+    // The reservoirs, in an in-memory store (the league's code path).
+    let mut store = Store::open(std::path::Path::new(":memory:"))
+        .map_err(|e| TrainError::Update(e.to_string()))?;
+    let mut reservoirs: Vec<Reservoir> = (0..2)
+        .map(|k| {
+            let spec = ReservoirSpec {
+                agent: format!("agent-{k}"),
+                capacity: run.reservoir,
+                obs_dim: 1,
+                action_dim: 2,
+                seed: run.seed + k as u64,
+            };
+            store.open_reservoir(&spec, 1 << 30)
+        })
+        .collect::<Result<_, _>>()
+        .map_err(|e| TrainError::Update(e.to_string()))?;
+    let mut sl_rng = ChaCha8Rng::seed_from_u64(run.seed ^ 0x5eed);
+    let mut points = Vec::new();
+    for it in 1..=run.iterations {
+        for k in 0..2 {
+            // The best response's moves, as unit vectors: D_SL.
+            let mut taken = Vec::new();
+            trainers[k].iterate_shaped(&mut |ro, _| {
+                for &t in &ro.act {
+                    taken.push(vec![1.0, t.cos(), t.sin()]);
+                }
+                Ok(())
+            })?;
+            let mut s = shared[k].lock().unwrap_or_else(|e| e.into_inner());
+            s.br = trainers[k].ac.policy.clone();
+            if let Some(avg) = s.avg.as_mut() {
+                let r = &mut reservoirs[k];
+                store
+                    .reservoir_add(r, &taken)
+                    .map_err(|e| TrainError::Update(e.to_string()))?;
+                let held: Vec<Vec<f32>> = store
+                    .reservoir_samples(r)
+                    .map_err(|e| TrainError::Update(e.to_string()))?
+                    .into_iter()
+                    .map(|(_, v)| v)
+                    .collect();
+                avg.fit(&held, run.sl_steps, run.sl_batch, &mut sl_rng);
+            }
+        }
+        if it % run.eval_every != 0 && it != run.iterations {
+            continue;
+        }
+        let mut point = CirclePoint {
+            iteration: it,
+            br: [0.0; 2],
+            avg: [f64::NAN; 2],
+            br_angle: 0.0,
+        };
+        for (k, agent) in shared.iter().enumerate() {
+            let mut s = agent.lock().unwrap_or_else(|e| e.into_inner());
+            let mut erng = ChaCha8Rng::seed_from_u64(run.seed ^ it as u64);
+            point.br[k] = circle::exploitability(&br_moves(&s.br, &mut erng));
+            if k == 0 {
+                let mut m = [0.0f32];
+                s.br.act_deterministic(&mut AcWorkspace::default(), &[1.0], &mut m);
+                let t = m[0] as f64;
+                point.br_angle = t.sin().atan2(t.cos());
+            }
+            if let Some(avg) = s.avg.as_mut() {
+                point.avg[k] = circle::exploitability(&avg_moves(avg, &mut erng));
+            }
+        }
+        on_point(&point);
+        points.push(point);
+    }
+    let (mut br, mut avg) = (Vec::new(), Vec::new());
+    for s in &shared {
+        let s = s.lock().unwrap_or_else(|e| e.into_inner());
+        br.push(s.br.clone());
+        avg.push(s.avg.clone());
+    }
+    Ok(CircleResult { points, br, avg })
+}
+
+/// A sampler of `avg`'s moves, for [`budgeted_best_response`].
+pub fn average_moves(mut avg: AveragePolicy, seed: u64) -> impl FnMut() -> f64 + Send + 'static {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    move || {
+        let mut z = [0.0f32; 2];
+        avg.sample(&[1.0], &mut rng, &mut z);
+        circle::angle(&z)
+    }
+}
+
+/// A sampler of a best response's moves, for [`budgeted_best_response`].
+pub fn policy_moves(p: Policy, seed: u64) -> impl FnMut() -> f64 + Send + 'static {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut ws = AcWorkspace::default();
+    move || {
+        let mut a = [0.0f32];
+        sample_policy(&p, &mut ws, &[1.0], &mut rng, &mut a);
+        a[0] as f64
+    }
+}
+
+/// What a fresh PPO best response earns against red playing the moves
+/// `sample` draws, trained for `iterations` (at least 10): its mean reward
+/// over the episodes of the last 10 iterations, a budgeted estimate of
+/// the exploitability (from below, up to that noise).
+pub fn budgeted_best_response(
+    sample: impl FnMut() -> f64 + Send + 'static,
+    iterations: usize,
+    seed: u64,
+) -> Result<f64, TrainError> {
+    struct Fixed<F>(F);
+    impl<F: FnMut() -> f64 + Send> SeatController for Fixed<F> {
+        fn describe(&self) -> String {
+            "a frozen strategy".into()
+        }
+        fn act(&mut self, _obs: &[f32], action: &mut [f32]) {
+            action[0] = (self.0)() as f32;
+        }
+    }
+    let cfg = circle_ppo();
+    // One lane, so that the frozen strategy's draws stay in one stream.
+    let cfg = PpoConfig {
+        num_envs: 1,
+        steps_per_env: 128,
+        ..cfg
+    };
+    let env = Controlled::new(
+        Box::new(Circle::new()),
+        vec![Some(Box::new(Fixed(sample))), None],
+    );
+    let mut t = Trainer::new(cfg, VecEnv::new(vec![Box::new(env)], 1), seed)?;
+    let iterations = iterations.max(10);
+    let (mut sum, mut n) = (0.0, 0usize);
+    for it in 0..iterations {
+        t.iterate_shaped(&mut |ro, _| {
+            if it >= iterations - 10 {
+                sum += ro.rew.iter().map(|&r| r as f64).sum::<f64>();
+                n += ro.rew.len();
+            }
+            Ok(())
+        })?;
+    }
+    Ok(sum / n as f64)
+}
