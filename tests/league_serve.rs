@@ -12,7 +12,7 @@ mod common;
 #[path = "../proto/tests/zenoh_support/pki.rs"]
 mod pki;
 
-use common::league::{TestLeague, striker, striker_json};
+use common::league::{TestLeague, ask, client, striker, striker_json};
 use common::{ChildGuard, all_logs, wait_for};
 use std::path::Path;
 use std::time::Duration;
@@ -182,40 +182,6 @@ fn a_tournament_survives_a_killed_actor_and_a_killed_server_and_replays_bit_for_
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-}
-
-/// A client session of the test, to the server at `endpoint`.
-fn client(endpoint: &str, prefix: &str) -> striker_proto::transport::zenoh::ZenohTransport {
-    use striker_proto::transport::zenoh::{ZenohConfig, ZenohTransport};
-    let z = ZenohConfig {
-        connect: vec![endpoint.to_string()],
-        prefix: prefix.to_string(),
-        ..ZenohConfig::default()
-    };
-    wait_for(
-        "a session to the server",
-        Duration::from_secs(30),
-        String::new,
-        || ZenohTransport::open(z.clone()).ok(),
-    )
-}
-
-fn ask(
-    t: &striker_proto::transport::zenoh::ZenohTransport,
-    key: &str,
-    body: Vec<u8>,
-) -> serde_json::Value {
-    let bytes = wait_for(
-        &format!("a reply on {key}"),
-        Duration::from_secs(30),
-        String::new,
-        || {
-            t.request(key, body.clone(), Duration::from_secs(5))
-                .ok()
-                .flatten()
-        },
-    );
-    serde_json::from_slice(&bytes).expect("replies are JSON")
 }
 
 #[test]

@@ -13,7 +13,7 @@
 //! (the average policy trains on the reservoir in memory) is refused when
 //! the reservoir is opened.
 
-use crate::store::{Store, StoreError};
+use crate::store::{Store, StoreError, Stored};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rusqlite::{OptionalExtension, params};
@@ -210,6 +210,37 @@ impl Store {
         r: &mut Reservoir,
         samples: &[Vec<f32>],
     ) -> Result<u64, ReservoirError> {
+        self.add_samples(r, None, samples).map(|(taken, _)| taken)
+    }
+
+    /// [`Store::reservoir_add`] of batch `seq` from `sender`, exactly once:
+    /// batches of a sender are numbered 1, 2, ... and each is sent until
+    /// it is acknowledged, so a batch at or below the sender's last stored
+    /// one is a re-delivery (nothing changes, [`Stored::Duplicate`]), and
+    /// one that skips a number is refused.
+    pub fn reservoir_add_batch(
+        &mut self,
+        r: &mut Reservoir,
+        sender: &str,
+        seq: u64,
+        samples: &[Vec<f32>],
+    ) -> Result<Stored, ReservoirError> {
+        if sender.is_empty() || sender.len() > crate::store::MAX_TEXT || seq == 0 {
+            return Err(invalid(
+                &r.spec.agent,
+                format!("batch {seq} from {sender:?}: a sender name and a number from 1"),
+            ));
+        }
+        self.add_samples(r, Some((sender, seq)), samples)
+            .map(|(_, stored)| stored)
+    }
+
+    fn add_samples(
+        &mut self,
+        r: &mut Reservoir,
+        batch: Option<(&str, u64)>,
+        samples: &[Vec<f32>],
+    ) -> Result<(u64, Stored), ReservoirError> {
         let floats = r.spec.obs_dim + r.spec.action_dim;
         for (i, s) in samples.iter().enumerate() {
             if s.len() != floats {
@@ -233,6 +264,33 @@ impl Store {
             source,
         };
         let tx = self.conn_mut().transaction().map_err(sql)?;
+        if let Some((sender, seq)) = batch {
+            let last: u64 = tx
+                .query_row(
+                    "SELECT last_seq FROM reservoir_senders WHERE agent = ?1 AND sender = ?2",
+                    params![r.spec.agent, sender],
+                    |row| row.get::<_, i64>(0),
+                )
+                .optional()
+                .map_err(sql)?
+                .map_or(0, |v| v as u64);
+            if seq <= last {
+                return Ok((0, Stored::Duplicate));
+            }
+            if seq != last + 1 {
+                return Err(invalid(
+                    &r.spec.agent,
+                    format!(
+                        "batch {seq} from `{sender}` after its batch {last}: batches are sent in order"
+                    ),
+                ));
+            }
+            tx.execute(
+                "INSERT OR REPLACE INTO reservoir_senders (agent, sender, last_seq) VALUES (?1, ?2, ?3)",
+                params![r.spec.agent, sender, seq as i64],
+            )
+            .map_err(sql)?;
+        }
         let mut taken = 0;
         {
             let mut put = tx
@@ -264,7 +322,7 @@ impl Store {
         tx.commit().map_err(sql)?;
         r.rng = rng;
         r.seen = seen;
-        Ok(taken)
+        Ok((taken, Stored::New))
     }
 
     /// Every held sample of `r`, by slot: `(slot, floats)`.

@@ -92,7 +92,8 @@ CREATE TABLE sprt_decisions (
 );
 "#,
     // 3: NFSP reservoirs (`crate::reservoir`): per agent its settings, the
-    // samples seen and its stream's position, and its slots.
+    // samples seen and its stream's position, its slots, and per sender
+    // the last batch stored (a re-sent batch is stored once).
     r#"
 CREATE TABLE reservoirs (
     agent TEXT PRIMARY KEY,
@@ -108,6 +109,12 @@ CREATE TABLE reservoir_slots (
     slot INTEGER NOT NULL,
     sample BLOB NOT NULL,
     PRIMARY KEY (agent, slot)
+);
+CREATE TABLE reservoir_senders (
+    agent TEXT NOT NULL REFERENCES reservoirs(agent),
+    sender TEXT NOT NULL,
+    last_seq INTEGER NOT NULL,
+    PRIMARY KEY (agent, sender)
 );
 "#,
 ];

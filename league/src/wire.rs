@@ -6,6 +6,7 @@
 //! | `{prefix}/league/work` | [`WorkRequest`] | [`WorkReply`]: a bout, wait, or done |
 //! | `{prefix}/league/result` | [`ResultSubmit`] | [`ResultReply`]: stored (after the commit) or refused |
 //! | `{prefix}/league/standings` | (none) | the standings JSON ([`crate::report`]) |
+//! | `{prefix}/league/reservoir` | [`ReservoirSubmit`]: a numbered batch of best-response samples | [`ReservoirReply`]: stored (after the commit) or refused |
 //!
 //! An actor holds a liveliness token `{prefix}/league/actors/{actor}`
 //! while it runs; when it vanishes (the process died, its link's lease
@@ -19,6 +20,8 @@ use serde::{Deserialize, Serialize};
 pub const PROTOCOL_VERSION: u32 = 1;
 /// The largest request a server parses, bytes (a bout result is ~2 KB).
 pub const MAX_REQUEST_BYTES: usize = 64 << 10;
+/// The largest reservoir batch a server parses, bytes.
+pub const MAX_RESERVOIR_BYTES: usize = 16 << 20;
 /// The longest actor name.
 pub const MAX_ACTOR_NAME: usize = 100;
 
@@ -96,6 +99,42 @@ pub enum ResultReply {
     },
 }
 
+/// NFSP: a batch of an agent's best-response samples for its reservoir
+/// (opened with these settings on its first batch, checked against them
+/// after). A sender numbers its batches 1, 2, ... and sends each until it
+/// is acknowledged; the server stores each exactly once.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReservoirSubmit {
+    pub v: u32,
+    pub agent: String,
+    pub capacity: u64,
+    pub obs_dim: usize,
+    pub action_dim: usize,
+    pub seed: u64,
+    pub sender: String,
+    pub seq: u64,
+    /// Each the observation, then the latent action.
+    pub samples: Vec<Vec<f32>>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "reply", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ReservoirReply {
+    /// Committed (`new`) or stored before (`duplicate`); `seen` is the
+    /// reservoir's count after it.
+    Stored {
+        v: u32,
+        seq: u64,
+        stored: String,
+        seen: u64,
+    },
+    Refused {
+        v: u32,
+        error: String,
+    },
+}
+
 /// Parses a request: at most [`MAX_REQUEST_BYTES`], valid JSON of `T`,
 /// this [`PROTOCOL_VERSION`]; the error names what is wrong.
 pub fn parse_request<T: serde::de::DeserializeOwned>(
@@ -103,11 +142,18 @@ pub fn parse_request<T: serde::de::DeserializeOwned>(
     bytes: &[u8],
     version: impl Fn(&T) -> u32,
 ) -> Result<T, String> {
-    if bytes.len() > MAX_REQUEST_BYTES {
-        return Err(format!(
-            "{what}: {} bytes, more than {MAX_REQUEST_BYTES}",
-            bytes.len()
-        ));
+    parse_limited(what, bytes, MAX_REQUEST_BYTES, version)
+}
+
+/// [`parse_request`] with the size limit `limit`.
+pub fn parse_limited<T: serde::de::DeserializeOwned>(
+    what: &str,
+    bytes: &[u8],
+    limit: usize,
+    version: impl Fn(&T) -> u32,
+) -> Result<T, String> {
+    if bytes.len() > limit {
+        return Err(format!("{what}: {} bytes, more than {limit}", bytes.len()));
     }
     let t: T = serde_json::from_slice(bytes).map_err(|e| format!("{what}: {e}"))?;
     let v = version(&t);

@@ -168,3 +168,49 @@ fn a_reservoir_beyond_its_memory_is_a_configuration_error() {
         .to_string();
     assert!(e.contains("113 + 32") && e.contains("100 + 32"), "{e}");
 }
+
+#[test]
+fn numbered_batches_are_stored_once_and_in_order() {
+    use striker_league::Stored;
+    let dir = tempfile::tempdir().unwrap();
+    let mut s = Store::open(&dir.path().join("league.db")).unwrap();
+    let mut r = s.open_reservoir(&spec("a", 10, 1), BUDGET).unwrap();
+    let b = |from: u64| -> Vec<Vec<f32>> { (from..from + 5).map(sample).collect() };
+    assert_eq!(
+        s.reservoir_add_batch(&mut r, "x", 1, &b(0)).unwrap(),
+        Stored::New
+    );
+    assert_eq!(
+        s.reservoir_add_batch(&mut r, "x", 2, &b(5)).unwrap(),
+        Stored::New
+    );
+    let held = s.reservoir_samples(&r).unwrap();
+    // Re-delivered: nothing changes.
+    assert_eq!(
+        s.reservoir_add_batch(&mut r, "x", 2, &b(5)).unwrap(),
+        Stored::Duplicate
+    );
+    assert_eq!(
+        s.reservoir_add_batch(&mut r, "x", 1, &b(0)).unwrap(),
+        Stored::Duplicate
+    );
+    assert_eq!((r.seen, s.reservoir_samples(&r).unwrap()), (10, held));
+    // A gap is refused; another sender counts on its own.
+    let e = s
+        .reservoir_add_batch(&mut r, "x", 4, &b(10))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("batch 4") && e.contains("after its batch 2"),
+        "{e}"
+    );
+    assert_eq!(
+        s.reservoir_add_batch(&mut r, "y", 1, &b(10)).unwrap(),
+        Stored::New
+    );
+    assert_eq!(r.seen, 15);
+    assert!(
+        s.reservoir_add_batch(&mut r, "y", 0, &b(10)).is_err(),
+        "numbers start at 1"
+    );
+}

@@ -20,11 +20,13 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 use striker_league::dispatch::{Dispatcher, Next};
 use striker_league::report::{Report, report};
+use striker_league::reservoir::{Reservoir, ReservoirSpec};
 use striker_league::sprt::{Decision, Sprt};
 use striker_league::store::{SprtDecision, TournamentRecord};
 use striker_league::tournament::{Manifest, Scheduled, pair_counts, pending};
 use striker_league::wire::{
-    self, Assignment, PROTOCOL_VERSION, ResultReply, ResultSubmit, WorkReply, WorkRequest,
+    self, Assignment, PROTOCOL_VERSION, ReservoirReply, ReservoirSubmit, ResultReply, ResultSubmit,
+    WorkReply, WorkRequest,
 };
 use striker_league::{PolicyRecord, Store, Stored};
 use striker_proto::Shutdown;
@@ -66,6 +68,10 @@ pub struct ServeArgs {
     /// Bootstrap resamples of the standings' Elo intervals.
     #[arg(long, default_value_t = 1000)]
     pub resamples: usize,
+    /// Memory each NFSP reservoir may take, MiB (the average policy trains
+    /// on it in memory): a reservoir beyond it is refused when opened.
+    #[arg(long, default_value_t = 4096)]
+    pub reservoir_memory_mb: u64,
 }
 
 #[derive(clap::Args, Debug)]
@@ -117,6 +123,8 @@ struct State {
     /// The writing connection.
     store: Store,
     running: Option<Running>,
+    /// NFSP reservoirs opened so far, by agent.
+    reservoirs: BTreeMap<String, Reservoir>,
 }
 
 /// A second connection to the store for the reports (WAL readers do not
@@ -135,6 +143,8 @@ pub struct League {
     tournament: Option<String>,
     counters: Counters,
     resamples: usize,
+    /// Bytes each reservoir may take in memory.
+    reservoir_memory: u64,
     log: Box<dyn Fn(String) + Send + Sync>,
 }
 
@@ -273,6 +283,66 @@ impl League {
         }
     }
 
+    /// Stores a batch of an agent's best-response samples in its reservoir,
+    /// exactly once (the batch's sender and number).
+    fn reservoir(&self, bytes: &[u8]) -> ReservoirReply {
+        let refused = |error| ReservoirReply::Refused {
+            v: PROTOCOL_VERSION,
+            error,
+        };
+        let sub: ReservoirSubmit = match wire::parse_limited(
+            "reservoir batch",
+            bytes,
+            wire::MAX_RESERVOIR_BYTES,
+            |r: &ReservoirSubmit| r.v,
+        ) {
+            Ok(r) => r,
+            Err(e) => return refused(self.refuse(e)),
+        };
+        let spec = ReservoirSpec {
+            agent: sub.agent.clone(),
+            capacity: sub.capacity,
+            obs_dim: sub.obs_dim,
+            action_dim: sub.action_dim,
+            seed: sub.seed,
+        };
+        let mut st = self.lock();
+        let State {
+            store, reservoirs, ..
+        } = &mut *st;
+        let r = match reservoirs.entry(sub.agent.clone()) {
+            std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),
+            std::collections::btree_map::Entry::Vacant(e) => {
+                match store.open_reservoir(&spec, self.reservoir_memory) {
+                    Ok(r) => e.insert(r),
+                    Err(err) => return refused(self.refuse(err.to_string())),
+                }
+            }
+        };
+        if (r.spec.capacity, r.spec.obs_dim, r.spec.action_dim)
+            != (spec.capacity, spec.obs_dim, spec.action_dim)
+        {
+            return refused(self.refuse(format!(
+                "reservoir `{}`: a batch for capacity {} and dimensions {} + {}, the reservoir has {} and {} + {}",
+                spec.agent, spec.capacity, spec.obs_dim, spec.action_dim,
+                r.spec.capacity, r.spec.obs_dim, r.spec.action_dim
+            )));
+        }
+        match store.reservoir_add_batch(r, &sub.sender, sub.seq, &sub.samples) {
+            Ok(stored) => ReservoirReply::Stored {
+                v: PROTOCOL_VERSION,
+                seq: sub.seq,
+                stored: match stored {
+                    Stored::New => "new",
+                    Stored::Duplicate => "duplicate",
+                }
+                .into(),
+                seen: r.seen,
+            },
+            Err(e) => refused(self.refuse(e.to_string())),
+        }
+    }
+
     fn read(&self) -> MutexGuard<'_, Reader> {
         self.reader.lock().unwrap_or_else(|e| e.into_inner())
     }
@@ -348,7 +418,7 @@ impl League {
     /// Stored / scheduled of the tournament served, and whether it is done.
     fn progress(&self) -> Option<(u64, u64, bool)> {
         let mut st = self.lock();
-        let State { store, running } = &mut *st;
+        let State { store, running, .. } = &mut *st;
         let run = running.as_mut()?;
         let stored = store.count_bouts(&run.manifest.name).ok()?;
         run.dispatcher.expire(Instant::now());
@@ -440,6 +510,7 @@ pub fn open_league(
     config: &Config,
     lease: Duration,
     resamples: usize,
+    reservoir_memory: u64,
     log: Box<dyn Fn(String) + Send + Sync>,
 ) -> Result<League> {
     let mut store = Store::open(db)?;
@@ -497,7 +568,12 @@ pub fn open_league(
             store: Store::open(db)?,
             cached: None,
         }),
-        state: Mutex::new(State { store, running }),
+        state: Mutex::new(State {
+            store,
+            running,
+            reservoirs: BTreeMap::new(),
+        }),
+        reservoir_memory,
         counters: Counters::default(),
         resamples,
         log,
@@ -528,10 +604,17 @@ pub fn serve_zenoh(league: Arc<League>, z: ZenohConfig) -> Result<Served> {
     let t = Arc::new(
         ZenohTransport::open(z.clone()).with_context(|| format!("listening on {:?}", z.listen))?,
     );
-    let (l1, l2, l3, l4) = (league.clone(), league.clone(), league.clone(), league);
+    let (l1, l2, l3, l4) = (
+        league.clone(),
+        league.clone(),
+        league.clone(),
+        league.clone(),
+    );
+    let l5 = league;
     let queries = vec![
         t.serve("league/work", move |b| json(&l1.work(b)))?,
         t.serve("league/result", move |b| json(&l2.result(b)))?,
+        t.serve("league/reservoir", move |b| json(&l5.reservoir(b)))?,
         t.serve("league/standings", move |_| match l3.standings() {
             Ok(v) => json(&v),
             Err(e) => json(&serde_json::json!({ "error": format!("{e:#}") })),
@@ -585,6 +668,7 @@ impl Server {
             config,
             Duration::from_secs_f64(args.lease_s.max(1.0)),
             args.resamples,
+            args.reservoir_memory_mb << 20,
             Box::new(move |line| super::say(&log_pb, line)),
         )?);
         let listen = z.listen.clone();

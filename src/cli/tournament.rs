@@ -102,6 +102,7 @@ pub fn run(cmd: TournamentCmd, config: Config, globals: &super::Globals) -> Resu
                 exit_when_done: true,
                 report_dir,
                 resamples,
+                reservoir_memory_mb: 4096,
             };
             let server = Server::start(&args, &config, &shutdown)?;
             let exe = std::env::current_exe()?;

@@ -2,9 +2,10 @@
 //! tournament manifest, and `league serve` / `league actor` processes on
 //! a loopback endpoint and key prefix of their own.
 
-use super::{ChildGuard, free_port, spawn_striker, unique_prefix};
+use super::{ChildGuard, free_port, spawn_striker, unique_prefix, wait_for};
 use std::path::{Path, PathBuf};
 use std::process::Output;
+use std::time::Duration;
 
 /// Runs `striker args...` to its end.
 pub fn striker(args: &[&str]) -> Output {
@@ -104,4 +105,38 @@ impl TestLeague {
             ],
         )
     }
+}
+
+/// A client session of the test, to the server at `endpoint`.
+pub fn client(endpoint: &str, prefix: &str) -> striker_proto::transport::zenoh::ZenohTransport {
+    use striker_proto::transport::zenoh::{ZenohConfig, ZenohTransport};
+    let z = ZenohConfig {
+        connect: vec![endpoint.to_string()],
+        prefix: prefix.to_string(),
+        ..ZenohConfig::default()
+    };
+    wait_for(
+        "a session to the server",
+        Duration::from_secs(30),
+        String::new,
+        || ZenohTransport::open(z.clone()).ok(),
+    )
+}
+
+pub fn ask(
+    t: &striker_proto::transport::zenoh::ZenohTransport,
+    key: &str,
+    body: Vec<u8>,
+) -> serde_json::Value {
+    let bytes = wait_for(
+        &format!("a reply on {key}"),
+        Duration::from_secs(30),
+        String::new,
+        || {
+            t.request(key, body.clone(), Duration::from_secs(5))
+                .ok()
+                .flatten()
+        },
+    );
+    serde_json::from_slice(&bytes).expect("replies are JSON")
 }
