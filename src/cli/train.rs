@@ -75,6 +75,22 @@ pub enum TrainCmd {
         #[command(flatten)]
         args: super::warmup::WarmupArgs,
     },
+    /// Stage IIIb's test game: LS-NFSP and naive self-play on the circle
+    /// game (a continuous rock-paper-scissors with a known answer), each
+    /// agent's exploitability over the iterations; writes `curves.json`
+    /// and `exploitability.png` into the run folder.
+    Circle {
+        #[arg(long, default_value_t = 2000)]
+        iterations: usize,
+        /// NFSP's anticipatory parameter η.
+        #[arg(long, default_value_t = 0.1)]
+        eta: f64,
+        /// Run folder (default runs/circle-SEED).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
     /// Copies a tracker or distillation run's `config.toml`, `clips.json`
     /// and latest networks (without optimiser states) into a folder that
     /// the commands read like the run, e.g. `models/tracker`.
@@ -216,6 +232,12 @@ pub fn run(cmd: TrainCmd, config: Config, g: &super::Globals) -> Result<()> {
         TrainCmd::Distill { args } => super::distill::train(args, &g.overrides, seed),
         TrainCmd::Warmup { args } => super::warmup::train(args, config, seed),
         TrainCmd::Pack { run, out } => super::distill::pack(&run, &out),
+        TrainCmd::Circle {
+            iterations,
+            eta,
+            out,
+            json,
+        } => circle(iterations, eta, seed, out, json),
         TrainCmd::Cartpole { steps, json, .. } => classic(Classic::CartPole, steps, seed, json),
         TrainCmd::Pendulum { steps, json, .. } => classic(Classic::Pendulum, steps, seed, json),
         TrainCmd::Tracker {
@@ -413,4 +435,82 @@ pub fn eval_sets(
         }
     }
     Ok(sets)
+}
+
+/// `striker train circle`: both self-plays on the test game, curves out.
+fn circle(iterations: usize, eta: f64, seed: u64, out: Option<PathBuf>, json: bool) -> Result<()> {
+    use striker_learner::nfsp::{CircleRun, Method, train_circle};
+    use striker_learner::plot::{Line, Series, curves_png};
+    if iterations == 0 || !(0.0..=1.0).contains(&eta) {
+        anyhow::bail!("--iterations must be at least 1 and --eta in [0, 1]");
+    }
+    let dir = out.unwrap_or_else(|| PathBuf::from(format!("runs/circle-{seed}")));
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let mut runs = Vec::new();
+    for method in [Method::LsNfsp, Method::NaiveSp] {
+        let pb = bar(iterations as u64, "iterations");
+        pb.set_message(format!("{method:?}"));
+        let run = CircleRun {
+            method,
+            iterations,
+            eta,
+            seed,
+            ..CircleRun::default()
+        };
+        let r = train_circle(&run, |p| pb.set_position(p.iteration as u64))?;
+        pb.finish_and_clear();
+        runs.push((method, r.points));
+    }
+    let line = |label: &str,
+                pts: &[striker_learner::nfsp::CirclePoint],
+                f: &dyn Fn(&striker_learner::nfsp::CirclePoint) -> f64| Line {
+        label: label.into(),
+        points: pts.iter().map(|p| (p.iteration as f64, f(p))).collect(),
+    };
+    let (nfsp, naive) = (&runs[0].1, &runs[1].1);
+    let mean2 = |v: [f64; 2]| (v[0] + v[1]) / 2.0;
+    let charts = [
+        Series {
+            title: "exploitability (what a best response earns)",
+            lines: vec![
+                line("LS-NFSP average policies", nfsp, &|p| mean2(p.avg)),
+                line("LS-NFSP best responses", nfsp, &|p| mean2(p.br)),
+                line("naive SP latest policies", naive, &|p| mean2(p.br)),
+            ],
+        },
+        Series {
+            title: "red's best response: its move (rad)",
+            lines: vec![
+                line("LS-NFSP", nfsp, &|p| p.br_angle),
+                line("naive SP", naive, &|p| p.br_angle),
+            ],
+        },
+    ];
+    let png = dir.join("exploitability.png");
+    curves_png(&png, "iteration", &charts, 2)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))?;
+    let report = serde_json::json!({
+        "seed": seed, "eta": eta, "iterations": iterations,
+        "ls_nfsp": nfsp, "naive_sp": naive,
+    });
+    std::fs::write(
+        dir.join("curves.json"),
+        serde_json::to_string_pretty(&report)?,
+    )?;
+    if json {
+        return super::print_json(&report);
+    }
+    let tail = |pts: &[striker_learner::nfsp::CirclePoint],
+                f: &dyn Fn(&striker_learner::nfsp::CirclePoint) -> f64| {
+        let t = &pts[pts.len() * 3 / 4..];
+        t.iter().map(f).sum::<f64>() / t.len() as f64
+    };
+    println!(
+        "exploitability over the last quarter: LS-NFSP averages {:.3} (best responses {:.3}), naive SP latest {:.3}; curves in {}",
+        tail(nfsp, &|p| mean2(p.avg)),
+        tail(nfsp, &|p| mean2(p.br)),
+        tail(naive, &|p| mean2(p.br)),
+        png.display()
+    );
+    Ok(())
 }
