@@ -850,3 +850,34 @@ fn league_add_ingest_and_standings_through_the_cli() {
     assert!((elo + 400.0 * (7.0f64 / 3.0).log10()).abs() < 1e-6, "{elo}");
     assert!((s[1]["co"]["falls_per_minute"].as_f64().unwrap() - 7.0 / (100.0 / 60.0)).abs() < 1e-9);
 }
+
+#[test]
+fn train_circle_writes_both_self_plays_curves() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("circle");
+    let v = json(&[
+        "train",
+        "circle",
+        "--iterations",
+        "40",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    for method in ["ls_nfsp", "naive_sp"] {
+        let pts = v[method].as_array().unwrap();
+        assert_eq!(pts.len(), 4, "a measurement every 10 iterations");
+        for p in pts {
+            let br = p["br"][0].as_f64().unwrap();
+            assert!((0.0..=1.0).contains(&br), "{p}");
+        }
+    }
+    // NFSP has averages, naive SP none.
+    assert!(v["ls_nfsp"][3]["avg"][0].as_f64().is_some());
+    assert!(v["naive_sp"][3]["avg"][0].is_null());
+    let png = std::fs::read(out.join("exploitability.png")).unwrap();
+    assert!(png.starts_with(b"\x89PNG"));
+    let file: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("curves.json")).unwrap()).unwrap();
+    assert_eq!(file, v);
+}
