@@ -852,7 +852,7 @@ fn league_add_ingest_and_standings_through_the_cli() {
 }
 
 #[test]
-fn train_circle_writes_both_self_plays_curves() {
+fn train_circle_writes_the_three_self_plays_curves() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("circle");
     let v = json(&[
@@ -864,7 +864,7 @@ fn train_circle_writes_both_self_plays_curves() {
         out.to_str().unwrap(),
         "--json",
     ]);
-    for method in ["ls_nfsp", "naive_sp"] {
+    for method in ["ls_nfsp", "naive_sp", "fictitious_sp"] {
         let pts = v[method].as_array().unwrap();
         assert_eq!(pts.len(), 4, "a measurement every 10 iterations");
         for p in pts {
@@ -872,8 +872,9 @@ fn train_circle_writes_both_self_plays_curves() {
             assert!((0.0..=1.0).contains(&br), "{p}");
         }
     }
-    // NFSP has averages, naive SP none.
+    // NFSP has averages and fictitious SP snapshot mixtures; naive SP none.
     assert!(v["ls_nfsp"][3]["avg"][0].as_f64().is_some());
+    assert!(v["fictitious_sp"][3]["avg"][0].as_f64().is_some());
     assert!(v["naive_sp"][3]["avg"][0].is_null());
     let png = std::fs::read(out.join("exploitability.png")).unwrap();
     assert!(png.starts_with(b"\x89PNG"));

@@ -21,7 +21,10 @@
 //! mixing coincide here.
 //!
 //! **Naive self-play** is the same loop with `η = 1` and no average: each
-//! best response trains against the other's latest.
+//! best response trains against the other's latest. **Fictitious
+//! self-play** (no average network): each best response trains against
+//! a snapshot of the other's, drawn uniformly per episode from all taken
+//! so far; what is averaged is that uniform mixture.
 //!
 //! **Exploitability** of a strategy is what a best response earns against
 //! it: exactly [`circle::exploitability`] of a large sample of its moves,
@@ -62,6 +65,9 @@ fn sample_policy<R: Rng + ?Sized>(
 struct Strategy {
     br: Policy,
     avg: Option<AveragePolicy>,
+    /// Fictitious SP: the best response's past snapshots (the opponent
+    /// plays one drawn uniformly per episode).
+    past: Vec<Policy>,
 }
 
 /// An agent as the other's opponent: `σ = η·π_RL + (1 − η)·π̄`, drawn per
@@ -70,6 +76,8 @@ struct Opponent {
     strategy: Arc<Mutex<Strategy>>,
     eta: f64,
     use_br: bool,
+    /// This episode's draw among past snapshots.
+    pick: u64,
     rng: ChaCha8Rng,
     ws: AcWorkspace,
 }
@@ -80,16 +88,29 @@ impl SeatController for Opponent {
     }
     fn reset(&mut self) {
         self.use_br = self.rng.random::<f64>() < self.eta;
+        let snapshots = self
+            .strategy
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .past
+            .len();
+        if snapshots > 0 {
+            self.pick = self.rng.random::<u64>();
+        }
     }
     fn act(&mut self, obs: &[f32], action: &mut [f32]) {
         let mut s = self.strategy.lock().unwrap_or_else(|e| e.into_inner());
-        let Strategy { br, avg } = &mut *s;
+        let Strategy { br, avg, past } = &mut *s;
         match avg {
             // The average's latent, as the move it points to.
             Some(avg) if !self.use_br => {
                 let mut z = [0.0f32; 2];
                 avg.sample(obs, &mut self.rng, &mut z);
                 action[0] = circle::angle(&z) as f32;
+            }
+            _ if !past.is_empty() => {
+                let p = &past[(self.pick % past.len() as u64) as usize];
+                sample_policy(p, &mut self.ws, obs, &mut self.rng, action)
             }
             _ => sample_policy(br, &mut self.ws, obs, &mut self.rng, action),
         }
@@ -104,6 +125,10 @@ pub enum Method {
     LsNfsp,
     /// Each best response against the other's latest.
     NaiveSp,
+    /// Each best response against a snapshot of the other's drawn
+    /// uniformly from all so far (every [`CircleRun::snapshot_every`]
+    /// iterations), no average network.
+    FictitiousSp,
 }
 
 /// The run's settings.
@@ -117,6 +142,8 @@ pub struct CircleRun {
     pub reservoir: u64,
     /// Iterations between exploitability measurements.
     pub eval_every: usize,
+    /// Fictitious SP: iterations between snapshots.
+    pub snapshot_every: usize,
     /// Adam steps of `π̄` per iteration, on minibatches of `sl_batch`.
     pub sl_steps: usize,
     pub sl_batch: usize,
@@ -131,6 +158,7 @@ impl Default for CircleRun {
             method: Method::LsNfsp,
             iterations: 2000,
             eval_every: 10,
+            snapshot_every: 10,
             eta: 0.1,
             reservoir: 2_000,
             sl_steps: 20,
@@ -145,8 +173,9 @@ impl Default for CircleRun {
 #[derive(Clone, Debug, Serialize)]
 pub struct CirclePoint {
     pub iteration: usize,
-    /// Exploitability of each agent's latest best response and of its
-    /// average (NaN without one), from 4,096 moves each.
+    /// Exploitability of each agent's latest best response and of what it
+    /// is averaged into: NFSP's average policy, fictitious SP's uniform
+    /// mixture of snapshots (NaN for naive SP); from 4,096 moves each.
     pub br: [f64; 2],
     pub avg: [f64; 2],
     /// Red's best response's mean move, as an angle.
@@ -183,6 +212,7 @@ fn envs(seat: usize, opponent: &Arc<Mutex<Strategy>>, eta: f64, seed: u64, n: us
                 strategy: opponent.clone(),
                 eta,
                 use_br: true,
+                pick: 0,
                 rng: ChaCha8Rng::seed_from_u64(seed ^ (i as u64 + 1) << 8),
                 ws: AcWorkspace::default(),
             };
@@ -203,6 +233,19 @@ fn br_moves(p: &Policy, rng: &mut ChaCha8Rng) -> Vec<f64> {
     let mut a = vec![0.0f32; EVAL_MOVES];
     sample_policy(p, &mut AcWorkspace::default(), &obs, rng, &mut a);
     a.into_iter().map(|t| t as f64).collect()
+}
+
+/// [`EVAL_MOVES`] moves of a uniform mixture of snapshots.
+fn mixture_moves(past: &[Policy], rng: &mut ChaCha8Rng) -> Vec<f64> {
+    let per = EVAL_MOVES.div_ceil(past.len());
+    let mut out = Vec::with_capacity(per * past.len());
+    for p in past {
+        let obs = vec![1.0f32; per];
+        let mut a = vec![0.0f32; per];
+        sample_policy(p, &mut AcWorkspace::default(), &obs, rng, &mut a);
+        out.extend(a.into_iter().map(|t| t as f64));
+    }
+    out
 }
 
 /// [`EVAL_MOVES`] moves of an average policy: its latents' directions.
@@ -241,6 +284,7 @@ pub fn train_circle(
             Arc::new(Mutex::new(Strategy {
                 br: Policy::new(&cfg.net(), &seat(k), &mut rng),
                 avg: nfsp.then(|| AveragePolicy::new(1, 2, 3e-3, &mut rng)),
+                past: Vec::new(),
             }))
         })
         .collect();
@@ -285,6 +329,10 @@ pub fn train_circle(
             })?;
             let mut s = shared[k].lock().unwrap_or_else(|e| e.into_inner());
             s.br = trainers[k].ac.policy.clone();
+            if run.method == Method::FictitiousSp && (it - 1) % run.snapshot_every == 0 {
+                let snapshot = s.br.clone();
+                s.past.push(snapshot);
+            }
             if let Some(avg) = s.avg.as_mut() {
                 let r = &mut reservoirs[k];
                 store
@@ -320,6 +368,9 @@ pub fn train_circle(
             }
             if let Some(avg) = s.avg.as_mut() {
                 point.avg[k] = circle::exploitability(&avg_moves(avg, &mut erng));
+            }
+            if !s.past.is_empty() {
+                point.avg[k] = circle::exploitability(&mixture_moves(&s.past, &mut erng));
             }
         }
         on_point(&point);

@@ -2,8 +2,9 @@
 //! ([`striker_tasks::circle`]), fixed seeds: NFSP's average policies end
 //! near the equilibrium (low exploitability) while naive self-play's
 //! latest best responses stay pure and keep going round the circle
-//! (exploitability near 1); a budgeted PPO best response against the
-//! final strategies earns what the exact formula says.
+//! (exploitability near 1); fictitious self-play's mixture of snapshots
+//! falls too; a budgeted PPO best response against the final strategies
+//! earns what the exact formula says.
 
 use striker_learner::nfsp::{
     CircleResult, CircleRun, Method, average_moves, budgeted_best_response, policy_moves,

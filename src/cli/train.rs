@@ -75,10 +75,10 @@ pub enum TrainCmd {
         #[command(flatten)]
         args: super::warmup::WarmupArgs,
     },
-    /// Stage IIIb's test game: LS-NFSP and naive self-play on the circle
-    /// game (a continuous rock-paper-scissors with a known answer), each
-    /// agent's exploitability over the iterations; writes `curves.json`
-    /// and `exploitability.png` into the run folder.
+    /// Stage IIIb's test game: LS-NFSP, naive and fictitious self-play on
+    /// the circle game (a continuous rock-paper-scissors with a known
+    /// answer), each agent's exploitability over the iterations; writes
+    /// `curves.json` and `exploitability.png` into the run folder.
     Circle {
         #[arg(long, default_value_t = 2000)]
         iterations: usize,
@@ -447,7 +447,7 @@ fn circle(iterations: usize, eta: f64, seed: u64, out: Option<PathBuf>, json: bo
     let dir = out.unwrap_or_else(|| PathBuf::from(format!("runs/circle-{seed}")));
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let mut runs = Vec::new();
-    for method in [Method::LsNfsp, Method::NaiveSp] {
+    for method in [Method::LsNfsp, Method::NaiveSp, Method::FictitiousSp] {
         let pb = bar(iterations as u64, "iterations");
         pb.set_message(format!("{method:?}"));
         let run = CircleRun {
@@ -467,7 +467,7 @@ fn circle(iterations: usize, eta: f64, seed: u64, out: Option<PathBuf>, json: bo
         label: label.into(),
         points: pts.iter().map(|p| (p.iteration as f64, f(p))).collect(),
     };
-    let (nfsp, naive) = (&runs[0].1, &runs[1].1);
+    let (nfsp, naive, fsp) = (&runs[0].1, &runs[1].1, &runs[2].1);
     let mean2 = |v: [f64; 2]| (v[0] + v[1]) / 2.0;
     let charts = [
         Series {
@@ -476,6 +476,7 @@ fn circle(iterations: usize, eta: f64, seed: u64, out: Option<PathBuf>, json: bo
                 line("LS-NFSP average policies", nfsp, &|p| mean2(p.avg)),
                 line("LS-NFSP best responses", nfsp, &|p| mean2(p.br)),
                 line("naive SP latest policies", naive, &|p| mean2(p.br)),
+                line("fictitious SP snapshot mixtures", fsp, &|p| mean2(p.avg)),
             ],
         },
         Series {
@@ -483,6 +484,7 @@ fn circle(iterations: usize, eta: f64, seed: u64, out: Option<PathBuf>, json: bo
             lines: vec![
                 line("LS-NFSP", nfsp, &|p| p.br_angle),
                 line("naive SP", naive, &|p| p.br_angle),
+                line("fictitious SP", fsp, &|p| p.br_angle),
             ],
         },
     ];
@@ -491,7 +493,7 @@ fn circle(iterations: usize, eta: f64, seed: u64, out: Option<PathBuf>, json: bo
         .map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))?;
     let report = serde_json::json!({
         "seed": seed, "eta": eta, "iterations": iterations,
-        "ls_nfsp": nfsp, "naive_sp": naive,
+        "ls_nfsp": nfsp, "naive_sp": naive, "fictitious_sp": fsp,
     });
     std::fs::write(
         dir.join("curves.json"),
@@ -506,10 +508,11 @@ fn circle(iterations: usize, eta: f64, seed: u64, out: Option<PathBuf>, json: bo
         t.iter().map(f).sum::<f64>() / t.len() as f64
     };
     println!(
-        "exploitability over the last quarter: LS-NFSP averages {:.3} (best responses {:.3}), naive SP latest {:.3}; curves in {}",
+        "exploitability over the last quarter: LS-NFSP averages {:.3} (best responses {:.3}), naive SP latest {:.3}, fictitious SP snapshot mixtures {:.3}; curves in {}",
         tail(nfsp, &|p| mean2(p.avg)),
         tail(nfsp, &|p| mean2(p.br)),
         tail(naive, &|p| mean2(p.br)),
+        tail(fsp, &|p| mean2(p.avg)),
         png.display()
     );
     Ok(())
