@@ -58,6 +58,7 @@ impl AveragePolicy {
         let mut mse = 0.0;
         let mut x = vec![0.0f32; batch * d];
         let mut z = vec![0.0f32; batch * a];
+        let mut grad = vec![0.0f32; batch * a];
         for _ in 0..steps {
             for i in 0..batch {
                 let s = &samples[rng.random_range(0..samples.len())];
@@ -68,7 +69,6 @@ impl AveragePolicy {
                 &mut self.ws,
                 faer::MatRef::from_row_major_slice(&x, batch, d),
             );
-            let mut grad = vec![0.0f32; batch * a];
             mse = 0.0;
             for i in 0..batch {
                 for j in 0..a {

@@ -655,6 +655,18 @@ impl Store {
         self.select_bouts("WHERE tournament = ?1", [tournament])
     }
 
+    /// One pairing's bouts of a tournament, in (round, corner) order.
+    pub fn pairing_bouts(
+        &self,
+        tournament: &str,
+        pairing: u32,
+    ) -> Result<Vec<BoutRecord>, StoreError> {
+        self.select_bouts(
+            "WHERE tournament = ?1 AND pairing = ?2",
+            params![tournament, pairing],
+        )
+    }
+
     /// Every stored bout, in (tournament, pairing, round, corner) order.
     pub fn all_bouts(&self) -> Result<Vec<BoutRecord>, StoreError> {
         self.select_bouts("", [])

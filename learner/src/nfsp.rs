@@ -227,10 +227,10 @@ fn envs(seat: usize, opponent: &Arc<Mutex<Strategy>>, eta: f64, seed: u64, n: us
 /// Moves drawn per exploitability measurement.
 pub const EVAL_MOVES: usize = 4096;
 
-/// [`EVAL_MOVES`] moves of a best response (observation `[1]`).
-fn br_moves(p: &Policy, rng: &mut ChaCha8Rng) -> Vec<f64> {
-    let obs = vec![1.0f32; EVAL_MOVES];
-    let mut a = vec![0.0f32; EVAL_MOVES];
+/// `n` moves of a best response (observation `[1]`).
+fn br_moves(p: &Policy, n: usize, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    let obs = vec![1.0f32; n];
+    let mut a = vec![0.0f32; n];
     sample_policy(p, &mut AcWorkspace::default(), &obs, rng, &mut a);
     a.into_iter().map(|t| t as f64).collect()
 }
@@ -238,14 +238,7 @@ fn br_moves(p: &Policy, rng: &mut ChaCha8Rng) -> Vec<f64> {
 /// [`EVAL_MOVES`] moves of a uniform mixture of snapshots.
 fn mixture_moves(past: &[Policy], rng: &mut ChaCha8Rng) -> Vec<f64> {
     let per = EVAL_MOVES.div_ceil(past.len());
-    let mut out = Vec::with_capacity(per * past.len());
-    for p in past {
-        let obs = vec![1.0f32; per];
-        let mut a = vec![0.0f32; per];
-        sample_policy(p, &mut AcWorkspace::default(), &obs, rng, &mut a);
-        out.extend(a.into_iter().map(|t| t as f64));
-    }
-    out
+    past.iter().flat_map(|p| br_moves(p, per, rng)).collect()
 }
 
 /// [`EVAL_MOVES`] moves of an average policy: its latents' directions.
@@ -359,7 +352,7 @@ pub fn train_circle(
         for (k, agent) in shared.iter().enumerate() {
             let mut s = agent.lock().unwrap_or_else(|e| e.into_inner());
             let mut erng = ChaCha8Rng::seed_from_u64(run.seed ^ it as u64);
-            point.br[k] = circle::exploitability(&br_moves(&s.br, &mut erng));
+            point.br[k] = circle::exploitability(&br_moves(&s.br, EVAL_MOVES, &mut erng));
             if k == 0 {
                 let mut m = [0.0f32];
                 s.br.act_deterministic(&mut AcWorkspace::default(), &[1.0], &mut m);

@@ -475,12 +475,7 @@ fn sprt_check(
     p: u32,
     log: &dyn Fn(String),
 ) -> Result<()> {
-    let bouts: Vec<_> = store
-        .bouts(&run.manifest.name)?
-        .into_iter()
-        .filter(|b| b.pairing == p)
-        .collect();
-    let n = pair_counts(&bouts);
+    let n = pair_counts(&store.pairing_bouts(&run.manifest.name, p)?);
     let decision = match test.decide(&n) {
         Decision::Continue => return Ok(()),
         Decision::H0 => "H0",

@@ -109,7 +109,10 @@ fn route(path: &str, query: &str, league: &League) -> Result<Response<std::io::C
             }
         }
         p if p.starts_with("/replay/") && p.ends_with(".mcap") => {
-            let id = percent_decode(&p["/replay/".len()..p.len() - ".mcap".len()]);
+            let id =
+                percent_encoding::percent_decode_str(&p["/replay/".len()..p.len() - ".mcap".len()])
+                    .decode_utf8_lossy()
+                    .into_owned();
             replay(&id, league)?
         }
         _ => error(404, format!("no page {path}")),
@@ -134,25 +137,4 @@ fn replay(id: &str, league: &League) -> Result<Response<std::io::Cursor<Vec<u8>>
             "Content-Disposition",
             &format!("attachment; filename=\"{name}\""),
         )))
-}
-
-/// `%XX` escapes decoded (anything malformed kept as it is).
-fn percent_decode(s: &str) -> String {
-    let b = s.as_bytes();
-    let mut out = Vec::with_capacity(b.len());
-    let mut i = 0;
-    while i < b.len() {
-        let hex = |c: u8| (c as char).to_digit(16);
-        if b[i] == b'%'
-            && i + 2 < b.len()
-            && let (Some(h), Some(l)) = (hex(b[i + 1]), hex(b[i + 2]))
-        {
-            out.push((h * 16 + l) as u8);
-            i += 3;
-        } else {
-            out.push(b[i]);
-            i += 1;
-        }
-    }
-    String::from_utf8_lossy(&out).into_owned()
 }
