@@ -32,7 +32,7 @@ fn record(red: i64, blue: i64, k: u32) -> BoutRecord {
         config_hash: "c0ffee".into(),
         binary_version: env!("CARGO_PKG_VERSION").into(),
         outcome: [Outcome::Red, Outcome::Blue, Outcome::Draw][(k % 3) as usize],
-        fallen: [k % 3 == 1, k % 3 == 0],
+        fallen: [k % 3 == 1, k.is_multiple_of(3)],
         metrics: [m(k % 5), m(k % 7)],
         duration_s: 1.0 + k as f64 / 100.0,
         actor: "actor-0".into(),

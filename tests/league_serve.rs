@@ -83,7 +83,7 @@ fn a_tournament_survives_a_killed_actor_and_a_killed_server_and_replays_bit_for_
         "4 bouts stored",
         Duration::from_secs(120),
         || logs(&[&s1, &a0, &a1]),
-        || (stored(&db) >= 4).then_some(()),
+        || (stored(db) >= 4).then_some(()),
     );
     a1.kill9();
     wait_for(
@@ -100,9 +100,9 @@ fn a_tournament_survives_a_killed_actor_and_a_killed_server_and_replays_bit_for_
         "league",
         "standings",
         "--connect",
-        &endpoint,
+        endpoint,
         "--prefix",
-        &prefix,
+        prefix,
         "--json",
     ]);
     assert_eq!(v["tournament"], "serve-test");
@@ -116,7 +116,7 @@ fn a_tournament_survives_a_killed_actor_and_a_killed_server_and_replays_bit_for_
         Duration::from_secs(120),
         || logs(&[&s1, &a0]),
         || {
-            let n = stored(&db);
+            let n = stored(db);
             (n >= 8).then_some(n)
         },
     );
@@ -138,7 +138,7 @@ fn a_tournament_survives_a_killed_actor_and_a_killed_server_and_replays_bit_for_
     );
 
     // Every scheduled bout stored exactly once, none missing.
-    let store = Store::open(&db).unwrap();
+    let store = Store::open(db).unwrap();
     let m = Manifest::parse(MANIFEST).unwrap();
     let ids: Vec<String> = store
         .bouts("serve-test")
@@ -191,7 +191,7 @@ fn hostile_requests_are_refused_counted_and_change_nothing() {
     let league = TestLeague::new(dir.path(), &SCRIPTED, MANIFEST, "league-hostile");
     let (db, endpoint, prefix) = (&league.db, &league.endpoint, &league.prefix);
     let server = league.server("server", &["--resamples", "10"]);
-    let t = client(&endpoint, &prefix);
+    let t = client(endpoint, prefix);
     let work = |actor: &str, v: u32| {
         serde_json::to_vec(&serde_json::json!({ "v": v, "actor": actor, "engines": ["rapier"] }))
             .unwrap()
@@ -269,7 +269,7 @@ fn hostile_requests_are_refused_counted_and_change_nothing() {
         "base_stability",
     );
     // Nothing stored, every refusal counted.
-    assert_eq!(stored(&db), 0, "{}", server.logs());
+    assert_eq!(stored(db), 0, "{}", server.logs());
     let v = ask(&t, "league/standings", Vec::new());
     assert_eq!(v["server"]["refused"], 9, "{v}");
     assert_eq!(v["server"]["lent"], 1, "{v}");
@@ -305,7 +305,7 @@ fn a_gauntlets_sprt_stops_its_pairings_and_tournament_run_reports_them() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{text}\n{err}");
     assert!(text.contains("tournament `sprt-test` complete"), "{text}");
-    let store = Store::open(&db).unwrap();
+    let store = Store::open(db).unwrap();
     let decisions = store.decisions("sprt-test").unwrap();
     assert_eq!(
         decisions.len(),
