@@ -43,6 +43,9 @@ pub struct Config {
     pub actor: ActorConfig,
     /// Sizes, names and security of the transports between them.
     pub transport: TransportConfig,
+    /// Stage IIIb: the league server's self-play agent (`striker league
+    /// serve --selfplay`).
+    pub selfplay: striker_league::population::SelfPlayConfig,
 }
 
 impl Default for Config {
@@ -64,6 +67,7 @@ impl Default for Config {
             warmup: WarmupConfig::default(),
             learner: LearnerServiceConfig::default(),
             actor: ActorConfig::default(),
+            selfplay: Default::default(),
             transport: TransportConfig {
                 kind: TransportKind::Iceoryx2,
                 ..TransportConfig::default()
@@ -234,6 +238,7 @@ impl Config {
         }
         self.transport.iceoryx2.validate()?;
         self.transport.inproc.validate()?;
+        self.selfplay.validate().map_err(anyhow::Error::msg)?;
         Ok(())
     }
 }
@@ -256,6 +261,7 @@ mod tests {
         assert_eq!(from_file.learner, code.learner);
         assert_eq!(from_file.actor, code.actor);
         assert_eq!(from_file.transport, code.transport);
+        assert_eq!(from_file.selfplay, code.selfplay);
     }
 
     #[test]

@@ -10,6 +10,9 @@
 //! - [`run`]: the loop, until a [`Shutdown`](striker_proto::Shutdown);
 //!   returns an [`ActorReport`].
 //! - [`RolloutWorker`]: the deterministic part (envs, sampling, chunk numbering).
+//! - [`LeagueLink`]: for tasks whose opponents a league server assigns
+//!   (self-play): the opponent mixture, the best response's samples for
+//!   NFSP's reservoir and every episode's result ([`run_with_league`]).
 //!
 //! The actor builds its environments from the task spec the learner
 //! publishes with its policy (`striker_tasks::registry`): it needs no task
@@ -37,9 +40,11 @@
 //! ```
 
 mod config;
+pub mod league;
 mod run;
 mod worker;
 
 pub use config::{ActorConfig, ActorConfigError};
-pub use run::{ActorError, ActorReport, ActorStop, rss_bytes, run};
+pub use league::LeagueLink;
+pub use run::{ActorError, ActorReport, ActorStop, rss_bytes, run, run_with_league};
 pub use worker::{RolloutWorker, WorkerError};

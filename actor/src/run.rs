@@ -15,6 +15,7 @@
 //! the learner drops whatever the previous run left queued.
 
 use super::config::{ActorConfig, ActorConfigError};
+use crate::league::LeagueLink;
 use crate::worker::{RolloutWorker, WorkerError};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -58,6 +59,10 @@ pub enum ActorError {
         ours: String,
         our_hash: u64,
     },
+    #[error(
+        "actor {actor_id}: the learner's task `{task}` has league opponents: start the actor with a league server (--league ENDPOINT)"
+    )]
+    NeedsLeague { actor_id: u32, task: String },
     #[error("actor {actor_id}: {source}")]
     Transport {
         actor_id: u32,
@@ -145,6 +150,8 @@ struct Actor<'a> {
     /// Chunks the actor may still publish before it waits for a newer
     /// snapshot: +1 per snapshot received, at most `1 + chunks_ahead`.
     credits: u64,
+    /// The league server's self-play side, for league opponents.
+    league: Option<Arc<LeagueLink>>,
 }
 
 impl Actor<'_> {
@@ -250,6 +257,16 @@ impl Actor<'_> {
             .registry
             .build(&spec)
             .map_err(|source| ActorError::Task { actor_id, source })?;
+        if maker.league_opponents() {
+            let Some(link) = &self.league else {
+                return Err(ActorError::NeedsLeague {
+                    actor_id,
+                    task: spec.name.clone(),
+                });
+            };
+            link.start_run(actor_id, self.report.run_id);
+            maker.set_opponents(link.clone());
+        }
         let c = &self.config;
         self.worker = Some(RolloutWorker::new(
             maker.as_ref(),
@@ -302,6 +319,9 @@ impl Actor<'_> {
                 }
                 match self.worker().set_policy(&snap) {
                     Ok(()) => {
+                        if let Some(l) = &self.league {
+                            l.set_learner_version(snap.version);
+                        }
                         self.report.snapshots += 1;
                         self.credits = (self.credits + 1).min(1 + self.config.chunks_ahead);
                     }
@@ -356,6 +376,9 @@ impl Actor<'_> {
             match r {
                 Ok(()) => {
                     self.report.chunks_sent += 1;
+                    if let Some(l) = &self.league {
+                        l.chunk(chunk);
+                    }
                     return Ok(true);
                 }
                 Err(TransportError::Backpressure { .. }) => {
@@ -381,6 +404,14 @@ impl Actor<'_> {
                 return Ok(ActorStop::Shutdown);
             }
             self.poll_policy(period.min(Duration::from_millis(100)))?;
+        }
+        // League opponents: the first matchup before the first episode.
+        if let Some(l) = self.league.clone() {
+            while !l.ready() {
+                if self.shutdown.wait_timeout(Duration::from_millis(100)) {
+                    return Ok(ActorStop::Shutdown);
+                }
+            }
         }
         let hello = self.hello();
         self.send_control(&hello);
@@ -472,7 +503,21 @@ pub fn run(
     transport: Arc<dyn Transport>,
     shutdown: &Shutdown,
 ) -> Result<ActorReport, ActorError> {
+    run_with_league(config, transport, shutdown, None)
+}
+
+/// [`run`] with a league server's self-play side, for tasks whose
+/// opponents the league assigns ([`LeagueLink`]); its queue is flushed
+/// (for up to 5 s) after the loop ends.
+pub fn run_with_league(
+    config: ActorConfig,
+    transport: Arc<dyn Transport>,
+    shutdown: &Shutdown,
+    league: Option<Arc<LeagueLink>>,
+) -> Result<ActorReport, ActorError> {
     let start = Instant::now();
+    let link_stop = Shutdown::new();
+    let link_thread = league.as_ref().map(|l| l.spawn(link_stop.clone()));
     let registry = TaskRegistry::builtin();
     let insisted = config.validate(&registry)?;
     let run_id: u64 = rand::random();
@@ -505,8 +550,14 @@ pub fn run(
         last_beat: Instant::now(),
         last_beat_steps: 0,
         credits: 0,
+        league,
     };
-    let stop = actor.run()?;
+    let stop = actor.run();
+    link_stop.trigger();
+    if let Some(t) = link_thread {
+        let _ = t.join();
+    }
+    let stop = stop?;
     actor.goodbye();
     // The ports go before the transport: a Zenoh publisher's drop waits
     // for its last message (the goodbye) to reach zenoh, which needs the

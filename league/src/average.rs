@@ -1,49 +1,97 @@
 //! NFSP's average policy `π̄`, trained by supervised learning on an
 //! agent's reservoir ([`crate::reservoir`]).
 
+use faer::MatRef;
 use rand::Rng;
-use striker_nn::{Activation, Adam, AdamConfig, Init, Mlp, MlpBuilder, MlpWorkspace};
+use striker_nn::{Adam, AdamConfig};
+use striker_proto::PolicySnapshot;
+use striker_tasks::policy::{AcWorkspace, Policy, PolicyArch, snapshot_of};
 
-/// The average policy `π̄`: a Gaussian whose mean `μ(o)` (an MLP) takes
-/// the paper's loss `‖μ(o) − z‖²` and whose spread, the same for every
-/// observation, is the likelihood's given that mean: `σ_j² =
-/// E[(z_j − μ_j(o))²]` over the reservoir, refit after each fit of the
-/// mean. A Gaussian can hold an averaged mixed strategy (on the circle, a
-/// wide one centred near 0 projects to nearly uniform moves), which the
-/// mean alone cannot.
+/// The average policy `π̄`: a Gaussian [`Policy`] of the best response's
+/// architecture (so actors play it exactly as they play a best-response
+/// snapshot), fit to the reservoir's (observation, action) pairs by
+/// maximum likelihood: mean `μ(o)` and one spread per action dimension
+/// (state-independent) together, by Adam on `−mean log π̄(a | o)`.
+///
+/// For the mean this is the paper's loss `‖μ(o) − a‖²`: the negative log
+/// likelihood is `Σ_j (a_j − μ_j)² / 2σ_j² + log σ_j`, whose gradient in
+/// `μ` is the squared error's divided by `2σ²`, and its minimiser over `μ`
+/// is the same conditional mean for any `σ`. The spread is fit by
+/// likelihood, not fixed, so that an averaged mixed strategy can be
+/// represented (on the circle, a wide Gaussian about the origin points
+/// nearly uniformly), which the mean alone cannot.
+///
+/// The observation normaliser (when the architecture has one) holds the
+/// statistics of every observation the reservoir was offered
+/// ([`observe`](Self::observe)), not only those it keeps; the critic is
+/// never trained (an average policy has no value).
+///
+/// For a latent boxer the action is the residual `Δz` on the frozen
+/// prior: `z = μ_P(o) + Δz`, with `μ_P` a function of the observation, so
+/// fitting `Δz` is fitting the paper's `z` with the prior as a fixed
+/// offset of the mean.
 #[derive(Clone, Debug)]
 pub struct AveragePolicy {
-    mean: Mlp,
-    ws: MlpWorkspace,
+    pub policy: Policy,
+    pub arch: PolicyArch,
     adam: Adam,
-    /// Per action dimension.
-    pub std: Vec<f32>,
-    obs_dim: usize,
+    ws: AcWorkspace,
+    /// Adam steps taken.
+    pub steps: u64,
 }
 
+/// Why an average policy cannot be made for an architecture.
+#[derive(Debug, thiserror::Error)]
+#[error("an average policy needs continuous actions (task `{0}` has discrete ones)")]
+pub struct DiscreteActions(pub String);
+
 impl AveragePolicy {
-    pub fn new<R: Rng + ?Sized>(obs_dim: usize, action_dim: usize, lr: f64, rng: &mut R) -> Self {
-        let mean = MlpBuilder::new(obs_dim)
-            .name("average")
-            .hidden(&[32])
-            .activation(Activation::Tanh)
-            .output(action_dim)
-            .init(Init::Orthogonal { gain: 2f32.sqrt() })
-            .output_init(Init::Orthogonal { gain: 0.01 })
-            .build(rng);
-        let adam = Adam::new(AdamConfig::adam().with_lr(lr), mean.params());
-        AveragePolicy {
-            mean,
-            ws: MlpWorkspace::new(),
-            adam,
-            std: vec![1.0; action_dim],
-            obs_dim,
+    /// A fresh `π̄` of `arch` (unit spread), trained at learning rate `lr`.
+    pub fn new<R: Rng + ?Sized>(
+        arch: &PolicyArch,
+        lr: f64,
+        rng: &mut R,
+    ) -> Result<Self, DiscreteActions> {
+        if matches!(arch.action_space, striker_tasks::ActionSpace::Discrete(_)) {
+            return Err(DiscreteActions(arch.task.clone()));
         }
+        let net = striker_tasks::policy::NetSpec {
+            actor_hidden: arch.actor_hidden.clone(),
+            critic_hidden: arch.critic_hidden.clone(),
+            activation: arch.activation.clone(),
+            normalize_observations: arch.normalize_observations,
+            init_noise_std: 1.0,
+        };
+        let policy = Policy::new(&net, &arch.seat(), rng);
+        let adam = Adam::new(AdamConfig::adam().with_lr(lr), policy.actor.params());
+        Ok(AveragePolicy {
+            policy,
+            arch: arch.clone(),
+            adam,
+            ws: AcWorkspace::default(),
+            steps: 0,
+        })
     }
 
-    /// `steps` Adam steps of the mean on minibatches of `batch` drawn from
-    /// `samples` (each the observation, then the move), then the spread;
-    /// returns the last minibatch's mean squared error.
+    fn dims(&self) -> (usize, usize) {
+        (self.arch.obs_dim, self.arch.action_space.dim())
+    }
+
+    /// Folds the observations of samples offered to the reservoir (each
+    /// the observation, then the action) into the normaliser.
+    pub fn observe(&mut self, samples: &[Vec<f32>]) {
+        let (d, _) = self.dims();
+        let x: Vec<f32> = samples
+            .iter()
+            .flat_map(|s| s[..d].iter().copied())
+            .collect();
+        self.policy
+            .observe(MatRef::from_row_major_slice(&x, samples.len(), d));
+    }
+
+    /// `steps` Adam steps on minibatches of `batch` drawn from `samples`
+    /// (each the observation, then the action); returns the last
+    /// minibatch's mean squared error of the mean.
     pub fn fit<R: Rng + ?Sized>(
         &mut self,
         samples: &[Vec<f32>],
@@ -51,75 +99,56 @@ impl AveragePolicy {
         batch: usize,
         rng: &mut R,
     ) -> f64 {
-        let (d, a) = (self.obs_dim, self.std.len());
-        if samples.is_empty() {
+        let (d, a) = self.dims();
+        if samples.is_empty() || batch == 0 {
             return 0.0;
         }
-        let mut mse = 0.0;
         let mut x = vec![0.0f32; batch * d];
         let mut z = vec![0.0f32; batch * a];
-        let mut grad = vec![0.0f32; batch * a];
+        let d_log_prob = vec![-1.0 / batch as f32; batch];
+        let zero = vec![0.0f32; batch];
+        let mut mse = 0.0;
         for _ in 0..steps {
             for i in 0..batch {
                 let s = &samples[rng.random_range(0..samples.len())];
                 x[i * d..(i + 1) * d].copy_from_slice(&s[..d]);
                 z[i * a..(i + 1) * a].copy_from_slice(&s[d..]);
             }
-            let out = self.mean.forward(
-                &mut self.ws,
-                faer::MatRef::from_row_major_slice(&x, batch, d),
-            );
-            mse = 0.0;
-            for i in 0..batch {
-                for j in 0..a {
-                    let e = out[(i, j)] - z[i * a + j];
-                    mse += (e * e) as f64;
-                    grad[i * a + j] = 2.0 * e / batch as f32;
-                }
-            }
-            mse /= batch as f64;
-            self.mean.params_mut().zero_grad();
-            self.mean.backward(
-                &mut self.ws,
-                faer::MatRef::from_row_major_slice(&grad, batch, a),
-            );
-            self.adam.step(self.mean.params_mut());
+            let p = &mut self.policy;
+            p.load_obs(&mut self.ws, MatRef::from_row_major_slice(&x, batch, d));
+            p.actor_forward(&mut self.ws);
+            let mean = p.actor.dist(&self.ws.actor);
+            mse = (0..batch)
+                .flat_map(|i| (0..a).map(move |j| (i, j)))
+                .map(|(i, j)| ((mean[(i, j)] - z[i * a + j]) as f64).powi(2))
+                .sum::<f64>()
+                / batch as f64;
+            p.actor.params_mut().zero_grad();
+            let zm = MatRef::from_row_major_slice(&z, batch, a);
+            p.actor.backward(&mut self.ws.actor, zm, &d_log_prob, &zero);
+            self.adam.step(p.actor.params_mut());
+            self.steps += 1;
         }
-        // The spread given the mean, over the whole reservoir.
-        let mut sq = vec![0.0f64; a];
-        for chunk in samples.chunks(1024) {
-            let x: Vec<f32> = chunk.iter().flat_map(|s| s[..d].iter().copied()).collect();
-            let out = self.mean.forward(
-                &mut self.ws,
-                faer::MatRef::from_row_major_slice(&x, chunk.len(), d),
-            );
-            for (i, s) in chunk.iter().enumerate() {
-                for j in 0..a {
-                    sq[j] += ((s[d + j] - out[(i, j)]) as f64).powi(2);
-                }
-            }
-        }
-        self.std = sq
-            .iter()
-            .map(|v| ((v / samples.len() as f64).sqrt() as f32).max(1e-3))
-            .collect();
         mse
     }
 
-    /// `μ(o)`.
-    pub fn mean_of(&mut self, obs: &[f32]) -> Vec<f32> {
-        let out = self.mean.forward(
-            &mut self.ws,
-            faer::MatRef::from_row_major_slice(obs, 1, self.obs_dim),
-        );
-        (0..self.std.len()).map(|j| out[(0, j)]).collect()
+    /// The spread σ per action dimension.
+    pub fn std(&self) -> Vec<f32> {
+        self.policy
+            .actor
+            .log_std()
+            .iter()
+            .map(|l| l.exp())
+            .collect()
     }
 
-    /// A draw from `N(μ(o), σ²)`.
+    /// Draws from `π̄(· | o)` for row-major observations into `out`.
     pub fn sample<R: Rng + ?Sized>(&mut self, obs: &[f32], rng: &mut R, out: &mut [f32]) {
-        let m = self.mean_of(obs);
-        for (j, o) in out.iter_mut().enumerate() {
-            *o = m[j] + self.std[j] * striker_nn::init::standard_normal(rng) as f32;
-        }
+        self.policy.act_sampled(&mut self.ws, obs, rng, out);
+    }
+
+    /// `π̄` as a snapshot (version `version`, for actors).
+    pub fn snapshot(&self, version: u64, run_id: u64) -> PolicySnapshot {
+        snapshot_of(&self.policy, &self.arch, version, run_id)
     }
 }

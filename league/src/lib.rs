@@ -26,6 +26,8 @@
 //!   for every way the standings are shown.
 //! - [`reservoir`]: NFSP's per-agent reservoirs (Vitter's algorithm R),
 //!   durable in the store, and [`average`]: the average policy fit to one.
+//! - [`population`]: self-play's versioned opponents, the matches against
+//!   them and each method's matchmaking.
 //!
 //! ```
 //! use striker_league::store::{Participant, Store};
@@ -38,6 +40,7 @@
 pub mod average;
 pub mod dispatch;
 pub mod payoff;
+pub mod population;
 pub mod ratings;
 pub mod report;
 pub mod reservoir;

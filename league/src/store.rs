@@ -14,6 +14,7 @@
 //! | `tournaments` | name, manifest (TOML), the bout configuration every bout ran (TOML) and its sha256 (the bouts' `config_hash`) |
 //! | `sprt_decisions` | a gauntlet pairing's SPRT stop: decision, LLR, pairs |
 //! | `reservoirs`, `reservoir_slots` | NFSP's per-agent reservoirs ([`crate::reservoir`]) |
+//! | `population`, `matches` | self-play's opponents and the matches against them ([`crate::population`]) |
 //!
 //! **Results exactly once.** A bout's id is a function of (tournament,
 //! pairing, round, corner) alone, so [`Store::record_bout`] stores a
@@ -29,10 +30,10 @@ use std::path::{Path, PathBuf};
 use striker_sim::metrics::BoutMetrics;
 
 /// The schema this build writes.
-pub const SCHEMA_VERSION: i64 = 3;
+pub const SCHEMA_VERSION: i64 = 4;
 
 /// `MIGRATIONS[v]` takes a file from version `v` to `v + 1`.
-pub const MIGRATIONS: [&str; 3] = [
+pub const MIGRATIONS: [&str; 4] = [
     r#"
 CREATE TABLE policies (
     id INTEGER PRIMARY KEY,
@@ -115,6 +116,32 @@ CREATE TABLE reservoir_senders (
     sender TEXT NOT NULL,
     last_seq INTEGER NOT NULL,
     PRIMARY KEY (agent, sender)
+);
+"#,
+    // 3 → 4: self-play's population and the matches played against it
+    // (crate::population).
+    r#"
+CREATE TABLE population (
+    id TEXT PRIMARY KEY,
+    agent TEXT NOT NULL,
+    kind TEXT NOT NULL,
+    version INTEGER NOT NULL,
+    sha256 TEXT NOT NULL,
+    snapshot BLOB NOT NULL,
+    created REAL NOT NULL,
+    exploitability REAL
+);
+CREATE TABLE matches (
+    sender TEXT NOT NULL,
+    seq INTEGER NOT NULL,
+    agent TEXT NOT NULL,
+    learner_version INTEGER NOT NULL,
+    opponent TEXT NOT NULL,
+    score REAL NOT NULL,
+    steps INTEGER NOT NULL,
+    figures TEXT NOT NULL,
+    at REAL NOT NULL,
+    PRIMARY KEY (sender, seq)
 );
 "#,
 ];
@@ -455,7 +482,7 @@ impl Store {
         &mut self.conn
     }
 
-    fn sql(&self, source: rusqlite::Error) -> StoreError {
+    pub(crate) fn sql(&self, source: rusqlite::Error) -> StoreError {
         StoreError::Sqlite {
             path: self.path.clone(),
             source,

@@ -40,25 +40,9 @@ use striker_league::Store;
 use striker_league::average::AveragePolicy;
 use striker_league::reservoir::{Reservoir, ReservoirSpec};
 use striker_tasks::circle::{self, Circle};
-use striker_tasks::policy::{AcWorkspace, Policy};
+use striker_tasks::policy::{AcWorkspace, Policy, PolicyArch};
 use striker_tasks::rollout::VecEnv;
 use striker_tasks::{Controlled, Env, SeatController};
-
-/// A best response's stochastic actions for row-major observations.
-fn sample_policy<R: Rng + ?Sized>(
-    p: &Policy,
-    ws: &mut AcWorkspace,
-    obs: &[f32],
-    rng: &mut R,
-    out: &mut [f32],
-) {
-    let d = p.obs_dim();
-    let b = obs.len() / d;
-    p.load_obs(ws, faer::MatRef::from_row_major_slice(obs, b, d));
-    p.actor_forward(ws);
-    let mut lp = vec![0.0f32; b];
-    p.actor.act(&ws.actor, rng, false, out, &mut lp);
-}
 
 /// What an agent plays as an opponent: its best response, and its
 /// average (none in naive self-play).
@@ -102,17 +86,12 @@ impl SeatController for Opponent {
         let mut s = self.strategy.lock().unwrap_or_else(|e| e.into_inner());
         let Strategy { br, avg, past } = &mut *s;
         match avg {
-            // The average's latent, as the move it points to.
-            Some(avg) if !self.use_br => {
-                let mut z = [0.0f32; 2];
-                avg.sample(obs, &mut self.rng, &mut z);
-                action[0] = circle::angle(&z) as f32;
-            }
+            Some(avg) if !self.use_br => avg.sample(obs, &mut self.rng, action),
             _ if !past.is_empty() => {
                 let p = &past[(self.pick % past.len() as u64) as usize];
-                sample_policy(p, &mut self.ws, obs, &mut self.rng, action)
+                p.act_sampled(&mut self.ws, obs, &mut self.rng, action)
             }
-            _ => sample_policy(br, &mut self.ws, obs, &mut self.rng, action),
+            _ => br.act_sampled(&mut self.ws, obs, &mut self.rng, action),
         }
     }
 }
@@ -156,7 +135,7 @@ impl Default for CircleRun {
     fn default() -> Self {
         CircleRun {
             method: Method::LsNfsp,
-            iterations: 2000,
+            iterations: 8000,
             eval_every: 10,
             snapshot_every: 10,
             eta: 0.1,
@@ -224,32 +203,23 @@ fn envs(seat: usize, opponent: &Arc<Mutex<Strategy>>, eta: f64, seed: u64, n: us
     VecEnv::new(lanes, 1)
 }
 
+/// The average policies' Adam step size.
+pub const AVERAGE_LR: f64 = 3e-3;
+
 /// Moves drawn per exploitability measurement.
 pub const EVAL_MOVES: usize = 4096;
-
-/// `n` moves of a best response (observation `[1]`).
-fn br_moves(p: &Policy, n: usize, rng: &mut ChaCha8Rng) -> Vec<f64> {
-    let obs = vec![1.0f32; n];
-    let mut a = vec![0.0f32; n];
-    sample_policy(p, &mut AcWorkspace::default(), &obs, rng, &mut a);
-    a.into_iter().map(|t| t as f64).collect()
-}
 
 /// [`EVAL_MOVES`] moves of a uniform mixture of snapshots.
 fn mixture_moves(past: &[Policy], rng: &mut ChaCha8Rng) -> Vec<f64> {
     let per = EVAL_MOVES.div_ceil(past.len());
-    past.iter().flat_map(|p| br_moves(p, per, rng)).collect()
+    past.iter()
+        .flat_map(|p| circle::policy_moves(p, per, rng))
+        .collect()
 }
 
-/// [`EVAL_MOVES`] moves of an average policy: its latents' directions.
-fn avg_moves(avg: &mut AveragePolicy, rng: &mut ChaCha8Rng) -> Vec<f64> {
-    let mut z = [0.0f32; 2];
-    (0..EVAL_MOVES)
-        .map(|_| {
-            avg.sample(&[1.0], rng, &mut z);
-            circle::angle(&z)
-        })
-        .collect()
+/// [`EVAL_MOVES`] moves of an average policy.
+fn avg_moves(avg: &AveragePolicy, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    circle::policy_moves(&avg.policy, EVAL_MOVES, rng)
 }
 
 /// A finished run: its measurements and each agent's final best
@@ -271,12 +241,15 @@ pub fn train_circle(
     let mut rng = ChaCha8Rng::seed_from_u64(run.seed);
     let probe = Circle::new();
     let seat = |k: usize| probe.seats()[k].clone();
+    let arch = PolicyArch::new("circle", &seat(0), &cfg.net(), cfg.steps_per_env);
     // Each agent's strategy as the other sees it, refreshed per iteration.
     let shared: Vec<Arc<Mutex<Strategy>>> = (0..2)
         .map(|k| {
             Arc::new(Mutex::new(Strategy {
                 br: Policy::new(&cfg.net(), &seat(k), &mut rng),
-                avg: nfsp.then(|| AveragePolicy::new(1, 2, 3e-3, &mut rng)),
+                avg: nfsp.then(|| {
+                    AveragePolicy::new(&arch, AVERAGE_LR, &mut rng).expect("continuous moves")
+                }),
                 past: Vec::new(),
             }))
         })
@@ -301,7 +274,7 @@ pub fn train_circle(
                 agent: format!("agent-{k}"),
                 capacity: run.reservoir,
                 obs_dim: 1,
-                action_dim: 2,
+                action_dim: 1,
                 seed: run.seed + k as u64,
             };
             store.open_reservoir(&spec, 1 << 30)
@@ -312,12 +285,10 @@ pub fn train_circle(
     let mut points = Vec::new();
     for it in 1..=run.iterations {
         for k in 0..2 {
-            // The best response's moves, as unit vectors: D_SL.
+            // The best response's (observation, move) pairs: D_SL.
             let mut taken = Vec::new();
             trainers[k].iterate_shaped(&mut |ro, _| {
-                for &t in &ro.act {
-                    taken.push(vec![1.0, t.cos(), t.sin()]);
-                }
+                taken.extend(ro.act.iter().map(|&t| vec![1.0, t]));
                 Ok(())
             })?;
             let mut s = shared[k].lock().unwrap_or_else(|e| e.into_inner());
@@ -327,6 +298,7 @@ pub fn train_circle(
                 s.past.push(snapshot);
             }
             if let Some(avg) = s.avg.as_mut() {
+                avg.observe(&taken);
                 let r = &mut reservoirs[k];
                 store
                     .reservoir_add(r, &taken)
@@ -350,16 +322,17 @@ pub fn train_circle(
             br_angle: 0.0,
         };
         for (k, agent) in shared.iter().enumerate() {
-            let mut s = agent.lock().unwrap_or_else(|e| e.into_inner());
+            let s = agent.lock().unwrap_or_else(|e| e.into_inner());
             let mut erng = ChaCha8Rng::seed_from_u64(run.seed ^ it as u64);
-            point.br[k] = circle::exploitability(&br_moves(&s.br, EVAL_MOVES, &mut erng));
+            point.br[k] =
+                circle::exploitability(&circle::policy_moves(&s.br, EVAL_MOVES, &mut erng));
             if k == 0 {
                 let mut m = [0.0f32];
                 s.br.act_deterministic(&mut AcWorkspace::default(), &[1.0], &mut m);
                 let t = m[0] as f64;
                 point.br_angle = t.sin().atan2(t.cos());
             }
-            if let Some(avg) = s.avg.as_mut() {
+            if let Some(avg) = &s.avg {
                 point.avg[k] = circle::exploitability(&avg_moves(avg, &mut erng));
             }
             if !s.past.is_empty() {
@@ -378,25 +351,12 @@ pub fn train_circle(
     Ok(CircleResult { points, br, avg })
 }
 
-/// A sampler of `avg`'s moves, for [`budgeted_best_response`].
-pub fn average_moves(mut avg: AveragePolicy, seed: u64) -> impl FnMut() -> f64 + Send + 'static {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    move || {
-        let mut z = [0.0f32; 2];
-        avg.sample(&[1.0], &mut rng, &mut z);
-        circle::angle(&z)
-    }
-}
-
-/// A sampler of a best response's moves, for [`budgeted_best_response`].
-pub fn policy_moves(p: Policy, seed: u64) -> impl FnMut() -> f64 + Send + 'static {
+/// A sampler of a policy's latents (a best response's or an average's
+/// [`AveragePolicy::policy`]), for [`budgeted_best_response`].
+pub fn policy_moves(p: Policy, seed: u64) -> impl FnMut(&mut [f32]) + Send + 'static {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut ws = AcWorkspace::default();
-    move || {
-        let mut a = [0.0f32];
-        sample_policy(&p, &mut ws, &[1.0], &mut rng, &mut a);
-        a[0] as f64
-    }
+    move |a| p.act_sampled(&mut ws, &[1.0], &mut rng, a)
 }
 
 /// What a fresh PPO best response earns against red playing the moves
@@ -404,17 +364,17 @@ pub fn policy_moves(p: Policy, seed: u64) -> impl FnMut() -> f64 + Send + 'stati
 /// over the episodes of the last 10 iterations, a budgeted estimate of
 /// the exploitability (from below, up to that noise).
 pub fn budgeted_best_response(
-    sample: impl FnMut() -> f64 + Send + 'static,
+    sample: impl FnMut(&mut [f32]) + Send + 'static,
     iterations: usize,
     seed: u64,
 ) -> Result<f64, TrainError> {
     struct Fixed<F>(F);
-    impl<F: FnMut() -> f64 + Send> SeatController for Fixed<F> {
+    impl<F: FnMut(&mut [f32]) + Send> SeatController for Fixed<F> {
         fn describe(&self) -> String {
             "a frozen strategy".into()
         }
         fn act(&mut self, _obs: &[f32], action: &mut [f32]) {
-            action[0] = (self.0)() as f32;
+            (self.0)(action)
         }
     }
     let cfg = circle_ppo();

@@ -7,8 +7,7 @@
 //! earns what the exact formula says.
 
 use striker_learner::nfsp::{
-    CircleResult, CircleRun, Method, average_moves, budgeted_best_response, policy_moves,
-    train_circle,
+    CircleResult, CircleRun, Method, budgeted_best_response, policy_moves, train_circle,
 };
 
 /// Mean over the last quarter of the measurements of `f`.
@@ -68,7 +67,8 @@ fn nfsp_averages_approach_the_equilibrium_while_naive_self_play_cycles() {
     let exact_avg = nfsp.points.last().unwrap().avg[0];
     let exact_br = naive.points.last().unwrap().br[0];
     let vs_avg =
-        budgeted_best_response(average_moves(nfsp.avg[0].clone().unwrap(), 7), 150, 1).unwrap();
+        budgeted_best_response(policy_moves(nfsp.avg[0].clone().unwrap().policy, 7), 150, 1)
+            .unwrap();
     let vs_br = budgeted_best_response(policy_moves(naive.br[0].clone(), 7), 150, 1).unwrap();
     eprintln!(
         "budgeted best response: {vs_avg:.3} against NFSP's average (exact {exact_avg:.3}), {vs_br:.3} against naive SP's latest (exact {exact_br:.3})"

@@ -11,7 +11,8 @@
 //! | [`PolicySnapshot`] | learner → actors | `striker/policy` (latest value) |
 //! | [`Hello`] | actor → learner, once per run | `striker/control/<actor_id>` |
 //! | [`Heartbeat`] | actor → learner, every second | `striker/control/<actor_id>` |
-//! | match results, reservoir samples | league (kinds reserved, layouts to come) | `striker/league/...` |
+//! | [`MatchResult`] | actor → league server | `striker/league/match` (a query, acknowledged) |
+//! | [`ReservoirSamples`] | actor → league server | `striker/league/reservoir` (a query, acknowledged) |
 
 /// Version of the byte layout. A decoder refuses any other version.
 pub const SCHEMA_VERSION: u16 = 3;
@@ -24,9 +25,10 @@ pub enum MessageKind {
     PolicySnapshot = 2,
     Hello = 3,
     Heartbeat = 4,
-    /// Reserved for the league: one cross-play match's outcome.
+    /// The league: one episode's outcome between a learning seat and a
+    /// league opponent.
     MatchResult = 16,
-    /// Reserved for the league: samples for the NFSP reservoir buffer.
+    /// The league: best-response samples for an agent's NFSP reservoir.
     ReservoirSamples = 17,
 }
 
@@ -173,4 +175,57 @@ pub struct Heartbeat {
     pub rss_bytes: u64,
     /// The actor is shutting down; no more chunks follow.
     pub last: bool,
+}
+
+/// One episode between a learning seat and the opponent the league
+/// assigned it, as the actor saw it end.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MatchResult {
+    pub actor_id: u32,
+    pub run_id: u64,
+    /// Per actor run, from 1, no gaps: the league stores each once.
+    pub seq: u64,
+    /// The learning agent.
+    pub agent: String,
+    /// The learner's policy version that played the learning seat.
+    pub learner_version: u64,
+    /// The learning seat (0 red, 1 blue).
+    pub learner_seat: u32,
+    /// The opponent's population id.
+    pub opponent: String,
+    /// The learning seat's score in `[0, 1]` (1 win, ½ draw, 0 loss).
+    pub score: f32,
+    /// Control steps the episode lasted.
+    pub steps: u32,
+    /// The task's figures of the episode: name, then (learning seat, opponent).
+    pub figures: Vec<(String, [f32; 2])>,
+}
+
+/// A batch of an agent's best-response samples for its NFSP reservoir:
+/// `n` (observation, action) pairs, row-major.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ReservoirSamples {
+    pub actor_id: u32,
+    pub run_id: u64,
+    /// Per actor run, from 1, no gaps: the league stores each once.
+    pub seq: u64,
+    pub agent: String,
+    /// The policy version that acted.
+    pub policy_version: u64,
+    pub obs_dim: u32,
+    pub action_dim: u32,
+    /// `[n, obs_dim]`.
+    pub obs: Vec<f32>,
+    /// `[n, action_dim]`.
+    pub actions: Vec<f32>,
+}
+
+impl ReservoirSamples {
+    /// Samples `n`.
+    pub fn len(&self) -> usize {
+        self.obs.len() / (self.obs_dim.max(1) as usize)
+    }
+    pub fn is_empty(&self) -> bool {
+        self.obs.is_empty()
+    }
 }

@@ -103,7 +103,8 @@ fn wrong_magic_version_and_kind_are_refused() {
         assert_eq!(decode(&b).unwrap_err().kind, K::UnknownKind(99));
         for league in [MessageKind::MatchResult, MessageKind::ReservoirSamples] {
             put_u16(&mut b, 6, league as u16);
-            assert_eq!(decode(&b).unwrap_err().kind, K::ReservedKind(league));
+            // Read as that kind's layout, which a chunk's body is not.
+            assert_eq!(decode(&b).unwrap_err().message, Some(league));
             let err = dec(&b).unwrap_err();
             let wrong = K::WrongKind {
                 expected: kind,

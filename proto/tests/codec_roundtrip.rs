@@ -6,9 +6,10 @@ mod common;
 
 use striker_proto::codec::{
     ChunkView, DecodeErrorKind, Encode, HEADER_LEN, MAGIC, Message, MessageHeader, decode,
-    decode_chunk, decode_heartbeat, decode_hello, decode_policy, peek_kind, view_chunk,
+    decode_chunk, decode_heartbeat, decode_hello, decode_match, decode_policy, decode_samples,
+    peek_kind, view_chunk,
 };
-use striker_proto::{MessageKind, SCHEMA_VERSION};
+use striker_proto::{MatchResult, MessageKind, ReservoirSamples, SCHEMA_VERSION};
 
 /// Bytes copied to `shift` bytes past an 8-aligned address.
 fn at_alignment(bytes: &[u8], shift: usize) -> (Vec<u64>, usize) {
@@ -34,6 +35,22 @@ fn all_messages() -> Vec<Message> {
         Message::Hello(Default::default()),
         Message::Heartbeat(common::heartbeat()),
         Message::Heartbeat(Default::default()),
+        Message::Match(MatchResult {
+            agent: "a".into(),
+            opponent: "br-5".into(),
+            score: 0.5,
+            figures: vec![("hits".into(), [2.0, 1.0])],
+            ..Default::default()
+        }),
+        Message::Match(Default::default()),
+        Message::Samples(ReservoirSamples {
+            agent: "a".into(),
+            obs_dim: 3,
+            action_dim: 1,
+            obs: vec![0.5; 6],
+            actions: vec![-1.0; 2],
+            ..Default::default()
+        }),
     ]
 }
 
@@ -55,6 +72,8 @@ fn every_message_round_trips_through_its_decoder_and_decode() {
             Message::Policy(p) => decode_policy(&bytes).unwrap() == *p,
             Message::Hello(h) => decode_hello(&bytes).unwrap() == *h,
             Message::Heartbeat(h) => decode_heartbeat(&bytes).unwrap() == *h,
+            Message::Match(m) => decode_match(&bytes).unwrap() == *m,
+            Message::Samples(s) => decode_samples(&bytes).unwrap() == *s,
         };
         assert!(own, "{:?}: its own decoder disagrees", msg.kind());
         // Canonical: what decodes re-encodes to the same bytes.

@@ -43,6 +43,11 @@ pub struct ActorArgs {
     pub task: Option<String>,
     #[command(flatten)]
     pub security: ClientSecurityArgs,
+    /// A league server's Zenoh endpoint (`striker league serve
+    /// --selfplay`), for tasks whose opponents the league assigns; it
+    /// gets the best response's samples and every episode's result.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub league: Vec<String>,
     /// Print the actor's report as JSON on stdout when it stops.
     #[arg(long)]
     pub json: bool,
@@ -89,7 +94,30 @@ pub fn run(args: ActorArgs, mut config: Config, seed: Option<u64>) -> Result<()>
     let Some(transport) = transports::actor_transport(&config, kind, &shutdown)? else {
         anyhow::bail!("stopped before reaching the learner");
     };
-    let report = striker_actor::run(config.actor.clone(), transport, &shutdown)?;
+    let league = if args.league.is_empty() {
+        None
+    } else {
+        let mut z = config.transport.zenoh.clone();
+        z.listen.clear();
+        transports::connect_with(&mut z, &args.league, &args.security);
+        z.validate()?;
+        let t = striker_proto::transport::zenoh::ZenohTransport::open(z)?;
+        Some(striker_actor::LeagueLink::new(t))
+    };
+    let report =
+        striker_actor::run_with_league(config.actor.clone(), transport, &shutdown, league.clone())?;
+    if let Some(l) = &league {
+        let c = l.counts();
+        eprintln!(
+            "actor {}: league: {} samples and {} results acknowledged, {} refused, {} dropped, {} policies fetched",
+            report.actor_id,
+            c.samples_sent,
+            c.matches_sent,
+            c.refused,
+            c.dropped,
+            c.policies_fetched
+        );
+    }
     if args.json {
         return super::print_json(&report);
     }

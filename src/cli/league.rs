@@ -55,6 +55,19 @@ pub enum LeagueCmd {
         #[arg(long)]
         json: bool,
     },
+    /// A self-play league server's population (`league serve --selfplay`):
+    /// its entries (best-response snapshots, average policies; on the
+    /// circle their exploitability) and the learning seat's mean score
+    /// against each, over Zenoh; JSON on stdout.
+    Population {
+        /// The league server's Zenoh endpoint.
+        #[arg(long, value_name = "ENDPOINT")]
+        connect: String,
+        #[arg(long)]
+        prefix: Option<String>,
+        #[command(flatten)]
+        security: super::transports::ClientSecurityArgs,
+    },
     /// The league server: runs a tournament manifest by handing its bouts
     /// to `striker league actor` processes over Zenoh (any machine, the
     /// learner's security options), stores their results, answers
@@ -69,6 +82,11 @@ pub fn run(cmd: LeagueCmd, config: crate::config::Config) -> Result<()> {
         LeagueCmd::Serve(args) => super::league_serve::serve(args, config),
         LeagueCmd::Actor(args) => super::league_serve::actor(args, config),
         LeagueCmd::Ingest { db } => ingest(&db),
+        LeagueCmd::Population {
+            connect,
+            prefix,
+            security,
+        } => super::print_json(&query(config, &connect, prefix, &security, "population")?),
         LeagueCmd::Add {
             db,
             name,
@@ -107,7 +125,7 @@ pub fn run(cmd: LeagueCmd, config: crate::config::Config) -> Result<()> {
                     let store = Store::open(&db)?;
                     serde_json::to_value(report(&store, tournament.as_deref(), resamples)?)?
                 }
-                (None, Some(endpoint)) => query_standings(config, &endpoint, prefix, &security)?,
+                (None, Some(endpoint)) => query(config, &endpoint, prefix, &security, "standings")?,
                 (None, None) => unreachable!("clap requires one"),
             };
             if json {
@@ -118,12 +136,14 @@ pub fn run(cmd: LeagueCmd, config: crate::config::Config) -> Result<()> {
     }
 }
 
-/// A running league server's standings, over Zenoh.
-fn query_standings(
+/// A running league server's `league/{what}` JSON (standings,
+/// population), over Zenoh.
+fn query(
     mut config: crate::config::Config,
     endpoint: &str,
     prefix: Option<String>,
     security: &super::transports::ClientSecurityArgs,
+    what: &str,
 ) -> Result<serde_json::Value> {
     let z = &mut config.transport.zenoh;
     z.mode = striker_proto::transport::zenoh::ZenohMode::Client;
@@ -135,12 +155,13 @@ fn query_standings(
         .with_context(|| format!("connecting to the league server at {endpoint}"))?;
     let bytes = t
         .request(
-            "league/standings",
+            &format!("league/{what}"),
             Vec::new(),
             std::time::Duration::from_secs(30),
         )?
         .with_context(|| format!("no league server answered at {endpoint} within 30 s"))?;
-    let v: serde_json::Value = serde_json::from_slice(&bytes).context("the server's standings")?;
+    let v: serde_json::Value =
+        serde_json::from_slice(&bytes).with_context(|| format!("the server's {what}"))?;
     if let Some(e) = v.get("error") {
         anyhow::bail!("the league server: {e}");
     }

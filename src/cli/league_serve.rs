@@ -72,6 +72,18 @@ pub struct ServeArgs {
     /// on it in memory): a reservoir beyond it is refused when opened.
     #[arg(long, default_value_t = 4096)]
     pub reservoir_memory_mb: u64,
+    /// Serve the self-play agent of `[selfplay]` ([`super::selfplay`]):
+    /// its population, matchmaking, reservoir and average policy; needs
+    /// --learner.
+    #[arg(long, requires = "learner")]
+    pub selfplay: bool,
+    /// The learner's Zenoh endpoint (its best responses enter the
+    /// population from its policy channel), e.g. `tcp/learner-host:7447`.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub learner: Vec<String>,
+    /// `selfplay.method` (ls-nfsp, naive-sp, fictitious-sp, fixed).
+    #[arg(long, requires = "selfplay")]
+    pub method: Option<String>,
 }
 
 #[derive(clap::Args, Debug)]
@@ -153,7 +165,8 @@ impl League {
         self.state.lock().unwrap_or_else(|e| e.into_inner())
     }
 
-    fn refuse(&self, error: String) -> String {
+    /// Counts and logs a refused request; returns its error.
+    pub fn refuse(&self, error: String) -> String {
         self.counters.refused.fetch_add(1, Ordering::Relaxed);
         (self.log)(format!("refused: {error}"));
         error
@@ -306,14 +319,31 @@ impl League {
             action_dim: sub.action_dim,
             seed: sub.seed,
         };
+        self.reservoir_batch(&spec, &sub.sender, sub.seq, &sub.samples)
+    }
+
+    /// Stores batch `seq` of `sender` in the reservoir of `spec.agent`
+    /// (opened with `spec` on its first batch, checked against it after),
+    /// exactly once.
+    pub fn reservoir_batch(
+        &self,
+        spec: &ReservoirSpec,
+        sender: &str,
+        seq: u64,
+        samples: &[Vec<f32>],
+    ) -> ReservoirReply {
+        let refused = |error| ReservoirReply::Refused {
+            v: PROTOCOL_VERSION,
+            error,
+        };
         let mut st = self.lock();
         let State {
             store, reservoirs, ..
         } = &mut *st;
-        let r = match reservoirs.entry(sub.agent.clone()) {
+        let r = match reservoirs.entry(spec.agent.clone()) {
             std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),
             std::collections::btree_map::Entry::Vacant(e) => {
-                match store.open_reservoir(&spec, self.reservoir_memory) {
+                match store.open_reservoir(spec, self.reservoir_memory) {
                     Ok(r) => e.insert(r),
                     Err(err) => return refused(self.refuse(err.to_string())),
                 }
@@ -328,10 +358,10 @@ impl League {
                 r.spec.capacity, r.spec.obs_dim, r.spec.action_dim
             )));
         }
-        match store.reservoir_add_batch(r, &sub.sender, sub.seq, &sub.samples) {
+        match store.reservoir_add_batch(r, sender, seq, samples) {
             Ok(stored) => ReservoirReply::Stored {
                 v: PROTOCOL_VERSION,
-                seq: sub.seq,
+                seq,
                 stored: match stored {
                     Stored::New => "new",
                     Stored::Duplicate => "duplicate",
@@ -341,6 +371,35 @@ impl League {
             },
             Err(e) => refused(self.refuse(e.to_string())),
         }
+    }
+
+    /// Agent `agent`'s reservoir: its samples and count (empty before its
+    /// first batch).
+    pub fn reservoir_samples(&self, agent: &str) -> Result<(Vec<Vec<f32>>, u64)> {
+        let st = self.lock();
+        let Some(r) = st.reservoirs.get(agent) else {
+            return Ok((Vec::new(), 0));
+        };
+        let samples = st.store.reservoir_samples(r)?;
+        Ok((samples.into_iter().map(|(_, v)| v).collect(), r.seen))
+    }
+
+    /// Agent `agent`'s reservoir: (samples held, samples seen).
+    pub fn reservoir_count(&self, agent: &str) -> (u64, u64) {
+        let st = self.lock();
+        st.reservoirs
+            .get(agent)
+            .map_or((0, 0), |r| (r.len(), r.seen))
+    }
+
+    /// Runs `f` on the writing connection.
+    pub fn with_store<T>(&self, f: impl FnOnce(&mut Store) -> T) -> T {
+        f(&mut self.lock().store)
+    }
+
+    /// Logs a line (the progress bar's, or stderr).
+    pub fn say(&self, line: String) {
+        (self.log)(line)
     }
 
     fn read(&self) -> MutexGuard<'_, Reader> {
@@ -583,19 +642,26 @@ fn server_zenoh(config: &Config, args: &ServeArgs) -> Result<ZenohConfig> {
         z.prefix = p.clone();
     }
     super::transports::secure_listener(&mut z, &args.security);
+    z.connect.extend(args.learner.iter().cloned());
     z.validate()?;
     Ok(z)
 }
 
 /// Keeps the server's Zenoh side alive.
 pub struct Served {
+    _selfplay: Option<super::selfplay::SelfPlayServed>,
     _transport: Arc<ZenohTransport>,
     _queries: Vec<striker_proto::transport::zenoh::QueryServer>,
     _watch: striker_proto::transport::zenoh::TokenWatch,
 }
 
-/// Declares the league's queryables and the actors' liveliness watch.
-pub fn serve_zenoh(league: Arc<League>, z: ZenohConfig) -> Result<Served> {
+/// Declares the league's queryables and the actors' liveliness watch
+/// (and, with `selfplay`, the self-play side's).
+pub fn serve_zenoh(
+    league: Arc<League>,
+    z: ZenohConfig,
+    selfplay: Option<Arc<super::selfplay::SelfPlay>>,
+) -> Result<Served> {
     let t = Arc::new(
         ZenohTransport::open(z.clone()).with_context(|| format!("listening on {:?}", z.listen))?,
     );
@@ -620,7 +686,12 @@ pub fn serve_zenoh(league: Arc<League>, z: ZenohConfig) -> Result<Served> {
             l4.actor_gone(name);
         }
     })?;
+    let selfplay = match selfplay {
+        Some(sp) => Some(super::selfplay::serve(sp, &t)?),
+        None => None,
+    };
     Ok(Served {
+        _selfplay: selfplay,
         _transport: t,
         _queries: queries,
         _watch: watch,
@@ -667,7 +738,26 @@ impl Server {
             Box::new(move |line| super::say(&log_pb, line)),
         )?);
         let listen = z.listen.clone();
-        let served = serve_zenoh(league.clone(), z)?;
+        let selfplay = if args.selfplay {
+            let mut c = config.selfplay.clone();
+            if let Some(m) = &args.method {
+                c.method = super::selfplay::method(m).with_context(|| {
+                    format!("--method {m}: ls-nfsp, naive-sp, fictitious-sp or fixed")
+                })?;
+            }
+            let sp = super::selfplay::SelfPlay::open(league.clone(), c)?;
+            super::say(
+                &pb,
+                format!(
+                    "self-play: agent `{}` by {:?}, learner at {:?}",
+                    sp.config.agent, sp.config.method, args.learner
+                ),
+            );
+            Some(sp)
+        } else {
+            None
+        };
+        let served = serve_zenoh(league.clone(), z, selfplay)?;
         let http = match &args.http {
             Some(addr) => Some(super::web::serve(addr, league.clone(), shutdown.clone())?),
             None => None,

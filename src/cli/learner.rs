@@ -51,7 +51,7 @@ pub struct LearnerArgs {
     /// The task (`learner.task`); [learner.ppo] starts from its preset.
     /// `distill` trains the latent model by online DAgger of `--teacher`
     /// ([learner.distill]); its actors run the teacher.
-    #[arg(long, value_parser = ["cartpole", "pendulum", "duel", "tracker", "distill", "boxing"])]
+    #[arg(long, value_parser = ["cartpole", "pendulum", "duel", "tracker", "distill", "boxing", "circle"])]
     pub task: Option<String>,
     /// For `--task distill`: the teacher, a `striker train tracker` run
     /// folder or model (its `config.toml` and latest checkpoint), e.g.

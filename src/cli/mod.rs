@@ -10,6 +10,7 @@ mod learner;
 mod local;
 mod motion;
 mod robot;
+mod selfplay;
 mod sim;
 mod status;
 mod supervise;

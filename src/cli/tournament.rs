@@ -103,6 +103,9 @@ pub fn run(cmd: TournamentCmd, config: Config, globals: &super::Globals) -> Resu
                 report_dir,
                 resamples,
                 reservoir_memory_mb: 4096,
+                selfplay: false,
+                learner: Vec::new(),
+                method: None,
             };
             let server = Server::start(&args, &config, &shutdown)?;
             let exe = std::env::current_exe()?;

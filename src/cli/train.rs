@@ -80,7 +80,7 @@ pub enum TrainCmd {
     /// answer), each agent's exploitability over the iterations; writes
     /// `curves.json` and `exploitability.png` into the run folder.
     Circle {
-        #[arg(long, default_value_t = 2000)]
+        #[arg(long, default_value_t = 8000)]
         iterations: usize,
         /// NFSP's anticipatory parameter η.
         #[arg(long, default_value_t = 0.1)]

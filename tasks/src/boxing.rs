@@ -45,7 +45,7 @@
 //! | `fall` | 1 on the step the seat goes down |
 //! | `outcome` | at the bout's end: +1 win, −1 loss, 0 draw (zero-sum) |
 
-use crate::env::{ActionSpace, Env, Seat, Step};
+use crate::env::{ActionSpace, Env, Outcome, Seat, Step};
 use crate::latent::{LatentModel, LatentPolicy};
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
@@ -692,5 +692,31 @@ impl Env for BoxingEnv {
 
     fn extras(&self, seat: usize, out: &mut [f32]) {
         out.copy_from_slice(&self.amp_transition[seat]);
+    }
+
+    /// Red's 1 / ½ / 0 for a win / draw / loss, and per seat the bout's
+    /// hits, attempts and attempts landed (η_hit's terms), ER, BOS, TS_τ,
+    /// whether it went down, and its seconds.
+    fn outcome(&self) -> Option<Outcome> {
+        let end = self.arena.end()?;
+        let m = [self.arena.metrics(0), self.arena.metrics(1)];
+        let both = |f: &dyn Fn(usize) -> f64| [f(0), f(1)];
+        Some(Outcome {
+            score: match end.result(0) {
+                BoutResult::Win => 1.0,
+                BoutResult::Draw => 0.5,
+                BoutResult::Loss => 0.0,
+            },
+            figures: vec![
+                ("hits", both(&|r| m[r].hits as f64)),
+                ("attempts", both(&|r| m[r].attempts as f64)),
+                ("landed", both(&|r| m[r].landed as f64)),
+                ("engagement_rate", both(&|r| m[r].engagement_rate)),
+                ("base_stability", both(&|r| m[r].base_stability)),
+                ("torque_smoothness", both(&|r| m[r].torque_smoothness)),
+                ("fell", both(&|r| end.fallen.contains(&r) as u8 as f64)),
+                ("seconds", [end.time; 2]),
+            ],
+        })
     }
 }

@@ -23,12 +23,14 @@
 //! quarter turn further: best responses chase each other round the
 //! circle for ever.
 
-use crate::env::{ActionSpace, Env, Seat, Step, check_len, check_steps};
+use crate::env::{ActionSpace, Env, Outcome, Seat, Step, check_len, check_steps};
 
 /// The one-step game on the circle.
 pub struct Circle {
     seats: [Seat; 2],
     started: bool,
+    /// Red's payoff of the last step (the episode's).
+    payoff: f64,
 }
 
 impl Default for Circle {
@@ -52,6 +54,7 @@ impl Circle {
         Circle {
             seats: [seat("red"), seat("blue")],
             started: false,
+            payoff: f64::NAN,
         }
     }
 }
@@ -81,6 +84,30 @@ pub fn exploitability(thetas: &[f64]) -> f64 {
     (c / n).hypot(s / n)
 }
 
+/// The exploitability of a policy's mixed strategy (its moves sampled at
+/// the observation `[1]`, `n` of them from a stream seeded `seed`).
+pub fn policy_exploitability(p: &crate::policy::Policy, n: usize, seed: u64) -> f64 {
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
+    exploitability(&policy_moves(p, n, &mut rng))
+}
+
+/// `n` moves of a policy at the observation `[1]`.
+pub fn policy_moves<R: rand::Rng + ?Sized>(
+    p: &crate::policy::Policy,
+    n: usize,
+    rng: &mut R,
+) -> Vec<f64> {
+    let obs = vec![1.0f32; n];
+    let mut a = vec![0.0f32; n];
+    p.act_sampled(
+        &mut crate::policy::AcWorkspace::default(),
+        &obs,
+        rng,
+        &mut a,
+    );
+    a.into_iter().map(|t| t as f64).collect()
+}
+
 impl Env for Circle {
     fn seats(&self) -> &[Seat] {
         &self.seats
@@ -101,7 +128,8 @@ impl Env for Circle {
             actions.iter().all(|a| a.is_finite()),
             "Circle: an action is not finite"
         );
-        let r = payoff(actions[0] as f64, actions[1] as f64) as f32;
+        self.payoff = payoff(actions[0] as f64, actions[1] as f64);
+        let r = self.payoff as f32;
         steps[0] = Step {
             reward: r,
             terminated: true,
@@ -113,6 +141,14 @@ impl Env for Circle {
             truncated: false,
         };
         obs.fill(1.0);
+    }
+
+    /// Red's score `(1 + payoff) / 2`.
+    fn outcome(&self) -> Option<Outcome> {
+        self.payoff.is_finite().then(|| Outcome {
+            score: (1.0 + self.payoff) / 2.0,
+            figures: vec![("payoff", [self.payoff, -self.payoff])],
+        })
     }
 }
 
@@ -131,6 +167,7 @@ mod tests {
         g.step(&[PI as f32 / 2.0, 0.0], &mut obs, &mut steps);
         assert!((steps[0].reward - 1.0).abs() < 1e-6);
         assert_eq!(steps[0].reward, -steps[1].reward);
+        assert!((g.outcome().unwrap().score - 1.0).abs() < 1e-12);
         assert!(steps[0].terminated && steps[1].terminated);
         // Angles wrap: a full turn more is the same move.
         g.reset(&mut obs);

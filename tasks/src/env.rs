@@ -52,6 +52,17 @@ impl Step {
     }
 }
 
+/// How the episode that ended at the last step went, for whoever keeps
+/// the score (the league's ratings and curves), from seat 0's side.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Outcome {
+    /// Seat 0's score in `[0, 1]`: 1 a win, ½ a draw, 0 a loss (a game
+    /// with a continuous payoff maps it onto the interval).
+    pub score: f64,
+    /// Figures of the episode, per seat (e.g. hits landed).
+    pub figures: Vec<(&'static str, [f64; 2])>,
+}
+
 /// One seat of an environment: a player with its own observation and
 /// action space (a robot in a boxing bout, the single agent of CartPole).
 #[derive(Debug, Clone, PartialEq)]
@@ -153,6 +164,12 @@ pub trait Env: Send {
     /// e.g. AMP features of `(s_t, s_t+1)`). Called after `step`, before
     /// any reset; nothing by default (`extras_dim` 0).
     fn extras(&self, _seat: usize, _out: &mut [f32]) {}
+
+    /// How the episode that the last step ended went ([`Outcome`]); `None`
+    /// for a task without a score (by default) or mid-episode.
+    fn outcome(&self) -> Option<Outcome> {
+        None
+    }
 
     /// Length of the observation buffer: the seats' sizes summed.
     fn obs_dim(&self) -> usize {

@@ -60,8 +60,11 @@ pub mod tracker;
 pub use circle::Circle;
 pub use classic::{CartPole, Classic, Pendulum};
 pub use duel::{CATCH_DISTANCE, DUEL_STEPS, Duel};
-pub use env::{ActionSpace, Env, Seat, StateError, Step, check_len, check_state, check_steps};
+pub use env::{
+    ActionSpace, Env, Outcome, Seat, StateError, Step, check_len, check_state, check_steps,
+};
 pub use registry::{EnvMaker, Task, TaskError, TaskRegistry, TaskSpec};
 pub use seats::{
-    ANKLE_GAIN, ClipReplayer, ConstantAction, Controlled, FrozenPolicy, ScriptError, SeatController,
+    ANKLE_GAIN, ClipReplayer, ConstantAction, Controlled, FrozenPolicy, OpponentPool, PoolOpponent,
+    ScriptError, SeatController,
 };

@@ -21,14 +21,19 @@
 //! | `tracker` | 1 | `rapier` or `mujoco` | `motions`, `clip_seconds`, `motions_digest`, `tracker` (the `[tracker]` table) |
 //! | `distill` | 1 | `rapier` or `mujoco` | `tracking` (a `tracker` table: the teacher's), `teacher` ([`TeacherRef`]: checkpoint path, digest, network widths) |
 //!
-//! | `boxing` | 1 | `rapier` or `mujoco` | `boxing` ([`BoxingConfig`](crate::boxing::BoxingConfig)), `action` (`raw` / `latent`), `opponent` (`standing` / `idle`), `latent` ([`ModelRef`]) |
+//! | `boxing` | 1 | `rapier` or `mujoco` | `boxing` ([`BoxingConfig`](crate::boxing::BoxingConfig)), `action` (`raw` / `latent`), `opponent` (`standing` / `idle` / `league`), `latent` ([`ModelRef`]) |
+//! | `circle` | 1 | `none` | `opponent` (`league` / `uniform`) ([`crate::circle`]) |
 //!
 //! A `boxing` env is one learner seat (red) against a bound opponent (blue
-//! holding a zero action: the standing controller, or the default pose).
+//! holding a zero action: the standing controller, or the default pose;
+//! or, for `league`, a corner like red's played by the opponents a league
+//! assigns, [`OpponentPool`]). A `circle` env is red against a bound blue
+//! (the league's opponents, or the uniform equilibrium).
 //! A `distill` env is a [`TeacherLabelled`](crate::latent::TeacherLabelled)
 //! tracker: the actor hosting it runs the frozen teacher's forward pass,
 //! and its chunks carry the labels in the observations.
 
+use crate::OpponentPool;
 use crate::classic::Classic;
 use crate::duel::Duel;
 use crate::env::Env;
@@ -115,6 +120,41 @@ pub fn env_seed(seed: u64, index: usize) -> u64 {
 pub trait EnvMaker: Send + Sync {
     /// The environment with global index `index` of a run seeded `seed`.
     fn env(&self, seed: u64, index: usize) -> Box<dyn Env>;
+    /// Whether the envs' opponents come from a league ([`OpponentPool`]):
+    /// then [`set_opponents`](Self::set_opponents) comes before any
+    /// [`env`](Self::env). None by default.
+    fn league_opponents(&self) -> bool {
+        false
+    }
+    /// The pool that league opponents are drawn from (once; later calls
+    /// are ignored).
+    fn set_opponents(&self, _pool: Arc<dyn OpponentPool>) {}
+}
+
+/// A maker's league pool, set once by the actor hosting its envs.
+#[derive(Default)]
+struct LeagueSlot(std::sync::OnceLock<Arc<dyn OpponentPool>>);
+
+impl LeagueSlot {
+    fn set(&self, pool: Arc<dyn OpponentPool>) {
+        let _ = self.0.set(pool);
+    }
+
+    /// Env `index`'s league seat (zero actions, no results, while no pool
+    /// is set: a host probing the env's seats, such as the learner).
+    fn controller(&self, seed: u64, index: usize) -> Box<dyn crate::SeatController> {
+        struct NoPool;
+        impl OpponentPool for NoPool {
+            fn draw(&self, _u: f64) -> Option<(Arc<str>, Arc<crate::policy::Policy>)> {
+                None
+            }
+            fn finished(&self, _opponent: &str, _seat: usize, _outcome: &crate::Outcome) {}
+        }
+        let pool = self.0.get().cloned().unwrap_or_else(|| Arc::new(NoPool));
+        // Its own stream of draws, apart from the env's.
+        let seed = env_seed(seed, index) ^ 0x1ea9_0e00_0000_0001;
+        Box::new(crate::PoolOpponent::new(pool, seed))
+    }
 }
 
 /// A named family of environments.
@@ -144,7 +184,7 @@ impl TaskRegistry {
         }
     }
 
-    /// `cartpole`, `pendulum`, `duel`, `tracker`, `distill` and `boxing`.
+    /// `cartpole`, `pendulum`, `duel`, `tracker`, `distill`, `boxing` and `circle`.
     pub fn builtin() -> Self {
         let mut r = Self::empty();
         for t in [
@@ -154,6 +194,7 @@ impl TaskRegistry {
             Box::new(TrackerTask),
             Box::new(DistillTask),
             Box::new(BoxingTask),
+            Box::new(CircleTask),
         ] {
             r.register(t).expect("built-in names are distinct");
         }
@@ -300,6 +341,102 @@ impl Task for DuelTask {
 impl EnvMaker for DuelTask {
     fn env(&self, seed: u64, index: usize) -> Box<dyn Env> {
         Box::new(Duel::new(env_seed(seed, index)))
+    }
+}
+
+/// The circle game's config table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CircleTaskConfig {
+    /// Blue: `league` (opponents the league assigns) or `uniform` (moves
+    /// uniform round the circle: the equilibrium).
+    #[serde(default = "league")]
+    opponent: String,
+}
+
+fn league() -> String {
+    "league".into()
+}
+
+/// [`crate::Circle`], red learning against a bound blue.
+struct CircleTask;
+
+struct CircleMaker {
+    league: bool,
+    pool: LeagueSlot,
+}
+
+/// Blue of the `uniform` circle: the equilibrium, from its own seeded stream.
+struct UniformMoves(rand_chacha::ChaCha8Rng);
+
+impl crate::SeatController for UniformMoves {
+    fn describe(&self) -> String {
+        "uniform moves".into()
+    }
+    fn act(&mut self, _obs: &[f32], action: &mut [f32]) {
+        use rand::Rng;
+        let t = self
+            .0
+            .random_range(-std::f64::consts::PI..std::f64::consts::PI);
+        action[0] = t.cos() as f32;
+        action[1] = t.sin() as f32;
+    }
+}
+
+impl CircleTask {
+    fn parse(config: &toml::Table) -> Result<CircleTaskConfig, TaskError> {
+        let c = CircleTaskConfig::deserialize(config.clone())
+            .map_err(|e| config_error("circle", "config", e.message()))?;
+        if !["league", "uniform"].contains(&c.opponent.as_str()) {
+            let problem = format!("`{}`: league or uniform", c.opponent);
+            return Err(config_error("circle", "opponent", problem));
+        }
+        Ok(c)
+    }
+}
+
+impl Task for CircleTask {
+    fn name(&self) -> &'static str {
+        "circle"
+    }
+    fn version(&self) -> u32 {
+        1
+    }
+    fn spec(&self, config: &toml::Table, _engine: EngineKind) -> Result<TaskSpec, TaskError> {
+        let c = Self::parse(config)?;
+        let mut spec = spec_of(self, EngineKind::Rapier, &c)?;
+        spec.engine = "none".into();
+        Ok(spec)
+    }
+    fn build(&self, spec: &TaskSpec) -> Result<Box<dyn EnvMaker>, TaskError> {
+        let c = Self::parse(&spec.config)?;
+        Ok(Box::new(CircleMaker {
+            league: c.opponent == "league",
+            pool: LeagueSlot::default(),
+        }))
+    }
+}
+
+impl EnvMaker for CircleMaker {
+    fn env(&self, seed: u64, index: usize) -> Box<dyn Env> {
+        let blue: Box<dyn crate::SeatController> = if self.league {
+            self.pool.controller(seed, index)
+        } else {
+            let rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(env_seed(
+                seed, index,
+            ));
+            Box::new(UniformMoves(rng))
+        };
+        Box::new(crate::Controlled::new(
+            Box::new(crate::Circle::new()),
+            vec![None, Some(blue)],
+        ))
+    }
+    fn league_opponents(&self) -> bool {
+        self.league
+    }
+    fn set_opponents(&self, pool: Arc<dyn OpponentPool>) {
+        self.pool.set(pool);
     }
 }
 
@@ -705,8 +842,10 @@ struct BoxingTaskConfig {
     /// prior through the decoder of `latent`).
     #[serde(default = "raw")]
     action: String,
-    /// Blue: `standing` (the high-stiffness standing controller) or `idle`
-    /// (a raw corner holding the default pose on the nominal gains).
+    /// Blue: `standing` (the high-stiffness standing controller), `idle`
+    /// (a raw corner holding the default pose on the nominal gains) or
+    /// `league` (a corner like red's, played by the opponents a league
+    /// assigns: self-play).
     #[serde(default = "standing")]
     opponent: String,
     /// The Stage II latent model (`latent` action), a checkpoint file.
@@ -730,6 +869,8 @@ struct BoxingMaker {
     config: crate::boxing::BoxingConfig,
     red: crate::boxing::Corner,
     blue: crate::boxing::Corner,
+    /// Blue is played by league opponents.
+    league: Option<LeagueSlot>,
 }
 
 impl BoxingTask {
@@ -768,10 +909,11 @@ impl BoxingTask {
         let blue = match c.opponent.as_str() {
             "standing" => Corner::Standing,
             "idle" => Corner::Raw,
+            "league" => red.clone(),
             other => {
                 return Err(Self::error(
                     "opponent",
-                    format!("`{other}`: standing or idle"),
+                    format!("`{other}`: standing, idle or league"),
                 ));
             }
         };
@@ -822,6 +964,7 @@ impl Task for BoxingTask {
             config: c.boxing,
             red,
             blue,
+            league: (c.opponent == "league").then(LeagueSlot::default),
         }))
     }
 }
@@ -836,11 +979,24 @@ impl EnvMaker for BoxingMaker {
             env_seed(seed, index),
         )
         .expect("the spec was built with these settings");
-        let blue = env.seats()[1].action_space.dim();
-        let hold = crate::ConstantAction(vec![0.0; blue]);
+        let blue: Box<dyn crate::SeatController> = match &self.league {
+            Some(slot) => slot.controller(seed, index),
+            None => {
+                let width = env.seats()[1].action_space.dim();
+                Box::new(crate::ConstantAction(vec![0.0; width]))
+            }
+        };
         Box::new(crate::Controlled::new(
             Box::new(env),
-            vec![None, Some(Box::new(hold))],
+            vec![None, Some(blue)],
         ))
+    }
+    fn league_opponents(&self) -> bool {
+        self.league.is_some()
+    }
+    fn set_opponents(&self, pool: Arc<dyn OpponentPool>) {
+        if let Some(slot) = &self.league {
+            slot.set(pool);
+        }
     }
 }

@@ -8,9 +8,12 @@
 //! kept ([`Controlled::bound_steps`]) for whoever scores the game (the
 //! league), not passed to the learner.
 
-use crate::env::{Env, Seat, Step};
+use crate::env::{Env, Outcome, Seat, Step};
 use crate::policy::{AcWorkspace, Policy};
 use nalgebra::Vector3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::sync::Arc;
 use striker_sim::motion::{MotionClip, MotionLibrary};
 use striker_sim::obs::ObsLayout;
 use striker_sim::robot::RobotModel;
@@ -24,6 +27,64 @@ pub trait SeatController: Send {
     fn reset(&mut self) {}
     /// Writes the seat's action for its observation.
     fn act(&mut self, obs: &[f32], action: &mut [f32]);
+    /// The episode ended; the controller sits in seat `seat` and the env
+    /// scored it `outcome` (seat 0's side; `None` if the task keeps no
+    /// score).
+    fn episode_end(&mut self, _seat: usize, _outcome: Option<&Outcome>) {}
+}
+
+/// Where league-assigned opponents come from: the population an actor's
+/// league client keeps, with the mixture its method's matchmaking gives.
+pub trait OpponentPool: Send + Sync {
+    /// This episode's opponent for a draw `u` uniform in `[0, 1)`: its
+    /// population id and policy; `None` while the pool is empty.
+    fn draw(&self, u: f64) -> Option<(Arc<str>, Arc<Policy>)>;
+    /// An episode against `opponent`, who sat in seat `seat`, ended so.
+    fn finished(&self, opponent: &str, seat: usize, outcome: &Outcome);
+}
+
+/// A seat played by the league: each episode an opponent drawn from the
+/// pool (its own seeded stream of draws), playing its policy's mixed
+/// strategy (sampled actions); zero actions while the pool is empty.
+pub struct PoolOpponent {
+    pool: Arc<dyn OpponentPool>,
+    rng: ChaCha8Rng,
+    current: Option<(Arc<str>, Arc<Policy>)>,
+    ws: AcWorkspace,
+}
+
+impl PoolOpponent {
+    pub fn new(pool: Arc<dyn OpponentPool>, seed: u64) -> Self {
+        PoolOpponent {
+            pool,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            current: None,
+            ws: AcWorkspace::default(),
+        }
+    }
+}
+
+impl SeatController for PoolOpponent {
+    fn describe(&self) -> String {
+        match &self.current {
+            Some((id, _)) => format!("league opponent {id}"),
+            None => "league opponent (none yet)".into(),
+        }
+    }
+    fn reset(&mut self) {
+        self.current = self.pool.draw(self.rng.random());
+    }
+    fn act(&mut self, obs: &[f32], action: &mut [f32]) {
+        match &self.current {
+            Some((_, p)) => p.act_sampled(&mut self.ws, obs, &mut self.rng, action),
+            None => action.fill(0.0),
+        }
+    }
+    fn episode_end(&mut self, seat: usize, outcome: Option<&Outcome>) {
+        if let (Some((id, _)), Some(o)) = (&self.current, outcome) {
+            self.pool.finished(id, seat, o);
+        }
+    }
 }
 
 /// A frozen policy's deterministic action (Gaussian mean, most likely choice).
@@ -328,7 +389,19 @@ impl Env for Controlled {
         for (out, (_, s)) in steps.iter_mut().zip(free) {
             *out = *s;
         }
+        if self.steps.iter().any(Step::done) {
+            let outcome = self.env.outcome();
+            for (seat, c) in self.controllers.iter_mut().enumerate() {
+                if let Some(c) = c {
+                    c.episode_end(seat, outcome.as_ref());
+                }
+            }
+        }
         self.export_obs(obs);
+    }
+
+    fn outcome(&self) -> Option<Outcome> {
+        self.env.outcome()
     }
 
     fn diagnostics(&self, seat: usize, out: &mut Vec<f64>) {

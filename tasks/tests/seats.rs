@@ -151,7 +151,7 @@ fn specs_are_complete_hashed_and_checked() {
     assert_eq!(
         r.names(),
         [
-            "boxing", "cartpole", "distill", "duel", "pendulum", "tracker"
+            "boxing", "cartpole", "circle", "distill", "duel", "pendulum", "tracker"
         ]
     );
     let none = toml::Table::new();

@@ -21,6 +21,8 @@ pub fn task_preset(name: &str) -> Option<PpoConfig> {
         // config/default.toml [ppo]), one env thread per actor.
         // The warmup's (`[warmup.ppo]`).
         "boxing" => Some(crate::warmup::WarmupConfig::default().ppo),
+        // The in-process test game's best responses (`striker train circle`).
+        "circle" => Some(crate::nfsp::circle_ppo()),
         "tracker" => Some(PpoConfig {
             num_envs: 32,
             init_noise_std: 0.5,

@@ -36,9 +36,6 @@ pub enum DecodeErrorKind {
     WrongVersion { found: u16, expected: u16 },
     #[error("unknown message kind {0}")]
     UnknownKind(u16),
-    /// A kind reserved for the league with no layout yet.
-    #[error("message kind {0:?} is reserved (no layout yet)")]
-    ReservedKind(MessageKind),
     /// A valid message of another kind than the decoder reads.
     #[error("expected a {expected:?} message, found {found:?}")]
     WrongKind {
@@ -86,6 +83,9 @@ pub enum DecodeErrorKind {
     /// Two tensors have the same name.
     #[error("tensor {index} has the same name as tensor {other}")]
     DuplicateName { index: usize, other: usize },
+    /// A value outside the range its field allows.
+    #[error("{value} is outside {range}")]
+    OutOfRange { value: f64, range: &'static str },
     /// A zero-copy view needs the input aligned to `required` bytes.
     #[error("input at address {address:#x} is not {required}-byte aligned (use the owned decoder)")]
     Misaligned { address: usize, required: usize },

@@ -3,11 +3,14 @@
 
 use super::chunk_decode::decode_chunk_with;
 use super::control::{decode_heartbeat_with, decode_hello_with};
-use super::error::{DecodeError, DecodeErrorKind};
+use super::error::DecodeError;
 use super::header::{DecodeLimits, peek_kind};
+use super::league::{decode_match_with, decode_samples_with};
 use super::policy::decode_policy_with;
 use super::wire::Encode;
-use crate::messages::{Heartbeat, Hello, MessageKind, PolicySnapshot, TrajectoryChunk};
+use crate::messages::{
+    Heartbeat, Hello, MatchResult, MessageKind, PolicySnapshot, ReservoirSamples, TrajectoryChunk,
+};
 
 /// One decoded message of any kind.
 // A chunk's 360 bytes of Vec headers are moved once per decode; boxing
@@ -19,6 +22,8 @@ pub enum Message {
     Policy(PolicySnapshot),
     Hello(Hello),
     Heartbeat(Heartbeat),
+    Match(MatchResult),
+    Samples(ReservoirSamples),
 }
 
 impl Message {
@@ -28,6 +33,8 @@ impl Message {
             Message::Policy(_) => MessageKind::PolicySnapshot,
             Message::Hello(_) => MessageKind::Hello,
             Message::Heartbeat(_) => MessageKind::Heartbeat,
+            Message::Match(_) => MessageKind::MatchResult,
+            Message::Samples(_) => MessageKind::ReservoirSamples,
         }
     }
 
@@ -37,6 +44,8 @@ impl Message {
             Message::Policy(m) => m,
             Message::Hello(m) => m,
             Message::Heartbeat(m) => m,
+            Message::Match(m) => m,
+            Message::Samples(m) => m,
         }
     }
 }
@@ -56,17 +65,14 @@ pub fn decode(bytes: &[u8]) -> Result<Message, DecodeError> {
     decode_with(bytes, &DecodeLimits::default())
 }
 
-/// Decodes a message of any kind under `limits`; a league kind without a
-/// layout yet is [`super::DecodeErrorKind::ReservedKind`].
+/// Decodes a message of any kind under `limits`.
 pub fn decode_with(bytes: &[u8], limits: &DecodeLimits) -> Result<Message, DecodeError> {
     Ok(match peek_kind(bytes)? {
         MessageKind::TrajectoryChunk => Message::Chunk(decode_chunk_with(bytes, limits)?),
         MessageKind::PolicySnapshot => Message::Policy(decode_policy_with(bytes, limits)?),
         MessageKind::Hello => Message::Hello(decode_hello_with(bytes, limits)?),
         MessageKind::Heartbeat => Message::Heartbeat(decode_heartbeat_with(bytes, limits)?),
-        kind @ (MessageKind::MatchResult | MessageKind::ReservoirSamples) => {
-            let reserved = DecodeErrorKind::ReservedKind(kind);
-            return Err(DecodeError::new(reserved, Some(kind), "header.kind", 6));
-        }
+        MessageKind::MatchResult => Message::Match(decode_match_with(bytes, limits)?),
+        MessageKind::ReservoirSamples => Message::Samples(decode_samples_with(bytes, limits)?),
     })
 }

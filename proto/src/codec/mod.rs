@@ -21,7 +21,7 @@
 //! |---|---|---|
 //! | 0 | `[u8; 4]` | magic `b"STRK"` |
 //! | 4 | u16 | schema_version |
-//! | 6 | u16 | kind ([`crate::MessageKind`]; 16, 17 reserved for the league) |
+//! | 6 | u16 | kind ([`crate::MessageKind`]) |
 //! | 8 | u64 | body_len (message = 16 + body_len bytes) |
 //!
 //! ## Trajectory chunk (kind 1)
@@ -67,6 +67,24 @@
 //! `steps_per_s` f32 (finite), `run_id`, `chunks_sent`, `env_steps`,
 //! `policy_version`, `rss_bytes` u64, `last` u32 (0/1), reserved u32 (0).
 //!
+//! ## Match result (kind 16)
+//!
+//! [`MatchHeader`] at 16..72: `actor_id` u32, `steps` u32, `run_id` u64,
+//! `seq` u64, `learner_version` u64, `score` f32 (finite, in `[0, 1]`),
+//! `learner_seat` u32 (0/1), `agent_len`, `opponent_len`, `num_figures`
+//! (≤ [`MAX_FIGURES`]) u32, reserved u32 (0); then the agent and opponent
+//! strings, each padded; then per figure a [`FigureHeader`] (`name_len`
+//! u32, reserved u32, two finite f32: the learning seat's value and the
+//! opponent's) and its name, padded.
+//!
+//! ## Reservoir samples (kind 17)
+//!
+//! [`SamplesHeader`] at 16..64: `actor_id` u32, `num_samples` n u32,
+//! `run_id` u64, `seq` u64, `policy_version` u64, `obs_dim` u32,
+//! `action_dim` u32 (each ≥ 1), `agent_len` u32, reserved u32 (0); then the
+//! agent string, observations f32 × n·obs_dim and actions f32 ×
+//! n·action_dim (finite), each padded.
+//!
 //! ## Fuzzing
 //!
 //! `proto/fuzz` holds one `cargo fuzz` target per decoder; see its README.
@@ -81,6 +99,7 @@ mod chunk_decode;
 mod control;
 mod error;
 mod header;
+mod league;
 mod message;
 mod policy;
 mod view;
@@ -94,6 +113,10 @@ pub use control::{
 };
 pub use error::{DecodeError, DecodeErrorKind};
 pub use header::{DecodeLimits, HEADER_LEN, MAGIC, MessageHeader, peek_kind};
+pub use league::{
+    FigureHeader, MAX_FIGURES, MatchHeader, SamplesHeader, decode_match, decode_match_with,
+    decode_samples, decode_samples_with,
+};
 pub use message::{Message, decode, decode_with};
 pub use policy::{POLICY_HEADER_LEN, PolicyHeader, decode_policy, decode_policy_with};
 pub use view::{ChunkView, VIEW_ALIGN, view_chunk, view_chunk_with};

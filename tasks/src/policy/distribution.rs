@@ -53,6 +53,13 @@ impl Actor {
             Actor::Categorical(_) => 1,
         }
     }
+    /// The Gaussian's log σ per action (none for a categorical).
+    pub fn log_std(&self) -> &[f32] {
+        match self {
+            Actor::Gaussian(g) => g.log_std(),
+            Actor::Categorical(_) => &[],
+        }
+    }
     /// Width of the distribution parameters.
     pub fn dist_width(&self) -> usize {
         self.mlp().out_dim()

@@ -174,6 +174,24 @@ impl Policy {
             .act(&ws.actor, &mut unused, true, actions, &mut lp);
     }
 
+    /// Actions sampled from the policy's distribution for row-major
+    /// observations `[B, obs]`, written row-major `[B, A]` (a frozen
+    /// opponent that plays a mixed strategy, not only its mean).
+    pub fn act_sampled<R: Rng + ?Sized>(
+        &self,
+        ws: &mut AcWorkspace,
+        obs: &[f32],
+        rng: &mut R,
+        actions: &mut [f32],
+    ) {
+        let d = self.obs_dim();
+        let b = obs.len() / d;
+        self.load_obs(ws, MatRef::from_row_major_slice(obs, b, d));
+        self.actor_forward(ws);
+        let mut lp = vec![0.0; b];
+        self.actor.act(&ws.actor, rng, false, actions, &mut lp);
+    }
+
     /// Writes the networks and the normaliser into a checkpoint.
     pub fn save(&self, ck: &mut Checkpoint) {
         ck.add_params(self.actor.params());

@@ -1,0 +1,484 @@
+//! Self-play's population (store schema 4): every policy an agent's
+//! opponents may be drawn from, versioned, with the matches its learning
+//! seat played against them, and the matchmaking of each method.
+//!
+//! **Entries** (`population` table): an id (`br-{version}`: a snapshot
+//! of the learner's best response at that policy version;
+//! `avg-{version}`: the average policy `π̄` after `version` fits of
+//! NFSP; `fixed`: a frozen opponent), the agent, the kind, the version,
+//! the encoded [`PolicySnapshot`](striker_proto::PolicySnapshot) and its
+//! sha256, and, for a task with a known answer, the entry's
+//! exploitability.
+//!
+//! **Matches** (`matches` table): one per (sender, seq) of the reserved
+//! [`MatchResult`](striker_proto::MatchResult) message, so a re-sent
+//! result is stored once: the learner's version, the opponent, the
+//! learning seat's score and the task's figures.
+//!
+//! **Matchmaking** ([`matchup`]), the opponent mixture every actor
+//! environment draws from, per episode:
+//!
+//! | method | opponent |
+//! |---|---|
+//! | `ls-nfsp` | NFSP's `σ` of the agent: its latest best response with probability `η`, its latest average `π̄` otherwise (the best response alone before the first `π̄`) |
+//! | `naive-sp` | the latest best response |
+//! | `fictitious-sp` | uniform over every best-response snapshot so far (no average network) |
+//! | `fixed` | the frozen opponent (PPO-only; the learner trains against it alone) |
+
+use crate::store::{Store, StoreError, Stored, sha256_hex};
+use rusqlite::{OptionalExtension, params};
+use serde::{Deserialize, Serialize};
+
+/// How an agent's opponents are drawn (module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    LsNfsp,
+    NaiveSp,
+    FictitiousSp,
+    Fixed,
+}
+
+impl Method {
+    /// Whether the method keeps a reservoir and an average policy.
+    pub fn averages(self) -> bool {
+        self == Method::LsNfsp
+    }
+}
+
+/// What a population entry is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EntryKind {
+    BestResponse,
+    Average,
+    Fixed,
+}
+
+impl EntryKind {
+    fn name(self) -> &'static str {
+        match self {
+            EntryKind::BestResponse => "best_response",
+            EntryKind::Average => "average",
+            EntryKind::Fixed => "fixed",
+        }
+    }
+
+    fn parse(s: &str) -> Option<Self> {
+        [
+            EntryKind::BestResponse,
+            EntryKind::Average,
+            EntryKind::Fixed,
+        ]
+        .into_iter()
+        .find(|k| k.name() == s)
+    }
+
+    /// The entry id of version `version`.
+    pub fn id(self, version: u64) -> String {
+        match self {
+            EntryKind::BestResponse => format!("br-{version}"),
+            EntryKind::Average => format!("avg-{version}"),
+            EntryKind::Fixed => "fixed".into(),
+        }
+    }
+}
+
+/// One population entry without its snapshot bytes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Entry {
+    pub id: String,
+    pub agent: String,
+    pub kind: EntryKind,
+    pub version: u64,
+    pub sha256: String,
+    /// Unix seconds.
+    pub created: f64,
+    /// For a task with a known answer (the circle): what a best response
+    /// earns against the entry.
+    pub exploitability: Option<f64>,
+}
+
+/// One match of a learning seat against a population entry.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Match {
+    pub sender: String,
+    pub seq: u64,
+    pub agent: String,
+    pub learner_version: u64,
+    pub opponent: String,
+    /// The learning seat's, in `[0, 1]`.
+    pub score: f64,
+    pub steps: u64,
+    /// Name → (learning seat, opponent).
+    pub figures: Vec<(String, [f64; 2])>,
+    /// Unix seconds.
+    pub at: f64,
+}
+
+/// The opponent mixture of `method` over `entries` (an agent's, in
+/// creation order): (entry id, probability), summing to 1; empty while
+/// there is nothing to draw.
+pub fn matchup(method: Method, eta: f64, entries: &[Entry]) -> Vec<(String, f64)> {
+    let latest = |kind| entries.iter().rev().find(|e| e.kind == kind);
+    let br = latest(EntryKind::BestResponse);
+    match method {
+        Method::NaiveSp => br.map(|e| vec![(e.id.clone(), 1.0)]).unwrap_or_default(),
+        Method::LsNfsp => match (br, latest(EntryKind::Average)) {
+            (Some(b), Some(a)) => vec![(b.id.clone(), eta), (a.id.clone(), 1.0 - eta)],
+            (Some(b), None) => vec![(b.id.clone(), 1.0)],
+            (None, Some(a)) => vec![(a.id.clone(), 1.0)],
+            (None, None) => Vec::new(),
+        },
+        Method::FictitiousSp => {
+            let all: Vec<&Entry> = entries
+                .iter()
+                .filter(|e| e.kind == EntryKind::BestResponse)
+                .collect();
+            let p = 1.0 / all.len().max(1) as f64;
+            all.into_iter().map(|e| (e.id.clone(), p)).collect()
+        }
+        Method::Fixed => latest(EntryKind::Fixed)
+            .map(|e| vec![(e.id.clone(), 1.0)])
+            .unwrap_or_default(),
+    }
+}
+
+/// `[selfplay]`: a league server's self-play agent; every field documents
+/// its default.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SelfPlayConfig {
+    /// The matchmaking (module docs). Default `ls-nfsp`.
+    pub method: Method,
+    /// The learning agent's name. Default `agent`.
+    pub agent: String,
+    /// NFSP's anticipatory parameter: the probability that the opponent
+    /// plays the best response rather than `π̄`. Default 0.1 (the paper's).
+    pub eta: f64,
+    /// Learner policy versions between best-response snapshots entering
+    /// the population (the first one always enters). Default 5.
+    pub snapshot_every: u64,
+    /// `K`, the reservoir's slots (NFSP). Default 10^6 (the paper's).
+    pub reservoir_capacity: u64,
+    /// The reservoir's slot draws. Default 0.
+    pub reservoir_seed: u64,
+    /// `π̄`'s Adam step size. Default 3e-3.
+    pub sl_lr: f64,
+    /// Adam steps per fit of `π̄`, on minibatches of `sl_batch`. Defaults 20 and 128.
+    pub sl_steps: usize,
+    pub sl_batch: usize,
+    /// New reservoir samples per fit of `π̄` (the fits keep pace with the
+    /// best response's data, as NFSP's alternate updates do). Default 1024.
+    pub sl_samples_per_fit: u64,
+    /// Fits between `π̄` versions entering the population. Default 5.
+    pub average_every: u64,
+    /// For `fixed`: the opponent, a policy checkpoint (a warmup or learner
+    /// run's `checkpoints/latest.safetensors`) of the learner's
+    /// architecture. Default none.
+    pub fixed: Option<std::path::PathBuf>,
+}
+
+impl Default for SelfPlayConfig {
+    fn default() -> Self {
+        SelfPlayConfig {
+            method: Method::LsNfsp,
+            agent: "agent".into(),
+            eta: 0.1,
+            snapshot_every: 5,
+            reservoir_capacity: crate::reservoir::DEFAULT_CAPACITY,
+            reservoir_seed: 0,
+            sl_lr: 3e-3,
+            sl_steps: 20,
+            sl_batch: 128,
+            sl_samples_per_fit: 1024,
+            average_every: 5,
+            fixed: None,
+        }
+    }
+}
+
+impl SelfPlayConfig {
+    /// Refuses settings out of range, naming the key.
+    pub fn validate(&self) -> Result<(), String> {
+        let bad = |key: &str, why: &str| Err(format!("selfplay.{key}: {why}"));
+        if !(self.eta > 0.0 && self.eta <= 1.0) {
+            return bad("eta", "must lie in (0, 1]");
+        }
+        if self.snapshot_every == 0 || self.average_every == 0 {
+            return bad("snapshot_every / average_every", "must be at least 1");
+        }
+        if self.reservoir_capacity == 0 || self.sl_batch == 0 {
+            return bad("reservoir_capacity / sl_batch", "must be at least 1");
+        }
+        if !(self.sl_lr > 0.0 && self.sl_lr.is_finite()) {
+            return bad("sl_lr", "must be a positive number");
+        }
+        if self.sl_samples_per_fit == 0 {
+            return bad("sl_samples_per_fit", "must be at least 1");
+        }
+        if !crate::wire::valid_actor_name(&self.agent) {
+            return bad("agent", "1–100 characters of [A-Za-z0-9_.-]");
+        }
+        if (self.method == Method::Fixed) != self.fixed.is_some() {
+            return bad("fixed", "a checkpoint for method `fixed`, and only for it");
+        }
+        Ok(())
+    }
+}
+
+fn now() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
+}
+
+impl Store {
+    /// Adds an entry with its encoded snapshot; an id stored before is a
+    /// [`Stored::Duplicate`] if its bytes are the same, a conflict if not.
+    pub fn add_entry(
+        &mut self,
+        agent: &str,
+        kind: EntryKind,
+        version: u64,
+        snapshot: &[u8],
+    ) -> Result<(Entry, Stored), StoreError> {
+        let id = kind.id(version);
+        let sha = sha256_hex(snapshot);
+        if let Some(old) = self.entry(&id)? {
+            if old.sha256 == sha && old.agent == agent {
+                return Ok((old, Stored::Duplicate));
+            }
+            return Err(StoreError::Conflict {
+                id,
+                field: "population snapshot",
+            });
+        }
+        let created = now();
+        self.conn()
+            .execute(
+                "INSERT INTO population (id, agent, kind, version, sha256, snapshot, created)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+                params![
+                    id,
+                    agent,
+                    kind.name(),
+                    version as i64,
+                    sha,
+                    snapshot,
+                    created
+                ],
+            )
+            .map_err(|e| self.sql(e))?;
+        let entry = Entry {
+            id,
+            agent: agent.into(),
+            kind,
+            version,
+            sha256: sha,
+            created,
+            exploitability: None,
+        };
+        Ok((entry, Stored::New))
+    }
+
+    /// Records an entry's exploitability.
+    pub fn set_exploitability(&mut self, id: &str, value: f64) -> Result<(), StoreError> {
+        self.conn()
+            .execute(
+                "UPDATE population SET exploitability = ?2 WHERE id = ?1",
+                params![id, value],
+            )
+            .map_err(|e| self.sql(e))?;
+        Ok(())
+    }
+
+    fn entry_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<Entry> {
+        let kind: String = r.get(2)?;
+        Ok(Entry {
+            id: r.get(0)?,
+            agent: r.get(1)?,
+            kind: EntryKind::parse(&kind).unwrap_or(EntryKind::Fixed),
+            version: r.get::<_, i64>(3)? as u64,
+            sha256: r.get(4)?,
+            created: r.get(5)?,
+            exploitability: r.get(6)?,
+        })
+    }
+
+    const ENTRY_COLUMNS: &str = "id, agent, kind, version, sha256, created, exploitability";
+
+    /// The entry `id`.
+    pub fn entry(&self, id: &str) -> Result<Option<Entry>, StoreError> {
+        let sql = format!(
+            "SELECT {} FROM population WHERE id = ?1",
+            Self::ENTRY_COLUMNS
+        );
+        self.conn()
+            .query_row(&sql, params![id], Self::entry_row)
+            .optional()
+            .map_err(|e| self.sql(e))
+    }
+
+    /// Agent `agent`'s entries in creation order.
+    pub fn entries(&self, agent: &str) -> Result<Vec<Entry>, StoreError> {
+        let sql = format!(
+            "SELECT {} FROM population WHERE agent = ?1 ORDER BY created, version",
+            Self::ENTRY_COLUMNS
+        );
+        let mut st = self.conn().prepare(&sql).map_err(|e| self.sql(e))?;
+        let rows = st
+            .query_map(params![agent], Self::entry_row)
+            .and_then(|r| r.collect::<Result<Vec<_>, _>>());
+        rows.map_err(|e| self.sql(e))
+    }
+
+    /// The encoded snapshot of entry `id`.
+    pub fn entry_snapshot(&self, id: &str) -> Result<Option<Vec<u8>>, StoreError> {
+        self.conn()
+            .query_row(
+                "SELECT snapshot FROM population WHERE id = ?1",
+                params![id],
+                |r| r.get(0),
+            )
+            .optional()
+            .map_err(|e| self.sql(e))
+    }
+
+    /// Stores a match once per (sender, seq).
+    pub fn record_match(&mut self, m: &Match) -> Result<Stored, StoreError> {
+        let figures = serde_json::to_string(&m.figures).expect("figures serialise");
+        let n = self
+            .conn()
+            .execute(
+                "INSERT OR IGNORE INTO matches (sender, seq, agent, learner_version, opponent, score, steps, figures, at)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
+                params![
+                    m.sender,
+                    m.seq as i64,
+                    m.agent,
+                    m.learner_version as i64,
+                    m.opponent,
+                    m.score,
+                    m.steps as i64,
+                    figures,
+                    m.at
+                ],
+            )
+            .map_err(|e| self.sql(e))?;
+        Ok(if n == 1 {
+            Stored::New
+        } else {
+            Stored::Duplicate
+        })
+    }
+
+    /// Agent `agent`'s matches in the order they were stored.
+    pub fn matches(&self, agent: &str) -> Result<Vec<Match>, StoreError> {
+        let mut st = self
+            .conn()
+            .prepare(
+                "SELECT sender, seq, agent, learner_version, opponent, score, steps, figures, at
+                 FROM matches WHERE agent = ?1 ORDER BY rowid",
+            )
+            .map_err(|e| self.sql(e))?;
+        let rows = st
+            .query_map(params![agent], |r| {
+                let figures: String = r.get(7)?;
+                Ok(Match {
+                    sender: r.get(0)?,
+                    seq: r.get::<_, i64>(1)? as u64,
+                    agent: r.get(2)?,
+                    learner_version: r.get::<_, i64>(3)? as u64,
+                    opponent: r.get(4)?,
+                    score: r.get(5)?,
+                    steps: r.get::<_, i64>(6)? as u64,
+                    figures: serde_json::from_str(&figures).unwrap_or_default(),
+                    at: r.get(8)?,
+                })
+            })
+            .and_then(|r| r.collect::<Result<Vec<_>, _>>());
+        rows.map_err(|e| self.sql(e))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn entry(id: &str, kind: EntryKind) -> Entry {
+        Entry {
+            id: id.into(),
+            agent: "a".into(),
+            kind,
+            version: 0,
+            sha256: String::new(),
+            created: 0.0,
+            exploitability: None,
+        }
+    }
+
+    #[test]
+    fn each_method_draws_its_opponents() {
+        use EntryKind::*;
+        let pop = vec![
+            entry("br-0", BestResponse),
+            entry("br-5", BestResponse),
+            entry("avg-1", Average),
+            entry("br-10", BestResponse),
+        ];
+        assert_eq!(
+            matchup(Method::NaiveSp, 0.1, &pop),
+            vec![("br-10".into(), 1.0)]
+        );
+        assert_eq!(
+            matchup(Method::LsNfsp, 0.1, &pop),
+            vec![("br-10".into(), 0.1), ("avg-1".into(), 0.9)]
+        );
+        let fsp = matchup(Method::FictitiousSp, 0.1, &pop);
+        assert_eq!(fsp.len(), 3);
+        assert!(fsp.iter().all(|(_, p)| (p - 1.0 / 3.0).abs() < 1e-12));
+        assert!(matchup(Method::Fixed, 0.1, &pop).is_empty());
+        assert_eq!(
+            matchup(Method::LsNfsp, 0.1, &pop[..1]),
+            vec![("br-0".into(), 1.0)]
+        );
+        assert!(matchup(Method::NaiveSp, 0.1, &[]).is_empty());
+    }
+
+    #[test]
+    fn entries_and_matches_are_stored_once() {
+        let mut s = Store::open(std::path::Path::new(":memory:")).unwrap();
+        let (e, st) = s
+            .add_entry("a", EntryKind::BestResponse, 3, b"snap")
+            .unwrap();
+        assert_eq!((e.id.as_str(), st), ("br-3", Stored::New));
+        assert_eq!(
+            s.add_entry("a", EntryKind::BestResponse, 3, b"snap")
+                .unwrap()
+                .1,
+            Stored::Duplicate
+        );
+        assert!(
+            s.add_entry("a", EntryKind::BestResponse, 3, b"other")
+                .is_err()
+        );
+        assert_eq!(s.entry_snapshot("br-3").unwrap().unwrap(), b"snap");
+        s.set_exploitability("br-3", 0.25).unwrap();
+        assert_eq!(s.entries("a").unwrap()[0].exploitability, Some(0.25));
+        let m = Match {
+            sender: "actor-1".into(),
+            seq: 1,
+            agent: "a".into(),
+            learner_version: 4,
+            opponent: "br-3".into(),
+            score: 0.5,
+            steps: 1,
+            figures: vec![("payoff".into(), [0.0, 0.0])],
+            at: 1.0,
+        };
+        assert_eq!(s.record_match(&m).unwrap(), Stored::New);
+        assert_eq!(s.record_match(&m).unwrap(), Stored::Duplicate);
+        assert_eq!(s.matches("a").unwrap(), vec![m]);
+    }
+}

@@ -1,0 +1,188 @@
+//! Self-play through the service: the test game (`circle`, a continuous
+//! rock-paper-scissors with a known answer) trained by `striker learner`
+//! with two `striker actor`s whose opponents a `striker league serve
+//! --selfplay` assigns, all over Zenoh on loopback, fixed seeds.
+//!
+//! Through the service: the learner's best responses enter the league's
+//! population from its policy channel; LS-NFSP's actors play the mixture
+//! σ (best response and average policy) and fill the reservoir, on which
+//! the server fits average policies that enter the population with their
+//! exploitability (measured by the server); naive self-play's best
+//! responses stay exploitable by nearly 1 (they chase each other round
+//! the circle). Both leagues store the episodes' results.
+//!
+//! Not asserted (measured, issue 15 open): through the service the
+//! average's exploitability falls only to about 0.7 in this budget,
+//! where the in-process loop (`learner/tests/nfsp_circle.rs`) reaches
+//! 0.08: one symmetric agent against its own σ, with opponents refreshed
+//! by polling, learns differently from the two alternating agents there.
+
+mod common;
+
+use common::{ChildGuard, all_logs, free_port, spawn_striker, unique_prefix, wait_for};
+use serde_json::Value;
+use std::path::Path;
+use std::time::Duration;
+
+/// One self-play run of `method`: the population JSON at the end.
+fn selfplay(dir: &Path, method: &str, updates: u32) -> Value {
+    let (lp, sp) = (free_port(), free_port());
+    let (learner_ep, league_ep) = (format!("tcp/127.0.0.1:{lp}"), format!("tcp/127.0.0.1:{sp}"));
+    let prefix = unique_prefix(&format!("selfplay-{method}"));
+    let run_dir = dir.join(format!("learner-{method}"));
+    let db = dir.join(format!("{method}.db"));
+    let updates = updates.to_string();
+    let mut learner = spawn_striker(
+        dir,
+        &format!("learner-{method}"),
+        &[
+            "learner",
+            "--task",
+            "circle",
+            "--listen",
+            &learner_ep,
+            "--prefix",
+            &prefix,
+            "--run-dir",
+            run_dir.to_str().unwrap(),
+            "--max-updates",
+            &updates,
+            "--seed",
+            "3",
+        ],
+    );
+    let league = spawn_striker(
+        dir,
+        &format!("league-{method}"),
+        &[
+            "league",
+            "serve",
+            "--db",
+            db.to_str().unwrap(),
+            "--listen",
+            &league_ep,
+            "--learner",
+            &learner_ep,
+            "--prefix",
+            &prefix,
+            "--selfplay",
+            "--method",
+            method,
+            "--set",
+            "selfplay.sl_samples_per_fit=128",
+            "--set",
+            "selfplay.reservoir_capacity=4000",
+        ],
+    );
+    let actors: Vec<ChildGuard> = (0..2)
+        .map(|i| {
+            let id = i.to_string();
+            spawn_striker(
+                dir,
+                &format!("actor-{method}-{i}"),
+                &[
+                    "actor",
+                    "--connect",
+                    &learner_ep,
+                    "--league",
+                    &league_ep,
+                    "--prefix",
+                    &prefix,
+                    "--id",
+                    &id,
+                    "--envs",
+                    "8",
+                ],
+            )
+        })
+        .collect();
+    let status = learner.wait(Duration::from_secs(600));
+    let logs = || {
+        let mut all: Vec<&ChildGuard> = vec![&learner, &league];
+        all.extend(actors.iter());
+        all_logs(&all)
+    };
+    assert!(status.success(), "the learner failed\n{}", logs());
+    // The actors' last results reach the server.
+    std::thread::sleep(Duration::from_secs(2));
+    let population = || -> Option<Value> {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_striker"))
+            .args([
+                "league",
+                "population",
+                "--connect",
+                &league_ep,
+                "--prefix",
+                &prefix,
+            ])
+            .output()
+            .ok()?;
+        serde_json::from_slice(&out.stdout).ok()
+    };
+    wait_for("the population", Duration::from_secs(60), logs, population)
+}
+
+fn exploitability(pop: &Value, kind: &str) -> Vec<f64> {
+    pop["entries"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| e["kind"] == kind)
+        .map(|e| e["exploitability"].as_f64().unwrap())
+        .collect()
+}
+
+#[test]
+fn self_play_runs_through_the_league_learner_and_actors() {
+    let dir = tempfile::tempdir().unwrap();
+    let nfsp = selfplay(dir.path(), "ls-nfsp", 2000);
+    let naive = selfplay(dir.path(), "naive-sp", 500);
+    let avg = exploitability(&nfsp, "average");
+    let br = exploitability(&naive, "best_response");
+    eprintln!("LS-NFSP averages' exploitability: {avg:.3?}");
+    eprintln!("naive SP best responses' exploitability: {br:.3?}");
+    assert!(avg.len() >= 20, "too few average policies: {nfsp}");
+    assert!(
+        avg.iter().all(|e| (0.0..=1.0).contains(e)),
+        "exploitability outside [0, 1]: {avg:?}"
+    );
+    // A mixture is less exploitable than the pure best responses it averages.
+    let nfsp_br = exploitability(&nfsp, "best_response");
+    let br_mean = nfsp_br.iter().sum::<f64>() / nfsp_br.len() as f64;
+    let last = *avg.last().unwrap();
+    assert!(
+        last < br_mean - 0.1,
+        "LS-NFSP's last average {last:.3} vs its best responses {br_mean:.3}"
+    );
+    let tail = &br[br.len() / 2..];
+    let naive_tail = tail.iter().sum::<f64>() / tail.len() as f64;
+    assert!(
+        naive_tail > 0.8,
+        "naive SP's later best responses: exploitability {naive_tail:.3}"
+    );
+    // Every episode against a league opponent is stored, against
+    // opponents of the population only.
+    for pop in [&nfsp, &naive] {
+        let matches = pop["matches"].as_u64().unwrap();
+        assert!(matches > 1000, "{matches} matches stored: {pop}");
+        let ids: Vec<&str> = pop["entries"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e["id"].as_str().unwrap())
+            .collect();
+        for a in pop["against"].as_array().unwrap() {
+            assert!(ids.contains(&a["id"].as_str().unwrap()), "{a}");
+        }
+    }
+    // LS-NFSP's opponents include its averages; naive SP's are best responses.
+    let against = |pop: &Value, prefix: &str| {
+        pop["against"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|a| a["id"].as_str().unwrap().starts_with(prefix))
+    };
+    assert!(against(&nfsp, "avg-") && against(&nfsp, "br-"));
+    assert!(!against(&naive, "avg-"));
+}
