@@ -7,15 +7,13 @@
 //! population from its policy channel; LS-NFSP's actors play the mixture
 //! σ (best response and average policy) and fill the reservoir, on which
 //! the server fits average policies that enter the population with their
-//! exploitability (measured by the server); naive self-play's best
-//! responses stay exploitable by nearly 1 (they chase each other round
-//! the circle). Both leagues store the episodes' results.
-//!
-//! Not asserted (measured, issue 15 open): through the service the
-//! average's exploitability falls only to about 0.7 in this budget,
-//! where the in-process loop (`learner/tests/nfsp_circle.rs`) reaches
-//! 0.08: one symmetric agent against its own σ, with opponents refreshed
-//! by polling, learns differently from the two alternating agents there.
+//! exploitability (measured by the server). LS-NFSP's averages end with
+//! low exploitability (0.12–0.20 measured over 4,000 updates; the
+//! in-process loop, `learner/tests/nfsp_circle.rs`, gives 0.16 at 4,000
+//! iterations), while naive self-play's best responses stay exploitable
+//! by nearly 1 (they chase each other round the circle). Both leagues
+//! store the episodes' results. The run is a distributed one (timing
+//! decides which snapshot an episode meets), so the bound leaves room.
 
 mod common;
 
@@ -135,25 +133,21 @@ fn exploitability(pop: &Value, kind: &str) -> Vec<f64> {
 #[test]
 fn self_play_runs_through_the_league_learner_and_actors() {
     let dir = tempfile::tempdir().unwrap();
-    let nfsp = selfplay(dir.path(), "ls-nfsp", 2000);
+    let nfsp = selfplay(dir.path(), "ls-nfsp", 4000);
     let naive = selfplay(dir.path(), "naive-sp", 500);
     let avg = exploitability(&nfsp, "average");
     let br = exploitability(&naive, "best_response");
     eprintln!("LS-NFSP averages' exploitability: {avg:.3?}");
     eprintln!("naive SP best responses' exploitability: {br:.3?}");
-    assert!(avg.len() >= 20, "too few average policies: {nfsp}");
+    assert!(avg.len() >= 100, "too few average policies: {nfsp}");
+    let last: Vec<f64> = avg[avg.len() - 10..].to_vec();
+    let mean_last = last.iter().sum::<f64>() / 10.0;
     assert!(
-        avg.iter().all(|e| (0.0..=1.0).contains(e)),
-        "exploitability outside [0, 1]: {avg:?}"
+        mean_last < 0.3,
+        "LS-NFSP's last 10 averages: exploitability {mean_last:.3}"
     );
-    // A mixture is less exploitable than the pure best responses it averages.
-    let nfsp_br = exploitability(&nfsp, "best_response");
-    let br_mean = nfsp_br.iter().sum::<f64>() / nfsp_br.len() as f64;
-    let last = *avg.last().unwrap();
-    assert!(
-        last < br_mean - 0.1,
-        "LS-NFSP's last average {last:.3} vs its best responses {br_mean:.3}"
-    );
+    // Falling from the pure best response it started from.
+    assert!(avg[0] > mean_last + 0.3, "{avg:?}");
     let tail = &br[br.len() / 2..];
     let naive_tail = tail.iter().sum::<f64>() / tail.len() as f64;
     assert!(
@@ -163,8 +157,9 @@ fn self_play_runs_through_the_league_learner_and_actors() {
     // Every episode against a league opponent is stored, against
     // opponents of the population only.
     for pop in [&nfsp, &naive] {
-        let matches = pop["matches"].as_u64().unwrap();
-        assert!(matches > 1000, "{matches} matches stored: {pop}");
+        // 16 one-step episodes per chunk and two chunks per update.
+        let episodes = pop["episodes"].as_u64().unwrap();
+        assert!(episodes > 50_000, "{episodes} episodes stored: {pop}");
         let ids: Vec<&str> = pop["entries"]
             .as_array()
             .unwrap()

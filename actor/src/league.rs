@@ -12,8 +12,12 @@
 //!   chunk's (observation, action) pairs of the learning seat, all played
 //!   by the best response, go to `league/samples` as
 //!   [`ReservoirSamples`].
-//! - **Results.** Every episode against a league opponent goes to
-//!   `league/match` as a [`MatchResult`].
+//! - **Results.** The episodes against league opponents go to
+//!   `league/match` as [`MatchResult`]s, summed per opponent between
+//!   chunks.
+//! - **Pace.** Before each chunk the actor waits (up to 10 s) while
+//!   [`SAMPLES_HIGH`] reservoir batches are queued, so that the league's
+//!   reservoir and average policy keep pace with the best response.
 //!
 //! Samples and results are numbered per actor run from 1 when they are
 //! queued and sent in order, each until the server acknowledges it (it
@@ -35,6 +39,8 @@ use striker_tasks::{OpponentPool, Outcome};
 /// Reservoir batches and match results waiting for the league server, at most.
 pub const MAX_QUEUED: [usize; 2] = [64, 4096];
 const SAMPLES: usize = 0;
+/// Reservoir batches queued at which the actor waits before its next chunk.
+pub const SAMPLES_HIGH: usize = 4;
 const MATCHES: usize = 1;
 const REQUEST_TIMEOUT: Duration = Duration::from_secs(5);
 const REFRESH: Duration = Duration::from_millis(50);
@@ -49,6 +55,17 @@ pub struct LeagueCounts {
     /// Refused by the server (logged), or dropped on a full queue.
     pub refused: u64,
     pub dropped: u64,
+    /// Chunks held back for the league to take the samples queued.
+    pub waits: u64,
+}
+
+/// Episodes against one opponent, summed.
+#[derive(Default)]
+struct Aggregate {
+    episodes: u32,
+    score: f64,
+    steps: f64,
+    figures: Vec<(String, [f64; 2])>,
 }
 
 struct Mixture {
@@ -71,6 +88,9 @@ pub struct LeagueLink {
     run_id: AtomicU64,
     learner_version: AtomicU64,
     ready: AtomicBool,
+    /// Episodes ended since the last chunk, by (opponent, learner
+    /// version, learning seat).
+    pending: Mutex<BTreeMap<(String, u64, u32), Aggregate>>,
     counts: Mutex<LeagueCounts>,
 }
 
@@ -91,6 +111,7 @@ impl LeagueLink {
             run_id: AtomicU64::new(0),
             learner_version: AtomicU64::new(0),
             ready: AtomicBool::new(false),
+            pending: Mutex::new(BTreeMap::new()),
             counts: Mutex::new(LeagueCounts::default()),
         })
     }
@@ -138,9 +159,73 @@ impl LeagueLink {
         *seq += 1;
     }
 
-    /// Queues the learning seat's samples of a chunk just published (if
-    /// the league keeps a reservoir).
+    /// Queues the results of the episodes ended since the last call, one
+    /// [`MatchResult`] per opponent (and learner version, seat).
+    fn flush_results(&self) {
+        let pending = std::mem::take(&mut *self.pending.lock().unwrap_or_else(|e| e.into_inner()));
+        if pending.is_empty() {
+            return;
+        }
+        let agent = self
+            .mixture
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .agent
+            .clone();
+        let (actor_id, run_id) = (
+            self.actor_id.load(Ordering::Relaxed) as u32,
+            self.run_id.load(Ordering::Relaxed),
+        );
+        for ((opponent, learner_version, learner_seat), a) in pending {
+            let m = MatchResult {
+                actor_id,
+                run_id,
+                seq: 0,
+                agent: agent.clone(),
+                learner_version,
+                learner_seat,
+                opponent,
+                episodes: a.episodes,
+                score: (a.score / a.episodes as f64) as f32,
+                steps: a.steps.max(a.episodes as f64) as u32,
+                figures: a
+                    .figures
+                    .into_iter()
+                    .map(|(n, v)| (n, [v[0] as f32, v[1] as f32]))
+                    .collect(),
+            };
+            self.enqueue(MATCHES, |seq| MatchResult { seq, ..m }.encode_to_vec());
+        }
+    }
+
+    /// Waits (up to `max`) while the reservoir batches queued are at
+    /// [`SAMPLES_HIGH`] or more: the league's pace holds the actor back
+    /// rather than its best response's samples being dropped.
+    pub fn wait_for_room(&self, shutdown: &Shutdown, max: Duration) {
+        let deadline = std::time::Instant::now() + max;
+        let mut waited = false;
+        while self.queues[SAMPLES]
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .len()
+            >= SAMPLES_HIGH
+            && std::time::Instant::now() < deadline
+        {
+            waited = true;
+            if shutdown.wait_timeout(Duration::from_millis(2)) {
+                return;
+            }
+        }
+        if waited {
+            self.count(|c| c.waits += 1);
+        }
+    }
+
+    /// After a chunk is published: queues the learning seat's samples (if
+    /// the league keeps a reservoir) and the results of the episodes
+    /// ended meanwhile.
     pub fn chunk(&self, chunk: &TrajectoryChunk) {
+        self.flush_results();
         let (agent, wanted) = {
             let m = self.mixture.lock().unwrap_or_else(|e| e.into_inner());
             (m.agent.clone(), m.reservoir)
@@ -278,6 +363,7 @@ impl LeagueLink {
                     shutdown.wait_timeout(Duration::from_millis(50));
                 }
             }
+            link.flush_results();
             let deadline = std::time::Instant::now() + Duration::from_secs(5);
             while std::time::Instant::now() < deadline && link.send_one() {}
         })
@@ -297,12 +383,6 @@ impl OpponentPool for LeagueLink {
     }
 
     fn finished(&self, opponent: &str, seat: usize, outcome: &Outcome) {
-        let agent = self
-            .mixture
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .agent
-            .clone();
         // The learning seat is the other one; outcomes are seat 0's.
         let learner = 1 - seat.min(1);
         let score = if learner == 0 {
@@ -310,28 +390,27 @@ impl OpponentPool for LeagueLink {
         } else {
             1.0 - outcome.score
         };
-        let figures = outcome
-            .figures
-            .iter()
-            .map(|(n, v)| (n.to_string(), [v[learner] as f32, v[1 - learner] as f32]))
-            .collect();
-        let steps = outcome
-            .figures
-            .iter()
-            .find(|(n, _)| *n == "steps")
-            .map_or(1, |(_, v)| v[0] as u32);
-        let m = MatchResult {
-            actor_id: self.actor_id.load(Ordering::Relaxed) as u32,
-            run_id: self.run_id.load(Ordering::Relaxed),
-            seq: 0,
-            agent,
-            learner_version: self.learner_version.load(Ordering::Relaxed),
-            learner_seat: learner as u32,
-            opponent: opponent.to_string(),
-            score: score.clamp(0.0, 1.0) as f32,
-            steps,
-            figures,
-        };
-        self.enqueue(MATCHES, |seq| MatchResult { seq, ..m }.encode_to_vec());
+        let key = (
+            opponent.to_string(),
+            self.learner_version.load(Ordering::Relaxed),
+            learner as u32,
+        );
+        let mut pending = self.pending.lock().unwrap_or_else(|e| e.into_inner());
+        let a = pending.entry(key).or_default();
+        a.episodes += 1;
+        a.score += score.clamp(0.0, 1.0);
+        for (name, v) in &outcome.figures {
+            let (l, o) = (v[learner], v[1 - learner]);
+            match a.figures.iter_mut().find(|(n, _)| n == name) {
+                Some((_, sum)) => {
+                    sum[0] += l;
+                    sum[1] += o;
+                }
+                None => a.figures.push((name.to_string(), [l, o])),
+            }
+            if *name == "steps" {
+                a.steps += v[0];
+            }
+        }
     }
 }

@@ -429,6 +429,9 @@ impl Actor<'_> {
                 }
             }
             self.credits -= 1;
+            if let Some(l) = &self.league {
+                l.wait_for_room(self.shutdown, Duration::from_secs(10));
+            }
             let id = self.id();
             self.worker()
                 .collect_chunk()

@@ -99,7 +99,8 @@ pub struct Entry {
     pub exploitability: Option<f64>,
 }
 
-/// One match of a learning seat against a population entry.
+/// Episodes of a learning seat against a population entry (one
+/// [`MatchResult`](striker_proto::MatchResult)).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Match {
     pub sender: String,
@@ -107,10 +108,11 @@ pub struct Match {
     pub agent: String,
     pub learner_version: u64,
     pub opponent: String,
-    /// The learning seat's, in `[0, 1]`.
+    pub episodes: u64,
+    /// The learning seat's mean, in `[0, 1]`.
     pub score: f64,
     pub steps: u64,
-    /// Name → (learning seat, opponent).
+    /// Summed over the episodes: name → (learning seat, opponent).
     pub figures: Vec<(String, [f64; 2])>,
     /// Unix seconds.
     pub at: f64,
@@ -351,14 +353,15 @@ impl Store {
         let n = self
             .conn()
             .execute(
-                "INSERT OR IGNORE INTO matches (sender, seq, agent, learner_version, opponent, score, steps, figures, at)
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
+                "INSERT OR IGNORE INTO matches (sender, seq, agent, learner_version, opponent, episodes, score, steps, figures, at)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)",
                 params![
                     m.sender,
                     m.seq as i64,
                     m.agent,
                     m.learner_version as i64,
                     m.opponent,
+                    m.episodes as i64,
                     m.score,
                     m.steps as i64,
                     figures,
@@ -378,23 +381,24 @@ impl Store {
         let mut st = self
             .conn()
             .prepare(
-                "SELECT sender, seq, agent, learner_version, opponent, score, steps, figures, at
+                "SELECT sender, seq, agent, learner_version, opponent, episodes, score, steps, figures, at
                  FROM matches WHERE agent = ?1 ORDER BY rowid",
             )
             .map_err(|e| self.sql(e))?;
         let rows = st
             .query_map(params![agent], |r| {
-                let figures: String = r.get(7)?;
+                let figures: String = r.get(8)?;
                 Ok(Match {
                     sender: r.get(0)?,
                     seq: r.get::<_, i64>(1)? as u64,
                     agent: r.get(2)?,
                     learner_version: r.get::<_, i64>(3)? as u64,
                     opponent: r.get(4)?,
-                    score: r.get(5)?,
-                    steps: r.get::<_, i64>(6)? as u64,
+                    episodes: r.get::<_, i64>(5)? as u64,
+                    score: r.get(6)?,
+                    steps: r.get::<_, i64>(7)? as u64,
                     figures: serde_json::from_str(&figures).unwrap_or_default(),
-                    at: r.get(8)?,
+                    at: r.get(9)?,
                 })
             })
             .and_then(|r| r.collect::<Result<Vec<_>, _>>());
@@ -472,6 +476,7 @@ mod tests {
             agent: "a".into(),
             learner_version: 4,
             opponent: "br-3".into(),
+            episodes: 4,
             score: 0.5,
             steps: 1,
             figures: vec![("payoff".into(), [0.0, 0.0])],

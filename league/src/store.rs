@@ -137,6 +137,7 @@ CREATE TABLE matches (
     agent TEXT NOT NULL,
     learner_version INTEGER NOT NULL,
     opponent TEXT NOT NULL,
+    episodes INTEGER NOT NULL CHECK (episodes > 0),
     score REAL NOT NULL,
     steps INTEGER NOT NULL,
     figures TEXT NOT NULL,

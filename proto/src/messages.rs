@@ -177,8 +177,10 @@ pub struct Heartbeat {
     pub last: bool,
 }
 
-/// One episode between a learning seat and the opponent the league
-/// assigned it, as the actor saw it end.
+/// Episodes between a learning seat and the opponent the league assigned
+/// it, as the actor saw them end: one, or several in a row against the
+/// same opponent under the same learner version (the actor aggregates
+/// between chunks, so a one-step game does not send a message a step).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct MatchResult {
     pub actor_id: u32,
@@ -193,11 +195,15 @@ pub struct MatchResult {
     pub learner_seat: u32,
     /// The opponent's population id.
     pub opponent: String,
-    /// The learning seat's score in `[0, 1]` (1 win, ½ draw, 0 loss).
+    /// Episodes aggregated, at least 1.
+    pub episodes: u32,
+    /// The learning seat's mean score over them, in `[0, 1]` (1 win, ½
+    /// draw, 0 loss).
     pub score: f32,
-    /// Control steps the episode lasted.
+    /// Control steps they lasted, in all.
     pub steps: u32,
-    /// The task's figures of the episode: name, then (learning seat, opponent).
+    /// The task's figures summed over them: name, then (learning seat,
+    /// opponent).
     pub figures: Vec<(String, [f32; 2])>,
 }
 

@@ -38,11 +38,15 @@ fn all_messages() -> Vec<Message> {
         Message::Match(MatchResult {
             agent: "a".into(),
             opponent: "br-5".into(),
+            episodes: 3,
             score: 0.5,
             figures: vec![("hits".into(), [2.0, 1.0])],
             ..Default::default()
         }),
-        Message::Match(Default::default()),
+        Message::Match(MatchResult {
+            episodes: 1,
+            ..Default::default()
+        }),
         Message::Samples(ReservoirSamples {
             agent: "a".into(),
             obs_dim: 3,

@@ -109,12 +109,13 @@ pub fn run(args: ActorArgs, mut config: Config, seed: Option<u64>) -> Result<()>
     if let Some(l) = &league {
         let c = l.counts();
         eprintln!(
-            "actor {}: league: {} samples and {} results acknowledged, {} refused, {} dropped, {} policies fetched",
+            "actor {}: league: {} sample batches and {} results acknowledged, {} refused, {} dropped, {} waits for the league, {} policies fetched",
             report.actor_id,
             c.samples_sent,
             c.matches_sent,
             c.refused,
             c.dropped,
+            c.waits,
             c.policies_fetched
         );
     }

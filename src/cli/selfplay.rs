@@ -326,6 +326,7 @@ impl SelfPlay {
             agent: m.agent,
             learner_version: m.learner_version,
             opponent: m.opponent,
+            episodes: m.episodes as u64,
             score: m.score as f64,
             steps: m.steps as u64,
             figures: m
@@ -353,18 +354,19 @@ impl SelfPlay {
         let mut per: std::collections::BTreeMap<&str, (u64, f64)> = Default::default();
         for m in &matches {
             let e = per.entry(m.opponent.as_str()).or_default();
-            e.0 += 1;
-            e.1 += m.score;
+            e.0 += m.episodes;
+            e.1 += m.score * m.episodes as f64;
         }
         let opponents: Vec<serde_json::Value> = per
             .iter()
-            .map(|(id, (n, sum))| serde_json::json!({"id": id, "matches": n, "mean_score": sum / *n as f64}))
+            .map(|(id, (n, sum))| serde_json::json!({"id": id, "episodes": n, "mean_score": sum / *n as f64}))
             .collect();
         Ok(serde_json::json!({
             "agent": self.config.agent,
             "method": self.config.method,
             "entries": entries,
             "matches": matches.len(),
+            "episodes": matches.iter().map(|m| m.episodes).sum::<u64>(),
             "against": opponents,
             "average_fits": self.fits.load(Ordering::Relaxed),
         }))

@@ -696,7 +696,7 @@ impl Env for BoxingEnv {
 
     /// Red's 1 / ½ / 0 for a win / draw / loss, and per seat the bout's
     /// hits, attempts and attempts landed (η_hit's terms), ER, BOS, TS_τ,
-    /// whether it went down, and its seconds.
+    /// whether it went down, its seconds and control steps.
     fn outcome(&self) -> Option<Outcome> {
         let end = self.arena.end()?;
         let m = [self.arena.metrics(0), self.arena.metrics(1)];
@@ -716,6 +716,7 @@ impl Env for BoxingEnv {
                 ("torque_smoothness", both(&|r| m[r].torque_smoothness)),
                 ("fell", both(&|r| end.fallen.contains(&r) as u8 as f64)),
                 ("seconds", [end.time; 2]),
+                ("steps", both(&|r| m[r].steps as f64)),
             ],
         })
     }

@@ -28,8 +28,8 @@ pub struct MatchHeader {
     pub agent_len: u32,
     pub opponent_len: u32,
     pub num_figures: u32,
-    /// Must be 0.
-    pub reserved: u32,
+    /// At least 1.
+    pub episodes: u32,
 }
 
 /// One figure's fixed part; its name follows, padded.
@@ -95,7 +95,7 @@ impl Encode for MatchResult {
             agent_len: len32(self.agent.len(), "MatchResult::agent"),
             opponent_len: len32(self.opponent.len(), "MatchResult::opponent"),
             num_figures: len32(self.figures.len(), "MatchResult::figures"),
-            reserved: 0,
+            episodes: self.episodes,
         });
         w.padded(self.agent.as_bytes());
         w.padded(self.opponent.as_bytes());
@@ -183,7 +183,9 @@ pub fn decode_match_with(bytes: &[u8], limits: &DecodeLimits) -> Result<MatchRes
         };
         return Err(r.err(kind, "learner_seat", 52));
     }
-    check_zero(&r, &h.reserved.to_ne_bytes(), "reserved", 68)?;
+    if h.episodes == 0 {
+        return Err(r.err(DecodeErrorKind::Zero, "episodes", 68));
+    }
     for (field, at, len) in [("agent", 56, h.agent_len), ("opponent", 60, h.opponent_len)] {
         if len > limits.max_string_bytes {
             return Err(absurd(
@@ -233,6 +235,7 @@ pub fn decode_match_with(bytes: &[u8], limits: &DecodeLimits) -> Result<MatchRes
         learner_version: h.learner_version,
         learner_seat: h.learner_seat,
         opponent,
+        episodes: h.episodes,
         score: h.score,
         steps: h.steps,
         figures,
@@ -309,6 +312,7 @@ mod tests {
             learner_version: 41,
             learner_seat: 0,
             opponent: "avg-12".into(),
+            episodes: 2,
             score: 0.5,
             steps: 1000,
             figures: vec![("hits".into(), [3.0, 1.0]), ("fell".into(), [0.0, 1.0])],
@@ -358,6 +362,12 @@ mod tests {
         assert_eq!(
             field(decode_match(&m.encode_to_vec()).unwrap_err()),
             "score"
+        );
+        let mut m = result();
+        m.episodes = 0;
+        assert_eq!(
+            field(decode_match(&m.encode_to_vec()).unwrap_err()),
+            "episodes"
         );
         let mut m = result();
         m.learner_seat = 2;

@@ -72,7 +72,7 @@
 //! [`MatchHeader`] at 16..72: `actor_id` u32, `steps` u32, `run_id` u64,
 //! `seq` u64, `learner_version` u64, `score` f32 (finite, in `[0, 1]`),
 //! `learner_seat` u32 (0/1), `agent_len`, `opponent_len`, `num_figures`
-//! (≤ [`MAX_FIGURES`]) u32, reserved u32 (0); then the agent and opponent
+//! (≤ [`MAX_FIGURES`]) u32, `episodes` u32 (≥ 1); then the agent and opponent
 //! strings, each padded; then per figure a [`FigureHeader`] (`name_len`
 //! u32, reserved u32, two finite f32: the learning seat's value and the
 //! opponent's) and its name, padded.
