@@ -22,33 +22,66 @@ use serde_json::Value;
 use std::path::Path;
 use std::time::Duration;
 
-/// One self-play run of `method`: the population JSON at the end.
+/// One self-play run of `method` on the circle: the population JSON at the end.
 fn selfplay(dir: &Path, method: &str, updates: u32) -> Value {
+    let league = [
+        "--set",
+        "selfplay.sl_samples_per_fit=128",
+        "--set",
+        "selfplay.reservoir_capacity=4000",
+    ];
+    run(dir, method, &["--task", "circle"], updates, &league, 8)
+}
+
+/// One self-play run: `striker learner` with `task` arguments for
+/// `updates` updates, a league server of `method` (with `league`
+/// arguments), two actors of `envs` envs each; the population JSON at the
+/// end.
+fn run(
+    dir: &Path,
+    method: &str,
+    task: &[&str],
+    updates: u32,
+    league_args: &[&str],
+    envs: usize,
+) -> Value {
     let (lp, sp) = (free_port(), free_port());
     let (learner_ep, league_ep) = (format!("tcp/127.0.0.1:{lp}"), format!("tcp/127.0.0.1:{sp}"));
     let prefix = unique_prefix(&format!("selfplay-{method}"));
     let run_dir = dir.join(format!("learner-{method}"));
     let db = dir.join(format!("{method}.db"));
     let updates = updates.to_string();
-    let mut learner = spawn_striker(
-        dir,
-        &format!("learner-{method}"),
-        &[
-            "learner",
-            "--task",
-            "circle",
-            "--listen",
-            &learner_ep,
-            "--prefix",
-            &prefix,
-            "--run-dir",
-            run_dir.to_str().unwrap(),
-            "--max-updates",
-            &updates,
-            "--seed",
-            "3",
-        ],
-    );
+    let mut args = vec!["learner"];
+    args.extend_from_slice(task);
+    args.extend_from_slice(&[
+        "--listen",
+        &learner_ep,
+        "--prefix",
+        &prefix,
+        "--run-dir",
+        run_dir.to_str().unwrap(),
+        "--max-updates",
+        &updates,
+        "--seed",
+        "3",
+    ]);
+    let mut learner = spawn_striker(dir, &format!("learner-{method}"), &args);
+    let mut args = vec![
+        "league",
+        "serve",
+        "--db",
+        db.to_str().unwrap(),
+        "--listen",
+        &league_ep,
+        "--learner",
+        &learner_ep,
+        "--prefix",
+        &prefix,
+        "--selfplay",
+        "--method",
+        method,
+    ];
+    args.extend_from_slice(league_args);
     let league = spawn_striker(
         dir,
         &format!("league-{method}"),
@@ -72,6 +105,7 @@ fn selfplay(dir: &Path, method: &str, updates: u32) -> Value {
             "selfplay.reservoir_capacity=4000",
         ],
     );
+    let envs = envs.to_string();
     let actors: Vec<ChildGuard> = (0..2)
         .map(|i| {
             let id = i.to_string();
@@ -89,7 +123,7 @@ fn selfplay(dir: &Path, method: &str, updates: u32) -> Value {
                     "--id",
                     &id,
                     "--envs",
-                    "8",
+                    &envs,
                 ],
             )
         })
@@ -157,6 +191,11 @@ fn self_play_runs_through_the_league_learner_and_actors() {
     // Every episode against a league opponent is stored, against
     // opponents of the population only.
     for pop in [&nfsp, &naive] {
+        // The entries' Elo from the matches, current while training runs.
+        let elo = pop["elo"]
+            .as_array()
+            .unwrap_or_else(|| panic!("no Elo: {}", pop["elo"]));
+        assert!(elo.len() > 10, "{elo:?}");
         // 16 one-step episodes per chunk and two chunks per update.
         let episodes = pop["episodes"].as_u64().unwrap();
         assert!(episodes > 50_000, "{episodes} episodes stored: {pop}");
@@ -180,4 +219,47 @@ fn self_play_runs_through_the_league_learner_and_actors() {
     };
     assert!(against(&nfsp, "avg-") && against(&nfsp, "br-"));
     assert!(!against(&naive, "avg-"));
+}
+
+/// Boxing self-play from the committed warmup policy (latent actions on
+/// `models/latent-d32`) through the same path, briefly: the learner starts
+/// from the warmup's networks, its best responses and the averages fit on
+/// the actors' samples enter the population, actors fetch them.
+#[test]
+fn boxing_self_play_from_the_warmup_policy_runs_through_the_league() {
+    let dir = tempfile::tempdir().unwrap();
+    let models = concat!(env!("CARGO_MANIFEST_DIR"), "/models");
+    let latent = format!("{models}/latent-d32");
+    let init = format!("{models}/warmup-latent/checkpoints/latest.safetensors");
+    let task = [
+        "--task",
+        "boxing",
+        "--latent",
+        &latent,
+        "--init",
+        &init,
+        "--opponent",
+        "league",
+        "--set",
+        "learner.ppo.num_envs=4",
+    ];
+    let league = [
+        "--set",
+        "selfplay.sl_samples_per_fit=64",
+        "--set",
+        "selfplay.reservoir_capacity=10000",
+    ];
+    let pop = run(dir.path(), "ls-nfsp", &task, 3, &league, 2);
+    let ids: Vec<&str> = pop["entries"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["id"].as_str().unwrap())
+        .collect();
+    assert!(ids.contains(&"br-0"), "{pop}");
+    assert!(ids.iter().any(|i| i.starts_with("avg-")), "{pop}");
+    // 3 updates of 4 envs × 32 steps, every step the best response's.
+    let seen = pop["reservoir"]["seen"].as_u64().unwrap();
+    assert!(seen >= 3 * 4 * 32, "reservoir saw {seen}: {pop}");
+    assert_eq!(pop["method"], "ls-nfsp");
 }

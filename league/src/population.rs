@@ -229,6 +229,76 @@ impl SelfPlayConfig {
     }
 }
 
+/// Virtual draws of every entry with the anchor in [`match_elo`].
+pub const PRIOR_DRAWS: f64 = 2.0;
+
+/// Elo (anchored on the first entry, 0) of every entry that played, from
+/// the matches: the learning seat counts as the best-response entry of
+/// its version (the latest at or below it), its opponent as the entry it
+/// met; games between an entry and itself are left out. Every entry
+/// also gets [`PRIOR_DRAWS`] virtual draws with the anchor (BayesElo's
+/// prior), so that an entry met a few times, or one that never scored,
+/// still has a finite rating, pulled toward the anchor's.
+pub fn match_elo(
+    entries: &[Entry],
+    matches: &[Match],
+) -> Result<Vec<(String, f64)>, crate::ratings::RatingError> {
+    use crate::ratings::{ELO_PER_NAT, Record, bradley_terry_records};
+    let mut brs: Vec<(u64, &str)> = entries
+        .iter()
+        .filter(|e| e.kind == EntryKind::BestResponse)
+        .map(|e| (e.version, e.id.as_str()))
+        .collect();
+    brs.sort();
+    let mut names: Vec<String> = Vec::new();
+    let mut id = |name: &str| -> usize {
+        match names.iter().position(|n| n == name) {
+            Some(i) => i,
+            None => {
+                names.push(name.to_string());
+                names.len() - 1
+            }
+        }
+    };
+    let mut sums: std::collections::BTreeMap<(usize, usize), (f64, f64)> = Default::default();
+    for m in matches {
+        let Some(&(_, own)) = brs.iter().rev().find(|(v, _)| *v <= m.learner_version) else {
+            continue;
+        };
+        if own == m.opponent || !entries.iter().any(|e| e.id == m.opponent) {
+            continue;
+        }
+        let (a, b) = (id(own), id(&m.opponent));
+        let e = sums.entry((a, b)).or_default();
+        e.0 += m.score * m.episodes as f64;
+        e.1 += m.episodes as f64;
+    }
+    let mut records: Vec<Record> = sums
+        .into_iter()
+        .map(|((a, b), (score, count))| Record { a, b, score, count })
+        .collect();
+    drop(id);
+    if names.is_empty() {
+        return Ok(Vec::new());
+    }
+    // Anchored on the earliest entry that played.
+    let first = (0..names.len())
+        .min_by_key(|&i| entries.iter().position(|e| e.id == names[i]))
+        .unwrap_or(0);
+    records.extend((0..names.len()).filter(|&i| i != first).map(|i| Record {
+        a: i,
+        b: first,
+        score: PRIOR_DRAWS / 2.0,
+        count: PRIOR_DRAWS,
+    }));
+    let theta = bradley_terry_records(names.len(), &records)?;
+    Ok(names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| (n.to_string(), ELO_PER_NAT * (theta[i] - theta[first])))
+        .collect())
+}
+
 fn now() -> f64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -448,6 +518,47 @@ mod tests {
             vec![("br-0".into(), 1.0)]
         );
         assert!(matchup(Method::NaiveSp, 0.1, &[]).is_empty());
+    }
+
+    #[test]
+    fn match_elo_rates_the_learners_snapshots_against_their_opponents() {
+        use EntryKind::*;
+        let mut br5 = entry("br-5", BestResponse);
+        br5.version = 5;
+        let pop = vec![entry("br-0", BestResponse), br5, entry("avg-1", Average)];
+        let m = |v: u64, opp: &str, score: f64, episodes: u64| Match {
+            sender: "s".into(),
+            seq: 0,
+            agent: "a".into(),
+            learner_version: v,
+            opponent: opp.into(),
+            episodes,
+            score,
+            steps: episodes,
+            figures: Vec::new(),
+            at: 0.0,
+        };
+        let matches = vec![
+            // Versions 0–4 play as br-0, 5 on as br-5.
+            m(2, "avg-1", 0.25, 100),
+            m(7, "avg-1", 0.75, 100),
+            m(9, "br-0", 0.6, 50),
+            // Against itself: left out; an unknown opponent too.
+            m(6, "br-5", 0.5, 10),
+            m(6, "gone", 1.0, 10),
+        ];
+        let elo: std::collections::BTreeMap<String, f64> =
+            match_elo(&pop, &matches).unwrap().into_iter().collect();
+        assert_eq!(elo.len(), 3);
+        assert_eq!(elo["br-0"], 0.0);
+        assert!(
+            elo["br-5"] > elo["avg-1"] && elo["avg-1"] > elo["br-0"],
+            "{elo:?}"
+        );
+        // A snapshot that never scores still has a finite rating, below.
+        let lost = match_elo(&pop, &[m(2, "avg-1", 0.0, 10)]).unwrap();
+        assert!(lost.iter().all(|(_, e)| e.is_finite()), "{lost:?}");
+        assert!(lost.iter().find(|(n, _)| n == "avg-1").unwrap().1 > 100.0);
     }
 
     #[test]

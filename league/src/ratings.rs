@@ -70,13 +70,66 @@ pub enum RatingError {
 /// The maximum-likelihood log-strengths of `n` participants (mean 0).
 pub fn bradley_terry(n: usize, games: &[Game]) -> Result<Vec<f64>, RatingError> {
     check(n, games)?;
+    let records: Vec<Record> = games
+        .iter()
+        .map(|g| Record {
+            a: g.a,
+            b: g.b,
+            score: g.score,
+            count: 1.0,
+        })
+        .collect();
+    bradley_terry_records(n, &records)
+}
+
+/// `count` games of `a` against `b` in which `a` scored `score` in all
+/// (draws as half): a pairing's record, as self-play's aggregated
+/// matches and continuous payoffs give them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Record {
+    pub a: usize,
+    pub b: usize,
+    pub score: f64,
+    pub count: f64,
+}
+
+/// [`bradley_terry`] on records (scores anywhere in `[0, count]`); needs,
+/// as there, a path of positive scores to and from every participant.
+pub fn bradley_terry_records(n: usize, records: &[Record]) -> Result<Vec<f64>, RatingError> {
+    for (index, r) in records.iter().enumerate() {
+        if r.a >= n || r.b >= n || r.a == r.b {
+            return Err(RatingError::BadParticipant {
+                index,
+                a: r.a,
+                b: r.b,
+                n,
+            });
+        }
+        if !(r.count > 0.0 && (0.0..=r.count).contains(&r.score)) {
+            return Err(RatingError::BadScore {
+                index,
+                score: r.score,
+            });
+        }
+    }
+    reachable(
+        n,
+        records
+            .iter()
+            .flat_map(|r| {
+                let fwd = (r.score > 0.0).then_some((r.a, r.b));
+                let back = (r.score < r.count).then_some((r.b, r.a));
+                fwd.into_iter().chain(back)
+            })
+            .collect(),
+    )?;
     let mut wins = vec![0.0; n];
     let mut count = vec![0.0; n * n];
-    for g in games {
-        wins[g.a] += g.score;
-        wins[g.b] += 1.0 - g.score;
-        count[g.a * n + g.b] += 1.0;
-        count[g.b * n + g.a] += 1.0;
+    for r in records {
+        wins[r.a] += r.score;
+        wins[r.b] += r.count - r.score;
+        count[r.a * n + r.b] += r.count;
+        count[r.b * n + r.a] += r.count;
     }
     let mut pi = vec![1.0; n];
     for _ in 0..MAX_ITERATIONS {
@@ -122,18 +175,27 @@ fn check(n: usize, games: &[Game]) -> Result<(), RatingError> {
             });
         }
     }
+    let mut edges = Vec::new();
+    for g in games {
+        if g.score > 0.0 {
+            edges.push((g.a, g.b));
+        }
+        if g.score < 1.0 {
+            edges.push((g.b, g.a));
+        }
+    }
+    reachable(n, edges)
+}
+
+/// With an edge `i → j` for every `i` that scored against `j`: fails
+/// unless every participant is reachable from participant 0 and reaches it.
+fn reachable(n: usize, edges: Vec<(usize, usize)>) -> Result<(), RatingError> {
     // `scored[i]` lists the j that i scored against (an edge i → j).
     let mut scored = vec![Vec::new(); n];
     let mut conceded = vec![Vec::new(); n];
-    for g in games {
-        if g.score > 0.0 {
-            scored[g.a].push(g.b);
-            conceded[g.b].push(g.a);
-        }
-        if g.score < 1.0 {
-            scored[g.b].push(g.a);
-            conceded[g.a].push(g.b);
-        }
+    for (i, j) in edges {
+        scored[i].push(j);
+        conceded[j].push(i);
     }
     for (edges, what) in [
         (

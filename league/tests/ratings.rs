@@ -277,3 +277,81 @@ fn the_payoff_matrix_is_zero_sum_and_its_cycles_are_found() {
     );
     assert_eq!(wilson(0.0, 0), (0.0, 1.0));
 }
+
+#[test]
+fn records_rate_as_the_games_they_sum_and_take_continuous_scores() {
+    use striker_league::ratings::{Record, bradley_terry_records};
+    // 0 beats 1 three times in four, 1 beats 2 twice in four (one draw
+    // each way), 2 beats 0 once in two.
+    let games = [
+        (0, 1, 1.0),
+        (0, 1, 1.0),
+        (0, 1, 1.0),
+        (0, 1, 0.0),
+        (1, 2, 1.0),
+        (1, 2, 0.5),
+        (1, 2, 0.5),
+        (1, 2, 0.0),
+        (2, 0, 1.0),
+        (2, 0, 0.0),
+    ]
+    .map(|(a, b, score)| Game { a, b, score });
+    let records = [
+        Record {
+            a: 0,
+            b: 1,
+            score: 3.0,
+            count: 4.0,
+        },
+        Record {
+            a: 1,
+            b: 2,
+            score: 2.0,
+            count: 4.0,
+        },
+        Record {
+            a: 2,
+            b: 0,
+            score: 1.0,
+            count: 2.0,
+        },
+    ];
+    let g = bradley_terry(3, &games).unwrap();
+    let r = bradley_terry_records(3, &records).unwrap();
+    for (x, y) in g.iter().zip(&r) {
+        assert!((x - y).abs() < 1e-9, "{g:?} vs {r:?}");
+    }
+    // A continuous score (the circle's (1 + payoff) / 2 summed) is fine.
+    let cont = [
+        Record {
+            a: 0,
+            b: 1,
+            score: 0.7,
+            count: 1.0,
+        },
+        Record {
+            a: 1,
+            b: 0,
+            score: 0.4,
+            count: 1.0,
+        },
+    ];
+    let t = bradley_terry_records(2, &cont).unwrap();
+    assert!(t[0] > t[1]);
+    // Scores outside [0, count] are refused.
+    let bad = [Record {
+        a: 0,
+        b: 1,
+        score: 2.0,
+        count: 1.0,
+    }];
+    assert!(bradley_terry_records(2, &bad).is_err());
+    // No path of positive scores back to 0: no finite maximum.
+    let one_way = [Record {
+        a: 0,
+        b: 1,
+        score: 3.0,
+        count: 3.0,
+    }];
+    assert!(bradley_terry_records(2, &one_way).is_err());
+}

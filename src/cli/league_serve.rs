@@ -757,7 +757,19 @@ impl Server {
         } else {
             None
         };
-        let served = serve_zenoh(league.clone(), z, selfplay)?;
+        // The learner may still be starting: its endpoint is retried.
+        let mut tries = 0;
+        let served = loop {
+            match serve_zenoh(league.clone(), z.clone(), selfplay.clone()) {
+                Ok(s) => break s,
+                Err(e) if !args.learner.is_empty() && tries < 30 && !shutdown.is_triggered() => {
+                    tries += 1;
+                    super::say(&pb, format!("{e:#}; retrying"));
+                    shutdown.wait_timeout(Duration::from_secs(1));
+                }
+                Err(e) => return Err(e),
+            }
+        };
         let http = match &args.http {
             Some(addr) => Some(super::web::serve(addr, league.clone(), shutdown.clone())?),
             None => None,

@@ -48,6 +48,11 @@ pub struct LearnerArgs {
     /// Continue from RUN_DIR/checkpoints/latest.safetensors.
     #[arg(long)]
     pub resume: bool,
+    /// Start the networks from this checkpoint at version 0
+    /// (`learner.init`), e.g. the warmup policy for self-play:
+    /// `models/warmup-latent/checkpoints/latest.safetensors`.
+    #[arg(long, conflicts_with = "resume")]
+    pub init: Option<PathBuf>,
     /// The task (`learner.task`); [learner.ppo] starts from its preset.
     /// `distill` trains the latent model by online DAgger of `--teacher`
     /// ([learner.distill]); its actors run the teacher.
@@ -65,6 +70,12 @@ pub struct LearnerArgs {
     /// goes into the task spec as given) instead of with 29 PD targets.
     #[arg(long)]
     pub latent: Option<PathBuf>,
+    /// For `--task boxing` (`standing`, `idle`, `league`) and `--task
+    /// circle` (`league`, `uniform`): blue's player; `league`: the
+    /// opponents a self-play league server assigns (`striker actor
+    /// --league`).
+    #[arg(long)]
+    pub opponent: Option<String>,
     /// The tracker's clips (`learner.task_config.motions`): `builtin`, a
     /// LAFAN-style G1 CSV or a folder of them.
     #[arg(long)]
@@ -109,6 +120,9 @@ pub fn run(args: LearnerArgs, mut config: Config, seed: Option<u64>) -> Result<(
         lc.run_dir = d.clone();
     }
     lc.resume |= args.resume;
+    if let Some(f) = &args.init {
+        lc.init = Some(f.clone());
+    }
     if let Some(n) = args.max_updates {
         lc.max_updates = n;
     }
@@ -163,6 +177,13 @@ pub fn run(args: LearnerArgs, mut config: Config, seed: Option<u64>) -> Result<(
             };
             tc.insert("action".into(), "latent".into());
             tc.insert("latent".into(), toml::Table::try_from(r)?.into());
+        }
+        if let Some(o) = &args.opponent {
+            tc.insert("opponent".into(), o.clone().into());
+        }
+    } else if lc.task == "circle" {
+        if let Some(o) = &args.opponent {
+            lc.task_config.insert("opponent".into(), o.clone().into());
         }
     } else if args.motions.is_some() || args.clip_seconds.is_some() {
         bail!(

@@ -346,8 +346,10 @@ impl SelfPlay {
         }
     }
 
-    /// The population, and the learning seat's mean score and figures
-    /// against each opponent.
+    /// The population, the learning seat's mean score against each
+    /// opponent, and the entries' Elo from the matches ([`match_elo`]).
+    ///
+    /// [`match_elo`]: striker_league::population::match_elo
     pub fn population(&self) -> Result<serde_json::Value> {
         let entries = self.entries()?;
         let matches = self.league.with_store(|s| s.matches(&self.config.agent))?;
@@ -361,14 +363,23 @@ impl SelfPlay {
             .iter()
             .map(|(id, (n, sum))| serde_json::json!({"id": id, "episodes": n, "mean_score": sum / *n as f64}))
             .collect();
+        let elo = match striker_league::population::match_elo(&entries, &matches) {
+            Ok(v) => serde_json::json!(v),
+            Err(e) => serde_json::json!({ "error": e.to_string() }),
+        };
         Ok(serde_json::json!({
             "agent": self.config.agent,
+            "elo": elo,
             "method": self.config.method,
             "entries": entries,
             "matches": matches.len(),
             "episodes": matches.iter().map(|m| m.episodes).sum::<u64>(),
             "against": opponents,
             "average_fits": self.fits.load(Ordering::Relaxed),
+            "reservoir": {
+                "held": self.league.reservoir_count(&self.config.agent).0,
+                "seen": self.league.reservoir_count(&self.config.agent).1,
+            },
         }))
     }
 

@@ -88,6 +88,19 @@ impl LearnerCore {
     /// A core for `config` continuing from `ck` (written by
     /// [`LearnerCore::save`]): same policy, optimiser, version, run id,
     /// counters, runs and RNG position.
+    /// A fresh core (version 0) whose networks start from `ck` (e.g. the
+    /// packed warmup policy: self-play from the warmup), its optimisers
+    /// fresh; names and shapes are checked.
+    pub fn initialised(
+        config: LearnerServiceConfig,
+        learner_run_id: u64,
+        ck: &Checkpoint,
+    ) -> Result<Self, ResumeError> {
+        let mut core = Self::new(config, learner_run_id)?;
+        core.trainer.load_networks(ck)?;
+        Ok(core)
+    }
+
     pub fn load(config: LearnerServiceConfig, ck: &Checkpoint) -> Result<Self, ResumeError> {
         fn get<'a>(ck: &'a Checkpoint, key: &'static str) -> Result<&'a str, ResumeError> {
             ck.metadata(key).ok_or(ResumeError::Metadata {

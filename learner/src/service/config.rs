@@ -73,6 +73,10 @@ pub struct LearnerServiceConfig {
     pub run_dir: PathBuf,
     /// Continue from `run_dir/checkpoints/latest.safetensors`. Default false.
     pub resume: bool,
+    /// Without `resume`: start the networks (and optimiser states, and a
+    /// discriminator) from this checkpoint, at version 0, e.g. the warmup
+    /// policy for self-play. Default none.
+    pub init: Option<PathBuf>,
     /// After stopping, keep accounting arriving chunks for up to this many
     /// seconds, until every actor run's final heartbeat and chunks are in.
     /// Default 2.
@@ -132,6 +136,7 @@ impl Default for LearnerServiceConfig {
             seed: 0,
             run_dir: PathBuf::from("runs/learner"),
             resume: false,
+            init: None,
             drain_s: 2.0,
             eval_episodes: 100,
             seq_window: 1 << 16,

@@ -621,10 +621,12 @@ pub fn run(
     std::fs::create_dir_all(ck_dir).map_err(io_err(ck_dir))?;
     let (log_path, log_file) = open_log(&config, "updates.jsonl")?;
     let (runs_path, runs_file) = open_log(&config, "runs.jsonl")?;
-    let core = if config.resume {
-        LearnerCore::load(config.clone(), &Checkpoint::load(&ck_path)?)?
-    } else {
-        LearnerCore::new(config.clone(), rand::random())?
+    let core = match (&config.resume, &config.init) {
+        (true, _) => LearnerCore::load(config.clone(), &Checkpoint::load(&ck_path)?)?,
+        (false, Some(init)) => {
+            LearnerCore::initialised(config.clone(), rand::random(), &Checkpoint::load(init)?)?
+        }
+        (false, None) => LearnerCore::new(config.clone(), rand::random())?,
     };
     let start_version = core.version();
     let mut policy = PolicyOut::open(&transports)?;

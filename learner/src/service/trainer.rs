@@ -246,6 +246,22 @@ impl Trainer {
         }
     }
 
+    /// The networks of a checkpoint without their optimiser states (a
+    /// packed model under `models/`): PPO's policy (and a discriminator
+    /// if the checkpoint has one), the optimisers fresh.
+    pub fn load_networks(&mut self, ck: &Checkpoint) -> Result<(), CheckpointError> {
+        match self {
+            Trainer::Ppo(p) => {
+                p.ac.policy.load(ck)?;
+                match &mut p.amp {
+                    Some(a) if ck.names().any(|n| n.starts_with("adam.disc")) => a.disc.restore(ck),
+                    _ => Ok(()),
+                }
+            }
+            Trainer::Dagger(_) => self.load(ck),
+        }
+    }
+
     /// The current policy's deterministic actions over `episodes` episodes of `env`.
     pub fn evaluate(&self, env: &mut dyn Env, episodes: usize) -> EvalReport {
         match self {
