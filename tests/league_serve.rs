@@ -36,7 +36,7 @@ spawn_distance = [0.7, 0.9]
 /// A gauntlet with an SPRT stop.
 const GAUNTLET: &str = r#"
 name = "sprt-test"
-participants = ["boxer", "standing", "idle"]
+participants = ["boxer", "standing", "guard"]
 format = "gauntlet"
 challenger = "boxer"
 bouts_per_pairing = 400
@@ -280,7 +280,7 @@ fn a_gauntlets_sprt_stops_its_pairings_and_tournament_run_reports_them() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let boxer = [("boxer", "clip:guard,jab,cross,hook,uppercut,slip")];
-    let scripted = [SCRIPTED[0], SCRIPTED[1], boxer[0]];
+    let scripted = [SCRIPTED[0], ("guard", "clip:guard"), boxer[0]];
     // Pairs on short bouts at close range: the pairings are lopsided, and
     // the test stops each of them early.
     let league = TestLeague::new(d, &scripted, GAUNTLET, "league-sprt");

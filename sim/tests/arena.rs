@@ -33,6 +33,19 @@ fn arena(robots: usize, distance: f64) -> Arena {
     arena_on(EngineKind::Rapier, robots, distance)
 }
 
+/// [`arena_on`] with every fall a knockdown (`knockdown_window_s` < 0):
+/// for the knockdown mechanics themselves.
+fn arena_every_fall_counts(engine: EngineKind, robots: usize, distance: f64) -> Arena {
+    let mut cfg = ArenaConfig {
+        robots,
+        start_distance: distance,
+        engine,
+        ..ArenaConfig::default()
+    };
+    cfg.bout.knockdown_window_s = -1.0;
+    Arena::new(&g1(), cfg, 1).unwrap()
+}
+
 fn run(a: &mut Arena, steps: usize, targets: &[Vec<f64>]) -> Option<striker_sim::arena::BoutEnd> {
     let refs: Vec<&[f64]> = targets.iter().map(Vec::as_slice).collect();
     for _ in 0..steps {
@@ -61,7 +74,23 @@ fn both_robots_stand_ten_seconds_with_the_standing_controller(engine: EngineKind
 }
 
 fn a_limp_robot_falls_and_loses(engine: EngineKind) {
+    // Unhit, the fall is a draw (no knockdown without a hit before it).
     let mut a = arena_on(engine, 2, 1.5);
+    a.set_controller(1, Controller::Limp);
+    let end =
+        run(&mut a, 500, &[vec![], vec![]]).expect("the limp robot should go down within 10 s");
+    assert_eq!(
+        (end.reason, end.winner, end.result(0), end.result(1)),
+        (
+            EndReason::FallWithoutHit,
+            None,
+            BoutResult::Draw,
+            BoutResult::Draw
+        )
+    );
+    assert_eq!(end.fallen, vec![1]);
+    // With every fall a knockdown, it loses.
+    let mut a = arena_every_fall_counts(engine, 2, 1.5);
     a.set_controller(1, Controller::Limp);
     let end =
         run(&mut a, 500, &[vec![], vec![]]).expect("the limp robot should go down within 10 s");
@@ -166,7 +195,7 @@ fn malformed_actions_are_rejected_and_counted() {
 
 #[test]
 fn settle_holds_the_robots_then_restarts_the_bout_clock() {
-    let mut a = arena(2, 1.0);
+    let mut a = arena_every_fall_counts(EngineKind::Rapier, 2, 1.0);
     a.set_controller(0, Controller::Limp);
     a.settle(1.0).unwrap();
     assert_eq!((a.steps(), a.time(), a.end()), (0, 0.0, None));
@@ -184,7 +213,7 @@ fn settle_holds_the_robots_then_restarts_the_bout_clock() {
 /// the accumulated ones; once the bout is decided further steps change
 /// none of them. Regression: metrics kept accumulating after the end.
 fn metrics_follow_their_definitions_and_freeze_at_the_knockdown(engine: EngineKind) {
-    let mut a = arena_on(engine, 2, 0.65);
+    let mut a = arena_every_fall_counts(engine, 2, 0.65);
     let cfg = a.config().bout.clone();
     // Robot 0 throws a jab and holds it; robot 1 is limp and goes down.
     a.set_controller(0, Controller::Stiff);

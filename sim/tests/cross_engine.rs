@@ -134,14 +134,22 @@ fn link_trajectories_agree_for_a_second_and_outcomes_match_over_ten() {
 }
 
 #[test]
-fn a_limp_robot_falls_in_both_engines_and_the_other_wins() {
+fn a_limp_robot_falls_in_both_engines_unhit_a_draw() {
     for engine in [EngineKind::Rapier, EngineKind::Mujoco] {
         let mut a = arena(engine, 1.5);
         a.set_controller(1, Controller::Limp);
         let end = (0..500)
             .find_map(|_| a.step(&[&[], &[]]).unwrap().end)
             .unwrap_or_else(|| panic!("{engine}: the limp robot stayed up"));
-        assert_eq!(end.winner, Some(0), "{engine}: {end:?}");
+        assert_eq!(
+            (end.reason, end.winner, &end.fallen),
+            (
+                striker_sim::arena::EndReason::FallWithoutHit,
+                None,
+                &vec![1]
+            ),
+            "{engine}: {end:?}"
+        );
         println!("{engine}: limp robot down at {:.2} s", a.time());
     }
 }

@@ -113,8 +113,13 @@ fn a_scripted_jab_pays_the_hit_and_charges_the_hit_taken() {
 }
 
 /// Blue thrashes with extreme raw targets until it falls; red stands.
-fn knockdown(corners: [Corner; 2], thrasher: usize) -> Bout {
-    let mut env = BoxingEnv::new(&g1(), config(1.2), corners, 4).unwrap();
+/// `every_fall`: every fall a knockdown (no hit needed before it).
+fn knockdown(corners: [Corner; 2], thrasher: usize, every_fall: bool) -> Bout {
+    let mut cfg = config(1.2);
+    if every_fall {
+        cfg.arena.bout.knockdown_window_s = -1.0;
+    }
+    let mut env = BoxingEnv::new(&g1(), cfg, corners, 4).unwrap();
     bout(&mut env, 1000, |_, t| {
         let wild: Vec<f32> = (0..29)
             .map(|j| if (j + t / 10) % 2 == 0 { 8.0 } else { -8.0 })
@@ -130,12 +135,19 @@ fn knockdown(corners: [Corner; 2], thrasher: usize) -> Bout {
 
 #[test]
 fn a_knockdown_ends_the_bout_for_both_with_opposite_outcomes() {
-    let b = knockdown([Corner::Standing, Corner::Raw], 1);
+    let b = knockdown([Corner::Standing, Corner::Raw], 1, true);
     assert!(b.steps < 1000, "the thrashing robot goes down");
     assert!(b.last[0].terminated && b.last[1].terminated);
     assert!(!b.last[0].truncated);
     assert_eq!((b.episode[0].outcome, b.episode[1].outcome), (1.0, -1.0));
     assert_eq!((b.episode[0].fall, b.episode[1].fall), (0.0, 1.0));
+    // Under the default rules an unhit fall ends the bout as a draw; the
+    // faller still pays its fall term.
+    let d = knockdown([Corner::Standing, Corner::Raw], 1, false);
+    assert_eq!(d.steps, b.steps);
+    assert!(d.last[0].terminated && d.last[1].terminated);
+    assert_eq!((d.episode[0].outcome, d.episode[1].outcome), (0.0, 0.0));
+    assert_eq!((d.episode[0].fall, d.episode[1].fall), (0.0, 1.0));
 }
 
 /// The discrete results (outcome, falls, hits) swap exactly; the shaped
@@ -144,8 +156,8 @@ fn a_knockdown_ends_the_bout_for_both_with_opposite_outcomes() {
 /// first; the blue spawn's quaternion is rounded).
 #[test]
 fn swapping_corners_swaps_the_per_seat_results() {
-    let a = knockdown([Corner::Standing, Corner::Raw], 1);
-    let b = knockdown([Corner::Raw, Corner::Standing], 0);
+    let a = knockdown([Corner::Standing, Corner::Raw], 1, true);
+    let b = knockdown([Corner::Raw, Corner::Standing], 0, true);
     eprintln!(
         "steps {} vs {}; rewards {:?} vs {:?}",
         a.steps, b.steps, a.rewards, b.rewards

@@ -6,11 +6,15 @@
 //!   target link, N ([`ContactForce::force`], the same definition on both
 //!   engines), the largest over the control step's physics steps. It is counted once, on the
 //!   step the contact starts (rising edge per fist), so a fist resting on
-//!   the opponent is one hit, not one per step.
+//!   the opponent is one hit, not one per step; and a fist's next hit
+//!   counts only `bout.hit_refractory_s` (0.3 s) after its last, so a
+//!   pressed fist whose contact flickers about the threshold is one hit.
 //! - A robot is *down* when any of its links other than the feet touches
 //!   the ground. The bout ends on the first step someone is down: if one
-//!   robot is down the other wins; if both go down on the same step, or the
-//!   clock reaches `bout.max_seconds`, it is a draw. With a single robot
+//!   robot is down and took a hit within `bout.knockdown_window_s` (2 s)
+//!   before, it is knocked down and the other wins; a fall without a hit
+//!   (a shove, a slip) is a draw, as is both going down on the same step
+//!   or the clock reaching `bout.max_seconds`. With a single robot
 //!   (tracking) a fall just ends the episode.
 
 use super::config::BoutConfig;
@@ -44,6 +48,9 @@ pub enum EndReason {
     Timeout,
     /// The single robot (tracking mode) fell.
     Fall,
+    /// A robot went down without a hit within `knockdown_window_s` (a
+    /// shove, a slip): draw.
+    FallWithoutHit,
 }
 
 /// A robot's result.
@@ -98,8 +105,16 @@ pub struct BoutRules {
     fist_points: Vec<Point3<f64>>,
     target_point: Point3<f64>,
     hit_force: f64,
+    refractory: f64,
+    knockdown_window: f64,
     in_contact: Vec<Vec<bool>>,
     prev_dist: Vec<Vec<Option<f64>>>,
+    /// Bout time of the rules' last update, s.
+    time: f64,
+    /// Per robot, per fist: when its last hit counted.
+    last_hit: Vec<Vec<Option<f64>>>,
+    /// Per robot: when it last took a hit.
+    last_taken: Vec<Option<f64>>,
 }
 
 fn collider_centre(model: &RobotModel, link: usize) -> Point3<f64> {
@@ -146,8 +161,13 @@ impl BoutRules {
             is_foot,
             target_point,
             hit_force: cfg.hit_force,
+            refractory: cfg.hit_refractory_s,
+            knockdown_window: cfg.knockdown_window_s,
             in_contact: Vec::new(),
             prev_dist: Vec::new(),
+            time: 0.0,
+            last_hit: Vec::new(),
+            last_taken: Vec::new(),
         })
     }
 
@@ -184,6 +204,9 @@ impl BoutRules {
     pub fn reset(&mut self, robots: usize) {
         self.in_contact = vec![vec![false; self.fists.len()]; robots];
         self.prev_dist = vec![vec![None; self.fists.len()]; robots];
+        self.time = 0.0;
+        self.last_hit = vec![vec![None; self.fists.len()]; robots];
+        self.last_taken = vec![None; robots];
     }
 
     /// Processes one control step's link poses and contacts.
@@ -194,6 +217,7 @@ impl BoutRules {
         dt: f64,
     ) -> StepFrame {
         let robots = links.len();
+        self.time += dt;
         let mut frame = StepFrame::default();
         let mut force = vec![vec![(0.0f64, 0usize); self.fists.len()]; robots];
         for c in contacts {
@@ -233,9 +257,15 @@ impl BoutRules {
             for k in 0..self.fists.len() {
                 let (f, tl) = force[r][k];
                 let touching = f > self.hit_force;
-                let started = touching && !self.in_contact[r][k];
+                let rested =
+                    self.last_hit[r][k].is_none_or(|t| self.time - t >= self.refractory - 1e-9);
+                let started = touching && !self.in_contact[r][k] && rested;
                 self.in_contact[r][k] = touching;
                 if started {
+                    self.last_hit[r][k] = Some(self.time);
+                    if robots == 2 {
+                        self.last_taken[1 - r] = Some(self.time);
+                    }
                     frame.hits.push(Hit {
                         attacker: r,
                         fist_link: self.fists[k],
@@ -270,9 +300,21 @@ impl BoutRules {
                 time,
             })
         };
+        let hit_before = |r: usize| {
+            self.knockdown_window < 0.0
+                || self
+                    .last_taken
+                    .get(r)
+                    .copied()
+                    .flatten()
+                    .is_some_and(|t| self.time - t <= self.knockdown_window + 1e-9)
+        };
         match (robots, frame.down.len()) {
             (1, 1) => end(EndReason::Fall, None),
-            (2, 1) => end(EndReason::Knockdown, Some(1 - frame.down[0])),
+            (2, 1) if hit_before(frame.down[0]) => {
+                end(EndReason::Knockdown, Some(1 - frame.down[0]))
+            }
+            (2, 1) => end(EndReason::FallWithoutHit, None),
             (2, 2) => end(EndReason::DoubleKnockdown, None),
             _ if time >= max_seconds - 1e-9 => end(EndReason::Timeout, None),
             _ => None,
@@ -294,8 +336,25 @@ mod tests {
 
     #[test]
     fn judge_covers_every_ending() {
-        let rules = BoutRules::new(&crate::robot::g1(), &BoutConfig::default()).unwrap();
+        let mut rules = BoutRules::new(&crate::robot::g1(), &BoutConfig::default()).unwrap();
+        rules.reset(2);
         assert_eq!(rules.judge(&frame(2, vec![]), 1.0, 20.0), None);
+        // Down without a hit taken: a shove or a slip, a draw.
+        rules.time = 1.0;
+        let slip = rules.judge(&frame(2, vec![0]), 1.0, 20.0).unwrap();
+        assert_eq!(
+            (slip.reason, slip.result(0), slip.result(1)),
+            (
+                EndReason::FallWithoutHit,
+                BoutResult::Draw,
+                BoutResult::Draw
+            )
+        );
+        // Hit 3 s before: still no knockdown; 1.5 s before: a knockdown.
+        rules.last_taken = vec![Some(-2.0), Some(-2.0)];
+        let old = rules.judge(&frame(2, vec![0]), 1.0, 20.0).unwrap();
+        assert_eq!(old.reason, EndReason::FallWithoutHit);
+        rules.last_taken = vec![Some(-0.5), Some(-0.5)];
         let ko = rules.judge(&frame(2, vec![0]), 1.0, 20.0).unwrap();
         assert_eq!(
             (ko.reason, ko.winner, ko.result(1)),
@@ -321,6 +380,15 @@ mod tests {
             rules.judge(&frame(1, vec![0]), 1.0, 20.0).unwrap().reason,
             EndReason::Fall
         );
+        // With the rule off every fall is a knockdown.
+        let cfg = BoutConfig {
+            knockdown_window_s: -1.0,
+            ..BoutConfig::default()
+        };
+        let mut off = BoutRules::new(&crate::robot::g1(), &cfg).unwrap();
+        off.reset(2);
+        let ko = off.judge(&frame(2, vec![1]), 1.0, 20.0).unwrap();
+        assert_eq!((ko.reason, ko.winner), (EndReason::Knockdown, Some(0)));
     }
 
     #[test]
@@ -360,10 +428,17 @@ mod tests {
             "held contact is one hit"
         );
         assert!(rules.update(&links, &[], 0.02).hits.is_empty());
+        assert!(
+            rules.update(&links, &[c(12.0)], 0.02).hits.is_empty(),
+            "a flicker within the refractory time is the same hit"
+        );
+        for _ in 0..15 {
+            rules.update(&links, &[], 0.02);
+        }
         assert_eq!(
             rules.update(&links, &[c(12.0)], 0.02).hits.len(),
             1,
-            "a new contact is a new hit"
+            "a new contact after the refractory time is a new hit"
         );
         // Feet on the ground are fine, a knee is not.
         let foot = m.link_index("left_ankle_roll_link").unwrap();

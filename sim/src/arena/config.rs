@@ -101,6 +101,15 @@ pub struct BoutConfig {
     /// contact points between the fist link and the target link, exceeds
     /// this, N (the same definition on both engines). Default 10.
     pub hit_force: f64,
+    /// A fist's next hit counts only this long after its last, s: a
+    /// pressed fist whose contact flickers about `hit_force` is one hit,
+    /// not one per flicker. Default 0.3.
+    pub hit_refractory_s: f64,
+    /// A robot that goes down is knocked down (the other wins) only if it
+    /// took a hit within this many seconds before; a fall without one (a
+    /// shove, a slip) ends the bout as a draw. Default 2. A negative value
+    /// turns the rule off (every fall is a knockdown).
+    pub knockdown_window_s: f64,
     /// Links that strike. Default the two wrist-yaw links (they carry the hands).
     pub fist_links: Vec<String>,
     /// Opponent links a strike must land on. Default `torso_link` (torso and head colliders).
@@ -123,6 +132,8 @@ impl Default for BoutConfig {
         BoutConfig {
             max_seconds: 20.0,
             hit_force: 10.0,
+            hit_refractory_s: 0.3,
+            knockdown_window_s: 2.0,
             fist_links: vec!["left_wrist_yaw_link".into(), "right_wrist_yaw_link".into()],
             target_links: vec!["torso_link".into()],
             foot_links: vec![
@@ -236,6 +247,20 @@ impl ArenaConfig {
         }
         if !(self.bout.hit_force >= 0.0) {
             return err("arena.bout.hit_force", &self.bout.hit_force, "must be >= 0");
+        }
+        if !(self.bout.hit_refractory_s >= 0.0 && self.bout.hit_refractory_s.is_finite()) {
+            return err(
+                "arena.bout.hit_refractory_s",
+                &self.bout.hit_refractory_s,
+                "must be a finite number >= 0",
+            );
+        }
+        if !self.bout.knockdown_window_s.is_finite() {
+            return err(
+                "arena.bout.knockdown_window_s",
+                &self.bout.knockdown_window_s,
+                "must be finite",
+            );
         }
         let [lo, hi] = self.bout.engage_distance;
         if !(lo >= 0.0 && lo < hi) {
