@@ -8,6 +8,9 @@
 //!   `striker status` through 127.0.0.1 fails, while both work through A's
 //!   address: the actors reached the learner over the veth, as from
 //!   another host.
+//! - `self_play_across_two_network_namespaces`: the learner and a self-play
+//!   league server in A, two `striker actor --league` in B through A's
+//!   address only, one of them SIGKILLed and restarted (circle game).
 //! - The guard itself: B reaches A over the veth only; the namespaces are
 //!   deleted on drop and on panic.
 //!
@@ -279,4 +282,139 @@ fn two_hosts_network_namespaces() {
     drop(fleet);
     drop(learner);
     drop(pair);
+}
+
+/// Self-play across "hosts": `striker learner` and `striker league serve
+/// --selfplay` in A, listening on A's veth address only; two `striker
+/// actor --league` in B reach both through it. One actor is SIGKILLed
+/// mid-run and started again: the learner drops its partial chunk, the
+/// restarted run (a new run id) plays on, and the league keeps the results
+/// of all three actor runs and goes on fitting average policies. The circle game, so that
+/// it is quick.
+#[test]
+fn self_play_across_two_network_namespaces() {
+    let Some(pair) = netns_pair() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let run = RunDir::new(dir.path().join("run"));
+    let prefix = unique_prefix("netns-selfplay");
+    let addr_a = pair.addr_a;
+    let port = || {
+        in_netns(&pair.a, || {
+            TcpListener::bind((addr_a, 0))
+                .unwrap()
+                .local_addr()
+                .unwrap()
+                .port()
+        })
+    };
+    let (learner_ep, league_ep) = (
+        format!("tcp/{addr_a}:{}", port()),
+        format!("tcp/{addr_a}:{}", port()),
+    );
+    let mut learner_cmd = pair.command(&pair.a, harness::BIN);
+    learner_cmd.args([
+        "learner",
+        "--task",
+        "circle",
+        "--opponent",
+        "league",
+        "--listen",
+        &learner_ep,
+        "--prefix",
+        &prefix,
+        "--run-dir",
+        run.path.to_str().unwrap(),
+        "--max-updates",
+        "1500",
+        "--json",
+    ]);
+    let mut learner = spawn_command(dir.path(), "learner", &mut learner_cmd);
+    let db = dir.path().join("league.db");
+    let mut server_cmd = pair.command(&pair.a, harness::BIN);
+    server_cmd.args([
+        "--set",
+        "selfplay.sl_samples_per_fit=128",
+        "--set",
+        "selfplay.reservoir_capacity=4000",
+        "league",
+        "serve",
+        "--db",
+        db.to_str().unwrap(),
+        "--listen",
+        &league_ep,
+        "--learner",
+        &learner_ep,
+        "--prefix",
+        &prefix,
+        "--selfplay",
+    ]);
+    let mut server = spawn_command(dir.path(), "league", &mut server_cmd);
+    let launch = {
+        let ns_b = pair.b.clone();
+        let (learner_ep, league_ep, prefix) =
+            (learner_ep.clone(), league_ep.clone(), prefix.clone());
+        Box::new(move |id: u32, _generation: u32| {
+            let mut c = std::process::Command::new("ip");
+            c.args(["netns", "exec", &ns_b, harness::BIN]);
+            c.args([
+                "actor",
+                "--connect",
+                &learner_ep,
+                "--league",
+                &league_ep,
+                "--prefix",
+                &prefix,
+                "--envs",
+                "8",
+            ]);
+            c.args(["--id", &id.to_string()]);
+            c
+        })
+    };
+    let mut fleet = Fleet::start(2, dir.path(), launch);
+    wait_status(&run, &mut learner, "both actors' chunks", START, |st| {
+        (0..2).all(|id| !runs_with_chunks(st, id).is_empty())
+    });
+    // From B the league server's port answers on A's address, not on B's loopback.
+    let league_port: u16 = league_ep.rsplit(':').next().unwrap().parse().unwrap();
+    let (veth, lo) = in_netns(&pair.b, || {
+        (
+            connect(SocketAddr::from((addr_a, league_port))).map(|_| ()),
+            connect(SocketAddr::from((Ipv4Addr::LOCALHOST, league_port))).map(|_| ()),
+        )
+    });
+    assert_eq!(veth, Ok(()), "B → the league server at A's veth address");
+    assert_eq!(
+        lo,
+        Err(ErrorKind::ConnectionRefused),
+        "B's 127.0.0.1 has no league server"
+    );
+    fleet.kill_and_restart(1);
+    let report = finish(&run, &mut learner, &mut fleet, TRAIN);
+    assert_eq!(report["stop_reason"], "max_updates", "{report}");
+    assert_eq!(
+        report["identity_holds"], true,
+        "{}",
+        report["identity_error"]
+    );
+    std::thread::sleep(Duration::from_secs(2));
+    server.signal(libc::SIGTERM);
+    server.wait(Duration::from_secs(30));
+    let store = striker_league::Store::open(&db).unwrap();
+    let matches = store.matches("agent").unwrap();
+    let senders: std::collections::BTreeSet<&str> =
+        matches.iter().map(|m| m.sender.as_str()).collect();
+    let averages = store
+        .entries("agent")
+        .unwrap()
+        .iter()
+        .filter(|e| e.kind == striker_league::population::EntryKind::Average)
+        .count();
+    eprintln!(
+        "self_play_across_two_network_namespaces: {} updates, {} actor runs with results {senders:?}, {averages} average policies",
+        report["updates"],
+        senders.len()
+    );
+    assert_eq!(senders.len(), 3, "two actors and the restarted one");
+    assert!(averages >= 10, "{averages} average policies");
 }

@@ -263,3 +263,62 @@ fn boxing_self_play_from_the_warmup_policy_runs_through_the_league() {
     assert!(seen >= 3 * 4 * 32, "reservoir saw {seen}: {pop}");
     assert_eq!(pop["method"], "ls-nfsp");
 }
+
+/// `striker selfplay run` starts the three kinds of process itself and
+/// writes the curves from its league store.
+#[test]
+fn selfplay_run_writes_the_run_folder_and_its_curves() {
+    let dir = tempfile::tempdir().unwrap();
+    let run_dir = dir.path().join("run");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_striker"))
+        .args([
+            "--set",
+            "selfplay.sl_samples_per_fit=128",
+            "--set",
+            "selfplay.reservoir_capacity=4000",
+            "selfplay",
+            "run",
+            "--method",
+            "fictitious-sp",
+            "--task",
+            "circle",
+            "--updates",
+            "300",
+            "--envs",
+            "8",
+            "--run-dir",
+            run_dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("snapshots with matches"), "{text}");
+    let curves: Value =
+        serde_json::from_str(&std::fs::read_to_string(run_dir.join("curves.json")).unwrap())
+            .unwrap();
+    let points = curves.as_array().unwrap();
+    assert!(points.len() > 10, "{curves}");
+    for p in points {
+        let s = p["score"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&s), "{p}");
+    }
+    assert!(
+        std::fs::read(run_dir.join("curves.png"))
+            .unwrap()
+            .starts_with(b"\x89PNG")
+    );
+    for f in [
+        "learner.log",
+        "league.log",
+        "actor-0.log",
+        "actor-1.log",
+        "league.db",
+    ] {
+        assert!(run_dir.join(f).is_file(), "{f}");
+    }
+}

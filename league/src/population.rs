@@ -229,6 +229,78 @@ impl SelfPlayConfig {
     }
 }
 
+/// The learning seat's figures over one stretch of training: the matches
+/// its best-response snapshot `entry` (versions from `version` to the
+/// next snapshot's) played.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CurvePoint {
+    pub entry: String,
+    pub version: u64,
+    /// When the snapshot entered, Unix seconds.
+    pub created: f64,
+    pub episodes: u64,
+    /// Mean score against the opponents met (1 win, ½ draw, 0 loss).
+    pub score: f64,
+    /// Per episode: hits landed, falls; η_hit = landed / attempts; ER
+    /// (mean engagement rate). `NaN` where the task has no such figure.
+    pub hits: f64,
+    pub falls: f64,
+    pub landing_rate: f64,
+    pub engagement_rate: f64,
+    /// The snapshot's Elo from [`match_elo`] (`NaN` if it has none).
+    pub elo: f64,
+}
+
+/// Training curves from the matches: one point per best-response
+/// snapshot that played, in version order.
+pub fn curves(entries: &[Entry], matches: &[Match]) -> Vec<CurvePoint> {
+    let mut brs: Vec<&Entry> = entries
+        .iter()
+        .filter(|e| e.kind == EntryKind::BestResponse)
+        .collect();
+    brs.sort_by_key(|e| e.version);
+    let elo: std::collections::BTreeMap<String, f64> = match_elo(entries, matches)
+        .map(|v| v.into_iter().collect())
+        .unwrap_or_default();
+    let mut sums: Vec<(u64, f64, std::collections::BTreeMap<&str, f64>)> =
+        vec![(0, 0.0, Default::default()); brs.len()];
+    for m in matches {
+        let Some(k) = brs.iter().rposition(|e| e.version <= m.learner_version) else {
+            continue;
+        };
+        let s = &mut sums[k];
+        s.0 += m.episodes;
+        s.1 += m.score * m.episodes as f64;
+        for (name, v) in &m.figures {
+            *s.2.entry(name.as_str()).or_default() += v[0];
+        }
+    }
+    brs.iter()
+        .zip(sums)
+        .filter(|(_, s)| s.0 > 0)
+        .map(|(e, (n, score, f))| {
+            let per = |name: &str| f.get(name).map_or(f64::NAN, |v| v / n as f64);
+            let landing_rate = match (f.get("landed"), f.get("attempts")) {
+                (Some(l), Some(a)) if *a > 0.0 => l / a,
+                (Some(_), Some(_)) => 0.0,
+                _ => f64::NAN,
+            };
+            CurvePoint {
+                entry: e.id.clone(),
+                version: e.version,
+                created: e.created,
+                episodes: n,
+                score: score / n as f64,
+                hits: per("hits"),
+                falls: per("fell"),
+                landing_rate,
+                engagement_rate: per("engagement_rate"),
+                elo: elo.get(&e.id).copied().unwrap_or(f64::NAN),
+            }
+        })
+        .collect()
+}
+
 /// Virtual draws of every entry with the anchor in [`match_elo`].
 pub const PRIOR_DRAWS: f64 = 2.0;
 
@@ -559,6 +631,54 @@ mod tests {
         let lost = match_elo(&pop, &[m(2, "avg-1", 0.0, 10)]).unwrap();
         assert!(lost.iter().all(|(_, e)| e.is_finite()), "{lost:?}");
         assert!(lost.iter().find(|(n, _)| n == "avg-1").unwrap().1 > 100.0);
+    }
+
+    #[test]
+    fn curves_follow_the_snapshots_figures() {
+        use EntryKind::*;
+        let mut br5 = entry("br-5", BestResponse);
+        br5.version = 5;
+        let pop = vec![entry("br-0", BestResponse), br5, entry("avg-1", Average)];
+        let m = |v: u64, score: f64, figures: Vec<(&str, [f64; 2])>| Match {
+            sender: "s".into(),
+            seq: 0,
+            agent: "a".into(),
+            learner_version: v,
+            opponent: "avg-1".into(),
+            episodes: 2,
+            score,
+            steps: 100,
+            figures: figures
+                .into_iter()
+                .map(|(n, v)| (n.to_string(), v))
+                .collect(),
+            at: 0.0,
+        };
+        let fig = |hits, attempts, landed, fell| {
+            vec![
+                ("hits", [hits, 0.0]),
+                ("attempts", [attempts, 0.0]),
+                ("landed", [landed, 0.0]),
+                ("fell", [fell, 0.0]),
+                ("engagement_rate", [1.0, 0.0]),
+            ]
+        };
+        let matches = vec![
+            m(1, 0.25, fig(2.0, 4.0, 1.0, 2.0)),
+            m(3, 0.75, fig(0.0, 4.0, 1.0, 0.0)),
+            m(6, 1.0, fig(8.0, 10.0, 5.0, 0.0)),
+        ];
+        let c = curves(&pop, &matches);
+        assert_eq!(c.len(), 2);
+        assert_eq!((c[0].entry.as_str(), c[0].episodes), ("br-0", 4));
+        assert_eq!(c[0].score, 0.5);
+        assert_eq!((c[0].hits, c[0].falls, c[0].landing_rate), (0.5, 0.5, 0.25));
+        assert_eq!(c[0].engagement_rate, 0.5);
+        assert_eq!(
+            (c[1].entry.as_str(), c[1].hits, c[1].landing_rate),
+            ("br-5", 4.0, 0.5)
+        );
+        assert!(c[1].elo > c[0].elo);
     }
 
     #[test]

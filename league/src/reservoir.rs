@@ -67,15 +67,23 @@ pub enum ReservoirError {
     },
 }
 
-/// An open reservoir: its spec, the samples seen so far and its stream.
+/// An open reservoir: its spec, the samples seen so far, its stream, and
+/// its slots in memory (the store's, read when it is opened and updated
+/// after each commit: what the average policy trains on).
 pub struct Reservoir {
     pub spec: ReservoirSpec,
     /// `n`, every sample ever offered.
     pub seen: u64,
     rng: ChaCha8Rng,
+    held: Vec<Vec<f32>>,
 }
 
 impl Reservoir {
+    /// The held samples, by slot (each the observation, then the action).
+    pub fn held(&self) -> &[Vec<f32>] {
+        &self.held
+    }
+
     /// Samples held: `min(seen, K)`.
     pub fn len(&self) -> u64 {
         self.seen.min(self.spec.capacity)
@@ -169,14 +177,29 @@ impl Store {
                         format!("a stored stream position `{word_pos}` that does not parse"),
                     )
                 })?);
-                Ok(Reservoir {
+                let mut r = Reservoir {
                     spec: ReservoirSpec {
                         seed,
                         ..spec.clone()
                     },
                     seen,
                     rng,
-                })
+                    held: Vec::new(),
+                };
+                let slots = self.reservoir_samples(&r)?;
+                if slots
+                    .iter()
+                    .enumerate()
+                    .any(|(i, (slot, _))| *slot != i as u64)
+                    || slots.len() as u64 != r.len()
+                {
+                    return Err(invalid(
+                        a,
+                        format!("{} slots stored for {} samples held", slots.len(), r.len()),
+                    ));
+                }
+                r.held = slots.into_iter().map(|(_, v)| v).collect();
+                Ok(r)
             }
             None => {
                 self.conn()
@@ -196,6 +219,7 @@ impl Store {
                     spec: spec.clone(),
                     seen: 0,
                     rng: ChaCha8Rng::seed_from_u64(spec.seed),
+                    held: Vec::new(),
                 })
             }
         }
@@ -291,7 +315,7 @@ impl Store {
             )
             .map_err(sql)?;
         }
-        let mut taken = 0;
+        let mut taken = Vec::new();
         {
             let mut put = tx
                 .prepare_cached(
@@ -310,7 +334,7 @@ impl Store {
                     let bytes: Vec<u8> = s.iter().flat_map(|v| v.to_le_bytes()).collect();
                     put.execute(params![r.spec.agent, slot as i64, bytes])
                         .map_err(sql)?;
-                    taken += 1;
+                    taken.push((slot as usize, s));
                 }
             }
         }
@@ -322,7 +346,15 @@ impl Store {
         tx.commit().map_err(sql)?;
         r.rng = rng;
         r.seen = seen;
-        Ok((taken, Stored::New))
+        let n = taken.len() as u64;
+        for (slot, s) in taken {
+            if slot == r.held.len() {
+                r.held.push(s.clone());
+            } else {
+                r.held[slot].clone_from(s);
+            }
+        }
+        Ok((n, Stored::New))
     }
 
     /// Every held sample of `r`, by slot: `(slot, floats)`.

@@ -95,6 +95,17 @@ fn a_reopened_reservoir_continues_exactly_where_it_stopped() {
         a_store.reservoir_samples(&a).unwrap(),
         "the same slots, bit for bit"
     );
+    // The slots in memory (what the average policy trains on) are the
+    // store's, for the reopened reservoir too.
+    for (r, store) in [(&a, &a_store), (&b, &s)] {
+        let stored: Vec<Vec<f32>> = store
+            .reservoir_samples(r)
+            .unwrap()
+            .into_iter()
+            .map(|(_, v)| v)
+            .collect();
+        assert_eq!(r.held(), &stored[..]);
+    }
 }
 
 #[test]

@@ -303,13 +303,7 @@ pub fn train_circle(
                 store
                     .reservoir_add(r, &taken)
                     .map_err(|e| TrainError::Update(e.to_string()))?;
-                let held: Vec<Vec<f32>> = store
-                    .reservoir_samples(r)
-                    .map_err(|e| TrainError::Update(e.to_string()))?
-                    .into_iter()
-                    .map(|(_, v)| v)
-                    .collect();
-                avg.fit(&held, run.sl_steps, run.sl_batch, &mut sl_rng);
+                avg.fit(r.held(), run.sl_steps, run.sl_batch, &mut sl_rng);
             }
         }
         if it % run.eval_every != 0 && it != run.iterations {

@@ -373,15 +373,14 @@ impl League {
         }
     }
 
-    /// Agent `agent`'s reservoir: its samples and count (empty before its
-    /// first batch).
-    pub fn reservoir_samples(&self, agent: &str) -> Result<(Vec<Vec<f32>>, u64)> {
+    /// `f` on agent `agent`'s held samples and its count seen (none and 0
+    /// before its first batch), under the state's lock.
+    pub fn with_reservoir<T>(&self, agent: &str, f: impl FnOnce(&[Vec<f32>], u64) -> T) -> T {
         let st = self.lock();
-        let Some(r) = st.reservoirs.get(agent) else {
-            return Ok((Vec::new(), 0));
-        };
-        let samples = st.store.reservoir_samples(r)?;
-        Ok((samples.into_iter().map(|(_, v)| v).collect(), r.seen))
+        match st.reservoirs.get(agent) {
+            Some(r) => f(r.held(), r.seen),
+            None => f(&[], 0),
+        }
     }
 
     /// Agent `agent`'s reservoir: (samples held, samples seen).

@@ -11,6 +11,7 @@ mod local;
 mod motion;
 mod robot;
 mod selfplay;
+mod selfplay_run;
 mod sim;
 mod status;
 mod supervise;
@@ -64,6 +65,10 @@ pub enum Command {
     /// hands tournaments' bouts to actors, its actors, standings out.
     #[command(subcommand)]
     League(league::LeagueCmd),
+    /// Stage IIIb on this host: a learner, a self-play league server and
+    /// supervised actors; the curves of a self-play league store.
+    #[command(subcommand)]
+    Selfplay(selfplay_run::SelfPlayCmd),
     /// Tournaments: run a manifest with local actors, print its Table I.
     #[command(subcommand)]
     Tournament(tournament::TournamentCmd),
@@ -164,6 +169,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Bench(c) => bench::run(c, seed),
         Command::League(c) => league::run(c, config),
         Command::Tournament(c) => tournament::run(c, config, &globals),
+        Command::Selfplay(c) => selfplay_run::run(c, &globals),
         Command::Bout(c) => bout::run(c),
         Command::Learner(a) => learner::run(a, config, cli.seed),
         Command::Actor(a) => actor::run(a, config, cli.seed),

@@ -384,7 +384,7 @@ impl SelfPlay {
     }
 
     /// Fits of the average policy for the samples that came since the
-    /// last (one per `sl_samples_per_fit`, on one read of the reservoir);
+    /// last (one per `sl_samples_per_fit`, on the reservoir's held samples);
     /// every `average_every`-th enters the population. Whether it fitted.
     fn fit(&self) -> Result<bool> {
         let c = &self.config;
@@ -394,7 +394,6 @@ impl SelfPlay {
         if due == 0 {
             return Ok(false);
         }
-        let (samples, _) = self.league.reservoir_samples(&c.agent)?;
         for _ in 0..due {
             let snap = {
                 let mut guard = self.average.lock().unwrap_or_else(|p| p.into_inner());
@@ -403,7 +402,9 @@ impl SelfPlay {
                 };
                 let k = self.fits.fetch_add(1, Ordering::Relaxed) + 1;
                 let mut rng = ChaCha8Rng::seed_from_u64(c.reservoir_seed ^ k);
-                avg.fit(&samples, c.sl_steps, c.sl_batch, &mut rng);
+                self.league.with_reservoir(&c.agent, |held, _| {
+                    avg.fit(held, c.sl_steps, c.sl_batch, &mut rng)
+                });
                 (k % c.average_every == 0).then(|| (k, avg.snapshot(k, 0)))
             };
             if let Some((k, snap)) = snap {
