@@ -82,29 +82,7 @@ fn run(
         method,
     ];
     args.extend_from_slice(league_args);
-    let league = spawn_striker(
-        dir,
-        &format!("league-{method}"),
-        &[
-            "league",
-            "serve",
-            "--db",
-            db.to_str().unwrap(),
-            "--listen",
-            &league_ep,
-            "--learner",
-            &learner_ep,
-            "--prefix",
-            &prefix,
-            "--selfplay",
-            "--method",
-            method,
-            "--set",
-            "selfplay.sl_samples_per_fit=128",
-            "--set",
-            "selfplay.reservoir_capacity=4000",
-        ],
-    );
+    let league = spawn_striker(dir, &format!("league-{method}"), &args);
     let envs = envs.to_string();
     let actors: Vec<ChildGuard> = (0..2)
         .map(|i| {
