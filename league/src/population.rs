@@ -301,6 +301,17 @@ pub fn curves(entries: &[Entry], matches: &[Match]) -> Vec<CurvePoint> {
         .collect()
 }
 
+/// The index of `name` in `names`, appended if absent.
+fn index_of(names: &mut Vec<String>, name: &str) -> usize {
+    match names.iter().position(|n| n == name) {
+        Some(i) => i,
+        None => {
+            names.push(name.to_string());
+            names.len() - 1
+        }
+    }
+}
+
 /// Virtual draws of every entry with the anchor in [`match_elo`].
 pub const PRIOR_DRAWS: f64 = 2.0;
 
@@ -323,15 +334,6 @@ pub fn match_elo(
         .collect();
     brs.sort();
     let mut names: Vec<String> = Vec::new();
-    let mut id = |name: &str| -> usize {
-        match names.iter().position(|n| n == name) {
-            Some(i) => i,
-            None => {
-                names.push(name.to_string());
-                names.len() - 1
-            }
-        }
-    };
     let mut sums: std::collections::BTreeMap<(usize, usize), (f64, f64)> = Default::default();
     for m in matches {
         let Some(&(_, own)) = brs.iter().rev().find(|(v, _)| *v <= m.learner_version) else {
@@ -340,7 +342,7 @@ pub fn match_elo(
         if own == m.opponent || !entries.iter().any(|e| e.id == m.opponent) {
             continue;
         }
-        let (a, b) = (id(own), id(&m.opponent));
+        let (a, b) = (index_of(&mut names, own), index_of(&mut names, &m.opponent));
         let e = sums.entry((a, b)).or_default();
         e.0 += m.score * m.episodes as f64;
         e.1 += m.episodes as f64;
@@ -349,7 +351,6 @@ pub fn match_elo(
         .into_iter()
         .map(|((a, b), (score, count))| Record { a, b, score, count })
         .collect();
-    drop(id);
     if names.is_empty() {
         return Ok(Vec::new());
     }

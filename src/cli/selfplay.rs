@@ -405,7 +405,8 @@ impl SelfPlay {
                 self.league.with_reservoir(&c.agent, |held, _| {
                     avg.fit(held, c.sl_steps, c.sl_batch, &mut rng)
                 });
-                (k % c.average_every == 0).then(|| (k, avg.snapshot(k, 0)))
+                k.is_multiple_of(c.average_every)
+                    .then(|| (k, avg.snapshot(k, 0)))
             };
             if let Some((k, snap)) = snap {
                 self.add(EntryKind::Average, k, &snap)?;
