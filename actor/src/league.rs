@@ -5,7 +5,8 @@
 //! - **Opponents.** Every 50 ms it asks `league/matchup` for the
 //!   opponent mixture of the league's method and fetches the policies of
 //!   entries it has not seen (`league/policy`); each env's league seat
-//!   draws its opponent from that mixture per episode
+//!   draws its opponent from that mixture per episode (the policies of
+//!   entries that left the mixture are dropped)
 //!   ([`OpponentPool`]). Until the first matchup arrives the seat plays
 //!   zero actions, and its episodes are not reported.
 //! - **Samples.** With a method that keeps a reservoir (LS-NFSP), every
@@ -282,6 +283,12 @@ impl LeagueLink {
         if !entries.is_empty() && (total - 1.0).abs() > 1e-6 {
             return Err(format!("matchup: probabilities sum to {total}"));
         }
+        // Policies that left the mixture are dropped (the cache holds what
+        // the episodes can draw, not the whole population).
+        self.cache
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .retain(|id, _| entries.iter().any(|(e, _, _)| **e == **id));
         *self.mixture.lock().unwrap_or_else(|e| e.into_inner()) = Mixture {
             agent,
             reservoir,

@@ -40,6 +40,9 @@ use striker_proto::transport::{Channel, Transport};
 use striker_proto::{PolicySnapshot, Shutdown};
 use striker_tasks::policy::{PolicyArch, apply_snapshot, policy_from_snapshot};
 
+/// The most fits of the average policy one round makes (module docs).
+const MAX_FITS_AT_ONCE: u64 = 16;
+
 /// Moves sampled per exploitability measurement of a circle entry.
 const EXPLOITABILITY_MOVES: usize = 4096;
 
@@ -390,9 +393,18 @@ impl SelfPlay {
         let c = &self.config;
         let done = self.fitted_at.load(Ordering::Relaxed);
         let (_, seen) = self.league.reservoir_count(&c.agent);
-        let due = seen.saturating_sub(done) / c.sl_samples_per_fit;
-        if due == 0 {
+        let behind = seen.saturating_sub(done) / c.sl_samples_per_fit;
+        if behind == 0 {
             return Ok(false);
+        }
+        // A backlog (a restarted server meets its stored count) is not
+        // fitted one by one: at most MAX_FITS_AT_ONCE now, the rest skipped.
+        let due = behind.min(MAX_FITS_AT_ONCE);
+        if behind > due {
+            self.league.say(format!(
+                "average policy: {} fits behind the reservoir ({seen} samples seen); fitting {due}, skipping the rest",
+                behind
+            ));
         }
         for _ in 0..due {
             let snap = {
@@ -413,7 +425,7 @@ impl SelfPlay {
             }
         }
         self.fitted_at
-            .store(done + due * c.sl_samples_per_fit, Ordering::Relaxed);
+            .store(done + behind * c.sl_samples_per_fit, Ordering::Relaxed);
         Ok(true)
     }
 }
