@@ -30,13 +30,23 @@ fn selfplay(dir: &Path, method: &str, updates: u32) -> Value {
         "--set",
         "selfplay.reservoir_capacity=4000",
     ];
-    run(dir, method, &["--task", "circle"], updates, &league, 8)
+    run(
+        dir,
+        method,
+        &["--task", "circle"],
+        updates,
+        &league,
+        8,
+        None,
+    )
 }
 
 /// One self-play run: `striker learner` with `task` arguments for
 /// `updates` updates, a league server of `method` (with `league`
 /// arguments), two actors of `envs` envs each; the population JSON at the
-/// end.
+/// end. With `restart`, the league server is SIGKILLed once its population
+/// satisfies `restart.when`, and started again on the same store; the
+/// population it had just before goes into `restart.before`.
 fn run(
     dir: &Path,
     method: &str,
@@ -44,6 +54,7 @@ fn run(
     updates: u32,
     league_args: &[&str],
     envs: usize,
+    restart: Option<&mut Restart>,
 ) -> Value {
     let (lp, sp) = (free_port(), free_port());
     let (learner_ep, league_ep) = (format!("tcp/127.0.0.1:{lp}"), format!("tcp/127.0.0.1:{sp}"));
@@ -82,7 +93,7 @@ fn run(
         method,
     ];
     args.extend_from_slice(league_args);
-    let league = spawn_striker(dir, &format!("league-{method}"), &args);
+    let mut league = spawn_striker(dir, &format!("league-{method}"), &args);
     let envs = envs.to_string();
     let actors: Vec<ChildGuard> = (0..2)
         .map(|i| {
@@ -106,6 +117,31 @@ fn run(
             )
         })
         .collect();
+    let population = |league_ep: &str| -> Option<Value> {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_striker"))
+            .args([
+                "league",
+                "population",
+                "--connect",
+                league_ep,
+                "--prefix",
+                &prefix,
+            ])
+            .output()
+            .ok()?;
+        serde_json::from_slice(&out.stdout).ok()
+    };
+    if let Some(r) = restart {
+        let before = wait_for(
+            "the population to kill the server at",
+            Duration::from_secs(300),
+            || league.logs(),
+            || population(&league_ep).filter(|p| (r.when)(p)),
+        );
+        league.kill9();
+        r.before = Some(before);
+        league = spawn_striker(dir, &format!("league-{method}-2"), &args);
+    }
     let status = learner.wait(Duration::from_secs(600));
     let logs = || {
         let mut all: Vec<&ChildGuard> = vec![&learner, &league];
@@ -115,21 +151,16 @@ fn run(
     assert!(status.success(), "the learner failed\n{}", logs());
     // The actors' last results reach the server.
     std::thread::sleep(Duration::from_secs(2));
-    let population = || -> Option<Value> {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_striker"))
-            .args([
-                "league",
-                "population",
-                "--connect",
-                &league_ep,
-                "--prefix",
-                &prefix,
-            ])
-            .output()
-            .ok()?;
-        serde_json::from_slice(&out.stdout).ok()
-    };
-    wait_for("the population", Duration::from_secs(60), logs, population)
+    wait_for("the population", Duration::from_secs(60), logs, || {
+        population(&league_ep)
+    })
+}
+
+/// When to SIGKILL the league server (a predicate on its population), and
+/// the population it had just before.
+struct Restart {
+    when: Box<dyn Fn(&Value) -> bool>,
+    before: Option<Value>,
 }
 
 fn exploitability(pop: &Value, kind: &str) -> Vec<f64> {
@@ -227,7 +258,7 @@ fn boxing_self_play_from_the_warmup_policy_runs_through_the_league() {
         "--set",
         "selfplay.reservoir_capacity=10000",
     ];
-    let pop = run(dir.path(), "ls-nfsp", &task, 3, &league, 2);
+    let pop = run(dir.path(), "ls-nfsp", &task, 3, &league, 2, None);
     let ids: Vec<&str> = pop["entries"]
         .as_array()
         .unwrap()
@@ -299,4 +330,70 @@ fn selfplay_run_writes_the_run_folder_and_its_curves() {
     ] {
         assert!(run_dir.join(f).is_file(), "{f}");
     }
+}
+
+/// kill -9 of the self-play league server mid-run: started again on the
+/// same store, it continues the population (the average's versions go on
+/// from the stored one, none is stored twice), the reservoir and its
+/// count, and the matches and ratings, while the learner and actors run on.
+#[test]
+fn a_killed_league_server_continues_its_population_and_reservoir() {
+    let dir = tempfile::tempdir().unwrap();
+    let league = [
+        "--set",
+        "selfplay.sl_samples_per_fit=128",
+        "--set",
+        "selfplay.reservoir_capacity=4000",
+    ];
+    let mut restart = Restart {
+        when: Box::new(|p: &Value| p["average_fits"].as_u64().unwrap_or(0) >= 200),
+        before: None,
+    };
+    let after = run(
+        dir.path(),
+        "ls-nfsp",
+        &["--task", "circle"],
+        2000,
+        &league,
+        8,
+        Some(&mut restart),
+    );
+    let before = restart.before.unwrap();
+    let ids = |p: &Value, kind: &str| -> Vec<u64> {
+        p["entries"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|e| e["kind"] == kind)
+            .map(|e| e["version"].as_u64().unwrap())
+            .collect()
+    };
+    let (avg_before, avg_after) = (ids(&before, "average"), ids(&after, "average"));
+    eprintln!(
+        "before the kill: {} averages (last v{:?}), reservoir {}; after: {} averages (last v{:?}), reservoir {}",
+        avg_before.len(),
+        avg_before.last(),
+        before["reservoir"],
+        avg_after.len(),
+        avg_after.last(),
+        after["reservoir"]
+    );
+    // Every average acknowledged before the kill is still there, and the
+    // versions after it go on, increasing.
+    for v in &avg_before {
+        assert!(avg_after.contains(v), "average v{v} lost");
+    }
+    assert!(avg_after.windows(2).all(|w| w[0] < w[1]), "{avg_after:?}");
+    assert!(avg_after.len() > avg_before.len() + 20, "{avg_after:?}");
+    let seen = |p: &Value| p["reservoir"]["seen"].as_u64().unwrap();
+    assert!(
+        seen(&after) > seen(&before),
+        "the reservoir's count goes on"
+    );
+    assert!(after["episodes"].as_u64() > before["episodes"].as_u64());
+    assert!(
+        after["elo"].as_array().is_some_and(|e| e.len() > 10),
+        "{}",
+        after["elo"]
+    );
 }
