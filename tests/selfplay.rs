@@ -22,23 +22,19 @@ use serde_json::Value;
 use std::path::Path;
 use std::time::Duration;
 
+/// The league server's settings on the circle: one fit per update's
+/// samples, a small reservoir.
+const CIRCLE_LEAGUE: [&str; 4] = [
+    "--set",
+    "selfplay.sl_samples_per_fit=128",
+    "--set",
+    "selfplay.reservoir_capacity=4000",
+];
+
 /// One self-play run of `method` on the circle: the population JSON at the end.
 fn selfplay(dir: &Path, method: &str, updates: u32) -> Value {
-    let league = [
-        "--set",
-        "selfplay.sl_samples_per_fit=128",
-        "--set",
-        "selfplay.reservoir_capacity=4000",
-    ];
-    run(
-        dir,
-        method,
-        &["--task", "circle"],
-        updates,
-        &league,
-        8,
-        None,
-    )
+    let task = ["--task", "circle"];
+    run(dir, method, &task, updates, &CIRCLE_LEAGUE, 8, None)
 }
 
 /// One self-play run: `striker learner` with `task` arguments for
@@ -163,13 +159,21 @@ struct Restart {
     before: Option<Value>,
 }
 
-fn exploitability(pop: &Value, kind: &str) -> Vec<f64> {
+/// `field` of the population's entries of `kind`.
+fn entries_of(pop: &Value, kind: &str, field: &str) -> Vec<Value> {
     pop["entries"]
         .as_array()
         .unwrap()
         .iter()
         .filter(|e| e["kind"] == kind)
-        .map(|e| e["exploitability"].as_f64().unwrap())
+        .map(|e| e[field].clone())
+        .collect()
+}
+
+fn exploitability(pop: &Value, kind: &str) -> Vec<f64> {
+    entries_of(pop, kind, "exploitability")
+        .iter()
+        .map(|v| v.as_f64().unwrap())
         .collect()
 }
 
@@ -339,12 +343,6 @@ fn selfplay_run_writes_the_run_folder_and_its_curves() {
 #[test]
 fn a_killed_league_server_continues_its_population_and_reservoir() {
     let dir = tempfile::tempdir().unwrap();
-    let league = [
-        "--set",
-        "selfplay.sl_samples_per_fit=128",
-        "--set",
-        "selfplay.reservoir_capacity=4000",
-    ];
     let mut restart = Restart {
         when: Box::new(|p: &Value| p["average_fits"].as_u64().unwrap_or(0) >= 200),
         before: None,
@@ -354,18 +352,15 @@ fn a_killed_league_server_continues_its_population_and_reservoir() {
         "ls-nfsp",
         &["--task", "circle"],
         2000,
-        &league,
+        &CIRCLE_LEAGUE,
         8,
         Some(&mut restart),
     );
     let before = restart.before.unwrap();
     let ids = |p: &Value, kind: &str| -> Vec<u64> {
-        p["entries"]
-            .as_array()
-            .unwrap()
+        entries_of(p, kind, "version")
             .iter()
-            .filter(|e| e["kind"] == kind)
-            .map(|e| e["version"].as_u64().unwrap())
+            .map(|v| v.as_u64().unwrap())
             .collect()
     };
     let (avg_before, avg_after) = (ids(&before, "average"), ids(&after, "average"));
