@@ -159,6 +159,16 @@ struct Restart {
     before: Option<Value>,
 }
 
+/// The ids of the population's entries.
+fn entry_ids(pop: &Value) -> Vec<&str> {
+    pop["entries"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["id"].as_str().unwrap())
+        .collect()
+}
+
 /// `field` of the population's entries of `kind`.
 fn entries_of(pop: &Value, kind: &str, field: &str) -> Vec<Value> {
     pop["entries"]
@@ -212,12 +222,7 @@ fn self_play_runs_through_the_league_learner_and_actors() {
         // 16 one-step episodes per chunk and two chunks per update.
         let episodes = pop["episodes"].as_u64().unwrap();
         assert!(episodes > 50_000, "{episodes} episodes stored: {pop}");
-        let ids: Vec<&str> = pop["entries"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|e| e["id"].as_str().unwrap())
-            .collect();
+        let ids = entry_ids(pop);
         for a in pop["against"].as_array().unwrap() {
             assert!(ids.contains(&a["id"].as_str().unwrap()), "{a}");
         }
@@ -263,12 +268,7 @@ fn boxing_self_play_from_the_warmup_policy_runs_through_the_league() {
         "selfplay.reservoir_capacity=10000",
     ];
     let pop = run(dir.path(), "ls-nfsp", &task, 3, &league, 2, None);
-    let ids: Vec<&str> = pop["entries"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|e| e["id"].as_str().unwrap())
-        .collect();
+    let ids = entry_ids(&pop);
     assert!(ids.contains(&"br-0"), "{pop}");
     assert!(ids.iter().any(|i| i.starts_with("avg-")), "{pop}");
     // 3 updates of 4 envs × 32 steps, every step the best response's.

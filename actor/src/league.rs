@@ -28,7 +28,7 @@
 //! no gaps.
 
 use std::collections::{BTreeMap, VecDeque};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use striker_proto::codec::{Encode, Message, decode};
@@ -88,7 +88,6 @@ pub struct LeagueLink {
     actor_id: AtomicU64,
     run_id: AtomicU64,
     learner_version: AtomicU64,
-    ready: AtomicBool,
     /// Episodes ended since the last chunk, by (opponent, learner
     /// version, learning seat).
     pending: Mutex<BTreeMap<(String, u64, u32), Aggregate>>,
@@ -111,7 +110,6 @@ impl LeagueLink {
             actor_id: AtomicU64::new(0),
             run_id: AtomicU64::new(0),
             learner_version: AtomicU64::new(0),
-            ready: AtomicBool::new(false),
             pending: Mutex::new(BTreeMap::new()),
             counts: Mutex::new(LeagueCounts::default()),
         })
@@ -130,7 +128,12 @@ impl LeagueLink {
 
     /// Whether a matchup has arrived.
     pub fn ready(&self) -> bool {
-        self.ready.load(Ordering::Relaxed)
+        !self
+            .mixture
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .entries
+            .is_empty()
     }
 
     /// The actor run the messages come from.
@@ -295,7 +298,6 @@ impl LeagueLink {
             entries,
         };
         self.count(|c| c.matchups += 1);
-        self.ready.store(!listed.is_empty(), Ordering::Relaxed);
         Ok(())
     }
 

@@ -56,7 +56,6 @@ pub struct SelfPlay {
     /// The reservoir count the last fit saw, and fits so far.
     fitted_at: AtomicU64,
     fits: AtomicU64,
-    pub snapshots_seen: AtomicU64,
 }
 
 fn json(v: &serde_json::Value) -> Vec<u8> {
@@ -79,7 +78,6 @@ impl SelfPlay {
             average: Mutex::new(None),
             fitted_at: AtomicU64::new(0),
             fits: AtomicU64::new(0),
-            snapshots_seen: AtomicU64::new(0),
         });
         // The architecture and the latest average of an earlier run.
         let entries = sp.entries()?;
@@ -172,7 +170,6 @@ impl SelfPlay {
 
     /// A snapshot from the learner's policy channel.
     fn on_snapshot(&self, snap: &PolicySnapshot) -> Result<()> {
-        self.snapshots_seen.fetch_add(1, Ordering::Relaxed);
         self.learn_arch(snap)?;
         let entries = self.entries()?;
         let last = entries
@@ -366,6 +363,7 @@ impl SelfPlay {
             .iter()
             .map(|(id, (n, sum))| serde_json::json!({"id": id, "episodes": n, "mean_score": sum / *n as f64}))
             .collect();
+        let (held, seen) = self.league.reservoir_count(&self.config.agent);
         let elo = match striker_league::population::match_elo(&entries, &matches) {
             Ok(v) => serde_json::json!(v),
             Err(e) => serde_json::json!({ "error": e.to_string() }),
@@ -379,10 +377,7 @@ impl SelfPlay {
             "episodes": matches.iter().map(|m| m.episodes).sum::<u64>(),
             "against": opponents,
             "average_fits": self.fits.load(Ordering::Relaxed),
-            "reservoir": {
-                "held": self.league.reservoir_count(&self.config.agent).0,
-                "seen": self.league.reservoir_count(&self.config.agent).1,
-            },
+            "reservoir": { "held": held, "seen": seen },
         }))
     }
 
