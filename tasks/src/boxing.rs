@@ -207,7 +207,7 @@ pub enum Corner {
 }
 
 impl Corner {
-    fn name(&self) -> &'static str {
+    pub fn name(&self) -> &'static str {
         match self {
             Corner::Raw => "raw",
             Corner::Latent(_) => "latent",
@@ -389,7 +389,34 @@ pub struct BoxingEnv {
 
 /// Observation values per seat: proprioception, goal, opponent root.
 pub fn boxing_obs_dim(joints: usize, fists: usize) -> usize {
-    ObsLayout::proprio(joints).size() + ObsLayout::goal(fists).size() + 8
+    boxing_obs_layout(joints, fists).size()
+}
+
+/// A seat's observation layout (module docs).
+pub fn boxing_obs_layout(joints: usize, fists: usize) -> ObsLayout {
+    let mut l = ObsLayout::proprio(joints);
+    l.fields
+        .extend(ObsLayout::goal(fists).fields.into_iter().map(|mut f| {
+            f.offset += ObsLayout::proprio(joints).size();
+            f
+        }));
+    l.push("opp_root_pos", 3, "m");
+    l.push("opp_heading", 2, "1");
+    l.push("opp_root_lin_vel", 3, "m/s");
+    l
+}
+
+/// Appends the opponent's root relative to the ego root, in the ego root
+/// frame: position, heading (cos, sin of its forward axis projected on
+/// the ego's horizontal plane) and linear velocity.
+pub fn write_opponent(ego: &RobotState, opp: &RobotState, out: &mut Vec<f32>) {
+    let inv = ego.root_quat.inverse();
+    let rel = inv * (opp.root_pos - ego.root_pos);
+    let mut fwd = inv * (opp.root_quat * Vector3::x());
+    fwd.z = 0.0;
+    let fwd = fwd.try_normalize(1e-9).unwrap_or(Vector3::x());
+    let vel = inv * opp.root_lin_vel;
+    out.extend([rel.x, rel.y, rel.z, fwd.x, fwd.y, vel.x, vel.y, vel.z].map(|v| v as f32));
 }
 
 impl BoxingEnv {
@@ -560,15 +587,7 @@ impl BoxingEnv {
         for r in 0..2 {
             self.obs.clear();
             self.arena.observe(r, &self.prev_action[r], &mut self.obs);
-            let (ego, opp) = (self.arena.state(r), self.arena.state(1 - r));
-            let inv = ego.root_quat.inverse();
-            let rel = inv * (opp.root_pos - ego.root_pos);
-            let mut fwd = inv * (opp.root_quat * Vector3::x());
-            fwd.z = 0.0;
-            let fwd = fwd.try_normalize(1e-9).unwrap_or(Vector3::x());
-            let vel = inv * opp.root_lin_vel;
-            self.obs
-                .extend([rel.x, rel.y, rel.z, fwd.x, fwd.y, vel.x, vel.y, vel.z].map(|v| v as f32));
+            write_opponent(self.arena.state(r), self.arena.state(1 - r), &mut self.obs);
             debug_assert_eq!(self.obs.len(), w);
             self.last_obs[r * w..(r + 1) * w].copy_from_slice(&self.obs);
         }

@@ -22,6 +22,10 @@ pub enum Controller {
     Standing,
     /// Zero torque.
     Limp,
+    /// PD toward the targets passed to [`Arena::step`] with the per-joint
+    /// gains last given to [`Arena::set_command_gains`] (a deployment
+    /// runtime's command: its own stiffness each cycle).
+    Command,
 }
 
 /// What one control step produced.
@@ -95,6 +99,7 @@ pub struct Arena {
     rng: ChaCha8Rng,
     nominal: Gains,
     standing: Gains,
+    command: Vec<Gains>,
     zero: Vec<f64>,
     default_q: Vec<f64>,
     spawn_z: f64,
@@ -160,6 +165,13 @@ impl Arena {
                 p.damping_ratio,
                 p.standing_frequency_factor,
             ),
+            command: vec![
+                Gains {
+                    kp: vec![0.0; n],
+                    kd: vec![0.0; n],
+                };
+                config.robots
+            ],
             zero: vec![0.0; n],
             controllers: vec![Controller::Standing; config.robots],
             states: Vec::new(),
@@ -231,8 +243,19 @@ impl Arena {
         self.controllers[robot] = c;
     }
 
+    /// The gains of robot `robot`'s `Command` controller from the next step on.
+    ///
+    /// # Panics
+    /// If `kp` or `kd` does not have one value per joint.
+    pub fn set_command_gains(&mut self, robot: usize, kp: &[f64], kd: &[f64]) {
+        let g = &mut self.command[robot];
+        g.kp.copy_from_slice(kp);
+        g.kd.copy_from_slice(kd);
+    }
+
     /// One control step: `targets[r]` are robot r's joint-position targets
-    /// (rad, model order; ignored unless its controller is `Policy` or `Stiff`).
+    /// (rad, model order; ignored unless its controller is `Policy`,
+    /// `Stiff` or `Command`).
     pub fn step(&mut self, targets: &[&[f64]]) -> Result<StepInfo, ArenaError> {
         let n = self.model.num_joints();
         if targets.len() != self.config.robots {
@@ -243,7 +266,10 @@ impl Arena {
             });
         }
         for (r, t) in targets.iter().enumerate() {
-            if !matches!(self.controllers[r], Controller::Policy | Controller::Stiff) {
+            if !matches!(
+                self.controllers[r],
+                Controller::Policy | Controller::Stiff | Controller::Command
+            ) {
                 continue;
             }
             if t.len() != n {
@@ -277,6 +303,7 @@ impl Arena {
                 Controller::Stiff => (targets[r], Some(&self.standing)),
                 Controller::Standing => (&self.default_q, Some(&self.standing)),
                 Controller::Limp => (&self.default_q, None),
+                Controller::Command => (targets[r], Some(&self.command[r])),
             };
             for (k, t) in self.targets.iter_mut().enumerate() {
                 *t = base[k] + bias.map_or(0.0, |b| b[k]);
