@@ -40,14 +40,14 @@ pub fn frozen_policy(
         None => latest_checkpoint(dir)?,
     };
     let (model, boxing) = (g1(), config.boxing_config());
-    let (policy, variant, corner) =
+    let loaded =
         warmup::load_boxing_policy(&model, &boxing, &config.warmup.ppo, &config.learner, &path)
             .with_context(|| format!("{}", dir.display()))?;
-    let name = format!("{} ({})", dir.display(), variant.name());
-    let controller = Box::new(FrozenPolicy::new(&name, policy));
+    let name = format!("{} ({})", dir.display(), loaded.variant.name());
+    let controller = Box::new(FrozenPolicy::new(&name, loaded.policy));
     Ok((
         CornerSpec {
-            corner,
+            corner: loaded.corner,
             controller,
             name,
         },

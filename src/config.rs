@@ -46,6 +46,8 @@ pub struct Config {
     /// Stage IIIb: the league server's self-play agent (`striker league
     /// serve --selfplay`).
     pub selfplay: striker_league::population::SelfPlayConfig,
+    /// The deployment runtime (`striker deploy run`).
+    pub deploy: striker_deploy::runtime::RuntimeConfig,
 }
 
 impl Default for Config {
@@ -68,6 +70,7 @@ impl Default for Config {
             learner: LearnerServiceConfig::default(),
             actor: ActorConfig::default(),
             selfplay: Default::default(),
+            deploy: Default::default(),
             transport: TransportConfig {
                 kind: TransportKind::Iceoryx2,
                 ..TransportConfig::default()
@@ -239,6 +242,7 @@ impl Config {
         self.transport.iceoryx2.validate()?;
         self.transport.inproc.validate()?;
         self.selfplay.validate().map_err(anyhow::Error::msg)?;
+        self.deploy.validate()?;
         Ok(())
     }
 }
@@ -262,6 +266,7 @@ mod tests {
         assert_eq!(from_file.actor, code.actor);
         assert_eq!(from_file.transport, code.transport);
         assert_eq!(from_file.selfplay, code.selfplay);
+        assert_eq!(from_file.deploy, code.deploy);
     }
 
     #[test]

@@ -70,13 +70,25 @@ fn base_meta(
     })
 }
 
-fn actor_of(policy: &Policy) -> Result<&striker_nn::Mlp, ExportError> {
+/// The policy's actor (a Gaussian's mean network, linear output) reading
+/// `width` observations, and its normaliser's leading part.
+fn actor_of(
+    policy: &Policy,
+    width: usize,
+) -> Result<(striker_nn::Mlp, Option<Affine>), ExportError> {
     let mlp = match &policy.actor {
         Actor::Gaussian(g) => g.mlp(),
         Actor::Categorical(_) => return Err(ExportError::Discrete),
     };
     check_linear_output(mlp)?;
-    Ok(mlp)
+    if mlp.in_dim() != width {
+        return Err(ExportError::ObsWidth {
+            got: mlp.in_dim(),
+            want: width,
+        });
+    }
+    let norm = policy.obs_norm.as_ref().map(|n| Affine::leading(n, width));
+    Ok((mlp.clone(), norm))
 }
 
 fn check_linear_output(mlp: &striker_nn::Mlp) -> Result<(), ExportError> {
@@ -95,13 +107,7 @@ pub fn tracker(
     layout: &ObsLayout,
     provenance: Provenance,
 ) -> Result<DeployPolicy, ExportError> {
-    let actor = actor_of(policy)?.clone();
-    if actor.in_dim() != layout.size() {
-        return Err(ExportError::ObsWidth {
-            got: actor.in_dim(),
-            want: layout.size(),
-        });
-    }
+    let (actor, norm) = actor_of(policy, layout.size())?;
     let mut meta = base_meta(
         model,
         &tracker.arena,
@@ -120,10 +126,7 @@ pub fn tracker(
     meta.reference_spacing = Some(tracker.reference_spacing);
     meta.nets = vec![net_meta(&actor)];
     Ok(DeployPolicy {
-        norm: policy
-            .obs_norm
-            .as_ref()
-            .map(|n| Affine::leading(n, actor.in_dim())),
+        norm,
         actor,
         latent: None,
         meta,
@@ -139,15 +142,9 @@ pub fn boxer(
     corner: &Corner,
     provenance: Provenance,
 ) -> Result<DeployPolicy, ExportError> {
-    let actor = actor_of(policy)?.clone();
     let fists = boxing.arena.bout.fist_links.len();
     let layout = boxing_obs_layout(model.num_joints(), fists);
-    if actor.in_dim() != layout.size() {
-        return Err(ExportError::ObsWidth {
-            got: actor.in_dim(),
-            want: layout.size(),
-        });
-    }
+    let (actor, norm) = actor_of(policy, layout.size())?;
     let kind = match corner {
         Corner::Raw => PolicyKind::RawBoxer,
         Corner::Latent(_) => PolicyKind::LatentBoxer,
@@ -185,10 +182,7 @@ pub fn boxer(
         .map(net_meta)
         .collect();
     Ok(DeployPolicy {
-        norm: policy
-            .obs_norm
-            .as_ref()
-            .map(|n| Affine::leading(n, actor.in_dim())),
+        norm,
         actor,
         latent,
         meta,

@@ -16,6 +16,10 @@
 //! - [`runtime`]: the 50 Hz loop on a [`runtime::Robot`] (the simulated
 //!   robot first): soft start, watchdog, command envelope, deadline
 //!   monitoring and the artefact gate.
+//! - [`g1`]: the real G1 behind the same [`runtime::Robot`]: Unitree's
+//!   `rt/lowcmd` / `rt/lowstate` messages with their CRC over DDS
+//!   (RustDDS), motion capture as a pose source, and a fake robot process
+//!   for tests.
 //!
 //! ```no_run
 //! let bytes = std::fs::read("tracker.onnx").unwrap();
@@ -28,6 +32,7 @@
 //! ```
 
 pub mod export;
+pub mod g1;
 pub mod meta;
 pub mod onnx;
 pub mod policy;

@@ -115,10 +115,13 @@ fn soft_start_stands_then_blends_gains_and_targets_over_two_seconds() {
     assert_eq!(report.cycles_by_mode["stand"], 50, "{report:?}");
     assert_eq!(report.cycles_by_mode["blend"], 100);
     assert_eq!(report.cycles_by_mode["policy"], 10);
-    // Standing: the keyframe at the standing gains.
+    // Standing: the joint angles of the first reading (the spawn
+    // keyframe, as the engine holds it) at the standing gains.
     let default = &d_default();
+    let first = &robot.reads()[0].state.joint_pos;
+    assert!(first.iter().zip(default).all(|(a, b)| (a - b).abs() < 1e-6));
     for (_, c) in &cmds[..50] {
-        assert_eq!(&c.q, default);
+        assert_eq!(&c.q, first);
         assert_eq!(c.kp, st.kp);
         assert_eq!(c.kd, st.kd);
     }

@@ -247,17 +247,26 @@ fn versus_standing(
     Ok(Controlled::new(Box::new(env), vec![None, Some(blue)]))
 }
 
+/// A loaded boxing policy checkpoint.
+pub struct BoxingPolicy {
+    pub policy: Policy,
+    pub variant: Variant,
+    /// Red's corner (for a latent variant, with its Stage II model).
+    pub corner: Corner,
+    /// The Stage II checkpoint a latent variant acts through.
+    pub latent_checkpoint: Option<std::path::PathBuf>,
+}
+
 /// A boxing policy checkpoint, loaded once: a warmup's (it names its
 /// variant in `warmup.variant`; networks shaped by `warmup_ppo`) or a
-/// `striker learner --task boxing` run's (shaped by `lc`); its policy,
-/// variant and red's corner.
+/// `striker learner --task boxing` run's (shaped by `lc`).
 pub fn load_boxing_policy(
     model: &RobotModel,
     boxing: &BoxingConfig,
     warmup_ppo: &PpoConfig,
     lc: &crate::service::LearnerServiceConfig,
     path: &std::path::Path,
-) -> Result<(Policy, Variant, Corner), JobError> {
+) -> Result<BoxingPolicy, JobError> {
     let ck = Checkpoint::load(path)?;
     if ck.metadata("warmup.variant").is_some() {
         load_warmup(model, boxing, warmup_ppo, &ck, path)
@@ -275,23 +284,29 @@ fn load_warmup(
     ppo: &PpoConfig,
     ck: &Checkpoint,
     path: &std::path::Path,
-) -> Result<(Policy, Variant, Corner), JobError> {
+) -> Result<BoxingPolicy, JobError> {
     let bad = |what: &str| JobError::Config(format!("{}: {what}", path.display()));
     let variant = ck
         .metadata("warmup.variant")
         .and_then(Variant::parse)
         .ok_or_else(|| bad("an unknown `warmup.variant`"))?;
-    let latent = if variant.latent() {
+    let (latent, latent_checkpoint) = if variant.latent() {
         let src = ck
             .metadata("warmup.latent")
             .ok_or_else(|| bad("a latent policy without `warmup.latent`"))?;
         let lp = crate::tracker::latest_checkpoint(std::path::Path::new(src))?;
-        Some(load_latent(&lp).map_err(|e| bad(&format!("the latent model `{src}`: {e}")))?)
+        let m = load_latent(&lp).map_err(|e| bad(&format!("the latent model `{src}`: {e}")))?;
+        (Some(m), Some(lp))
     } else {
-        None
+        (None, None)
     };
     let (policy, corner) = red_policy(model, boxing, ppo, variant, &latent, ck)?;
-    Ok((policy, variant, corner))
+    Ok(BoxingPolicy {
+        policy,
+        variant,
+        corner,
+        latent_checkpoint,
+    })
 }
 
 /// A `striker learner --task boxing` checkpoint's policy, the variant it
@@ -303,7 +318,7 @@ fn load_learner_boxing(
     lc: &crate::service::LearnerServiceConfig,
     ck: &Checkpoint,
     path: &std::path::Path,
-) -> Result<(Policy, Variant, Corner), JobError> {
+) -> Result<BoxingPolicy, JobError> {
     let bad = |what: String| JobError::Config(format!("{}: {what}", path.display()));
     if lc.task != "boxing" {
         return Err(bad(format!(
@@ -312,7 +327,7 @@ fn load_learner_boxing(
         )));
     }
     let tc = &lc.task_config;
-    let latent = match tc.get("action").and_then(|v| v.as_str()).unwrap_or("raw") {
+    let latent_checkpoint = match tc.get("action").and_then(|v| v.as_str()).unwrap_or("raw") {
         "raw" => None,
         "latent" => {
             let file = tc
@@ -320,9 +335,13 @@ fn load_learner_boxing(
                 .and_then(|t| t.get("checkpoint"))
                 .and_then(|v| v.as_str())
                 .ok_or_else(|| bad("a latent task without `latent.checkpoint`".into()))?;
-            Some(load_latent(std::path::Path::new(file)).map_err(|e| bad(format!("{file}: {e}")))?)
+            Some(std::path::PathBuf::from(file))
         }
         other => return Err(bad(format!("task action `{other}`"))),
+    };
+    let latent = match &latent_checkpoint {
+        Some(file) => Some(load_latent(file).map_err(|e| bad(format!("{}: {e}", file.display())))?),
+        None => None,
     };
     let variant = match (latent.is_some(), lc.amp.is_some()) {
         (true, true) => Variant::Latent,
@@ -331,7 +350,12 @@ fn load_learner_boxing(
         (false, true) => Variant::RawAmp,
     };
     let (policy, corner) = red_policy(model, boxing, &lc.ppo, variant, &latent, ck)?;
-    Ok((policy, variant, corner))
+    Ok(BoxingPolicy {
+        policy,
+        variant,
+        corner,
+        latent_checkpoint,
+    })
 }
 
 fn load_latent(path: &std::path::Path) -> Result<Arc<LatentModel>, JobError> {

@@ -3,6 +3,7 @@
 mod actor;
 mod bench;
 mod bout;
+mod deploy;
 mod distill;
 mod league;
 mod league_serve;
@@ -124,6 +125,13 @@ pub enum Command {
     Actor(actor::ActorArgs),
     /// A running learner's status: actors, rates, policy version, lag, rejects.
     Status(status::StatusArgs),
+    /// Export trained policies for deployment (ONNX).
+    #[command(subcommand)]
+    Export(deploy::ExportCmd),
+    /// The deployment runtime: a policy's ONNX file at 50 Hz on a robot
+    /// (the simulated G1), and its forward pass's timing.
+    #[command(subcommand)]
+    Deploy(deploy::DeployCmd),
 }
 
 /// The global flags, as given (the all-in-one trainer passes them on to
@@ -180,6 +188,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Actor(a) => actor::run(a, config, cli.seed),
         Command::Status(a) => status::run(a, config),
         Command::Motion(c) => motion::run(c, config),
+        Command::Export(c) => deploy::export_run(c, &config, &overrides, seed),
+        Command::Deploy(c) => deploy::deploy_run(c, &config, seed),
         Command::Demo {
             seconds,
             red,

@@ -9,9 +9,12 @@
 //! 2. otherwise build the observation ([`Observer`]) and run the policy;
 //!    a NaN/Inf observation or output → damp;
 //! 3. the **soft start** blends what is sent: the standing controller
-//!    (spawn keyframe, kp ×f², kd ×f) for `stand_s`, then targets and
+//!    (kp ×f², kd ×f) holding the joint angles of the first reading (the
+//!    robot frozen where it stands) for `stand_s`, then targets and
 //!    gains interpolated linearly to the policy's over `blend_s` (≥ 2 s),
-//!    then the policy at the model's gains;
+//!    then the policy at the model's gains (a tracker's clip starts
+//!    `settle_s` later: until then the policy holds its first frame, and
+//!    the clip is anchored on the ground where the robot stands);
 //! 4. the [`Envelope`] clamps the target (joint limits, rate, torque);
 //! 5. send, and check the deadline: a command sent after the cycle's end
 //!    `t₀ + (k+1)T` is **late** (counted and logged); the loop then waits
@@ -152,6 +155,9 @@ pub struct Runtime {
     standing: Gains,
     damp_kd: Vec<f64>,
     default_q: Vec<f64>,
+    /// What the standing controller holds: the joint angles of the first
+    /// reading (the robot frozen where it stands).
+    stand_q: Option<Vec<f64>>,
     kin: Kinematics,
     last: JointCommand,
     prev_action: Vec<f64>,
@@ -166,6 +172,10 @@ pub struct Runtime {
     compute_us: Vec<f64>,
     tracking: Tracking,
     report: RuntimeReport,
+    /// Policy inputs kept for checks: at most `record_rows` rows.
+    record_rows: usize,
+    recorded_obs: Vec<f32>,
+    recorded_ref: Vec<f32>,
 }
 
 fn close(a: f64, b: f64) -> bool {
@@ -297,12 +307,16 @@ impl Runtime {
             compute_us: Vec::new(),
             tracking: Tracking::default(),
             report: RuntimeReport::default(),
+            record_rows: 0,
+            recorded_obs: Vec::new(),
+            recorded_ref: Vec::new(),
             policy,
             config,
             observer,
             nominal,
             standing,
             default_q,
+            stand_q: None,
             last,
         })
     }
@@ -412,6 +426,10 @@ impl Runtime {
             self.report.stale_readings += 1;
         }
         let n = self.default_q.len();
+        if self.stand_q.is_none() && finite {
+            self.stand_q = Some(s.joint_pos.clone());
+            self.last.q.copy_from_slice(&s.joint_pos);
+        }
         if matches!(mode, Mode::Stand | Mode::Blend | Mode::Policy) {
             let opp = poses.and_then(|p| p.opponent());
             let opp_ok = !self.observer.needs_opponent()
@@ -422,7 +440,10 @@ impl Runtime {
                 self.report.missing_opponent += 1;
                 mode = Mode::Hold;
             } else {
-                let t_ref = (t - self.config.stand_s).max(0.0);
+                // The clip starts `settle_s` after the policy has full
+                // control (until then it is asked to hold the first frame).
+                let c = &self.config;
+                let t_ref = (t - c.stand_s - c.blend_s - c.settle_s).max(0.0);
                 self.observer.build(
                     s,
                     &self.prev_action,
@@ -431,6 +452,10 @@ impl Runtime {
                     &mut self.obs,
                     &mut self.ref_q,
                 );
+                if self.recorded_obs.len() < self.record_rows * self.obs.len() {
+                    self.recorded_obs.extend_from_slice(&self.obs);
+                    self.recorded_ref.extend_from_slice(&self.ref_q);
+                }
                 if self.obs.iter().any(|x| !x.is_finite()) {
                     self.report.nonfinite_observations += 1;
                     mode = Mode::Damp;
@@ -450,13 +475,8 @@ impl Runtime {
                     {
                         self.report.nonfinite_actions += 1;
                         mode = Mode::Damp;
-                    } else {
-                        for (p, a) in self.prev_action.iter_mut().zip(&self.action) {
-                            *p = f64::from(*a);
-                        }
-                        if mode == Mode::Policy && !self.ref_q.is_empty() {
-                            self.track(s);
-                        }
+                    } else if mode == Mode::Policy && !self.ref_q.is_empty() {
+                        self.track(s);
                     }
                 }
             }
@@ -488,9 +508,10 @@ impl Runtime {
                     Mode::Blend => (t - self.config.stand_s) / self.config.blend_s,
                     _ => 1.0,
                 };
+                let stand = self.stand_q.as_deref().unwrap_or(&self.default_q);
                 for j in 0..n {
                     let pol = f64::from(self.targets[j]);
-                    cmd.q[j] = (1.0 - a) * self.default_q[j] + a * pol;
+                    cmd.q[j] = (1.0 - a) * stand[j] + a * pol;
                     cmd.kp[j] = (1.0 - a) * self.standing.kp[j] + a * self.nominal.kp[j];
                     cmd.kd[j] = (1.0 - a) * self.standing.kd[j] + a * self.nominal.kd[j];
                 }
@@ -502,6 +523,12 @@ impl Runtime {
                     &cmd.kp,
                     &cmd.kd,
                 );
+                // The next observation's `prev_action` is the policy's own
+                // action, as the training task fed it (not the blended or
+                // clamped target: measured, that choice fell more often).
+                for (p, a) in self.prev_action.iter_mut().zip(&self.action) {
+                    *p = f64::from(*a);
+                }
             }
         }
         self.report.clamps = self.envelope.clamps.clone();
@@ -541,6 +568,18 @@ impl Runtime {
         self.tracking.cycles += 1;
         self.tracking.joint_error_rad += err;
         self.tracking.mpkpe_root_mm += mm;
+    }
+
+    /// Keeps the policy inputs of the next `rows` policy evaluations
+    /// (observation and `ref_joint_pos` rows), e.g. to check an engine
+    /// against ours on what the robot really fed it.
+    pub fn record_inputs(&mut self, rows: usize) {
+        self.record_rows = rows;
+    }
+    /// The inputs kept: observation rows and `ref_joint_pos` rows (empty
+    /// when the graph takes none).
+    pub fn recorded(&self) -> (&[f32], &[f32]) {
+        (&self.recorded_obs, &self.recorded_ref)
     }
 
     /// The report so far.

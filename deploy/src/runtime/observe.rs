@@ -2,9 +2,16 @@
 //! task builds it: the tracker's proprioception and reference window (and
 //! `ref_joint_pos`, the graph's offset input), or the boxer's
 //! proprioception, goal observation and opponent root.
+//!
+//! A tracked clip is **anchored** to the robot: until its clock starts
+//! (reference time 0, the soft start), each reading moves the clip on the
+//! ground so that its first frame's root stands where the robot's does
+//! (horizontal position and heading); from then on the anchor is fixed.
+//! Training starts every episode in the clip's own state, so a policy
+//! never saw a reference metres or radians away from the robot.
 
 use super::robot::OpponentPose;
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use striker_sim::arena::{BoutConfig, BoutRules};
 use striker_sim::motion::MotionClip;
 use striker_sim::obs::{ObsLayout, write_proprio, write_reference};
@@ -32,6 +39,14 @@ pub struct Observer {
     kin: Kinematics,
     links: Vec<Isometry3<f64>>,
     frames: Vec<RobotPose>,
+    /// The clip's planar placement (identity until anchored).
+    anchor: Isometry3<f64>,
+}
+
+/// The horizontal part of a root pose: ground position and heading.
+fn planar(pos: &Vector3<f64>, quat: &UnitQuaternion<f64>) -> Isometry3<f64> {
+    let (_, _, yaw) = quat.euler_angles();
+    Isometry3::new(Vector3::new(pos.x, pos.y, 0.0), Vector3::z() * yaw)
 }
 
 impl Observer {
@@ -43,6 +58,7 @@ impl Observer {
             kin: Kinematics::new(model),
             links: Vec::new(),
             frames: Vec::new(),
+            anchor: Isometry3::identity(),
         }
     }
 
@@ -112,13 +128,18 @@ impl Observer {
                 frames,
                 spacing,
             } => {
+                if t_ref <= 0.0 {
+                    let first = &clip.frames[0];
+                    self.anchor = planar(&state.root_pos, &state.root_quat)
+                        * planar(&first.root_pos, &first.root_quat).inverse();
+                }
                 ref_q.extend(clip.sample(t_ref).joints.iter().map(|&q| q as f32));
                 self.frames.clear();
                 for k in 0..*frames {
                     let f = clip.sample(t_ref + ((k + 1) * spacing) as f64 * self.control_dt);
                     self.frames.push(RobotPose {
-                        root_pos: f.root_pos,
-                        root_quat: f.root_quat,
+                        root_pos: (self.anchor * nalgebra::Point3::from(f.root_pos)).coords,
+                        root_quat: self.anchor.rotation * f.root_quat,
                         joints: f.joints,
                     });
                 }

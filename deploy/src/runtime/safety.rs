@@ -38,6 +38,9 @@ pub struct RuntimeConfig {
     /// Then the interpolation to the policy (targets and gains), s.
     /// Default 2; at least 2 is required.
     pub blend_s: f64,
+    /// A tracker: the policy, in full control, holds its clip's first
+    /// frame this long before the clip's clock starts, s. Default 1.
+    pub settle_s: f64,
     /// A reading older than this many periods: hold the last target and
     /// damp. Default 2.
     pub hold_after_periods: f64,
@@ -60,6 +63,7 @@ impl Default for RuntimeConfig {
             standing_frequency_factor: 3.0,
             stand_s: 1.0,
             blend_s: 2.0,
+            settle_s: 1.0,
             hold_after_periods: 2.0,
             damp_after_periods: 5.0,
             damping_kd_factor: 3.0,
@@ -89,8 +93,10 @@ impl RuntimeConfig {
                 return bad(format!("{k} = {v}: must be positive"));
             }
         }
-        if !(self.stand_s >= 0.0 && self.stand_s.is_finite()) {
-            return bad(format!("stand_s = {}", self.stand_s));
+        for (k, v) in [("stand_s", self.stand_s), ("settle_s", self.settle_s)] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return bad(format!("{k} = {v}"));
+            }
         }
         if !(self.blend_s >= 2.0 && self.blend_s.is_finite()) {
             return bad(format!("blend_s = {}: at least 2 s", self.blend_s));

@@ -132,17 +132,6 @@ impl SimRobot {
         })
     }
 
-    /// Puts robot 0 in `state` (e.g. a clip's first frame), at rest time 0.
-    pub fn reset_to(&self, state: &striker_sim::physics::RobotState) {
-        let mut w = self.world.borrow_mut();
-        let mut states: Vec<_> = (0..w.arena.num_robots())
-            .map(|r| w.arena.state(r).clone())
-            .collect();
-        states[0] = state.clone();
-        w.arena.reset_to(&states);
-        w.last = None;
-    }
-
     /// Faults for the next calls.
     pub fn faults(&self) -> std::cell::RefMut<'_, Faults> {
         std::cell::RefMut::map(self.world.borrow_mut(), |w| &mut w.faults)
