@@ -9,7 +9,8 @@ mod common;
 use common::*;
 use striker_deploy::DeployPolicy;
 use striker_deploy::runtime::{
-    GateError, Observer, Robot, Runtime, RuntimeConfig, RuntimeReport, SimRobot, Task,
+    GateError, Observer, OpponentPose, PoseSource, Robot, Runtime, RuntimeConfig, RuntimeReport,
+    SimOpponent, SimRobot, Task,
 };
 use striker_sim::arena::{ArenaConfig, Gains};
 use striker_sim::robot::g1;
@@ -240,6 +241,44 @@ fn a_nan_reading_damps_at_once() {
         "{:?}",
         r.events
     );
+}
+
+/// The opponent as motion capture would report it, with a NaN in its root
+/// position from `bad_after` calls on.
+struct NanOpponent {
+    inner: SimOpponent,
+    calls: u32,
+    bad_after: u32,
+}
+
+impl PoseSource for NanOpponent {
+    fn opponent(&mut self) -> Option<OpponentPose> {
+        let mut p = self.inner.opponent()?;
+        self.calls += 1;
+        if self.calls > self.bad_after {
+            p.root.root_pos.x = f64::NAN;
+        }
+        Some(p)
+    }
+}
+
+#[test]
+fn a_nan_observation_from_a_finite_reading_damps_at_once() {
+    // The robot's reading is fine; the opponent's pose brings the NaN
+    // into the observation (its opponent part) from cycle 170 on.
+    let (d, _) = raw_boxer(8);
+    let mut robot = sim(2);
+    let mut rt = boxer_runtime(constant(d, 0.0), &robot);
+    let mut opp = NanOpponent {
+        inner: robot.opponent().unwrap(),
+        calls: 0,
+        bad_after: 170,
+    };
+    let r = rt.run(&mut robot, Some(&mut opp), 3.6, |_| false).unwrap();
+    assert_eq!(r.nonfinite_readings, 0, "{r:?}");
+    assert_eq!(r.nonfinite_observations, 1, "{r:?}");
+    assert_eq!(r.cycles_by_mode["damp"], 10);
+    damping_only(&robot, 170);
 }
 
 #[test]

@@ -1,6 +1,7 @@
 //! `striker export onnx` (a trained tracker or boxer as one ONNX file)
-//! and `striker deploy run|bench` (the 50 Hz runtime on the simulated
-//! robot; the policy's forward pass timed in ours and tract).
+//! and `striker deploy run|fake-g1|bench` (the 50 Hz runtime on the
+//! simulated robot or on the G1 over DDS; a fake G1 process; the policy's
+//! forward pass timed in ours and tract).
 
 use crate::config::Config;
 use anyhow::{Context, Result, bail};
