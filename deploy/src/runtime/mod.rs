@@ -581,9 +581,4 @@ impl Runtime {
     pub fn recorded(&self) -> (&[f32], &[f32]) {
         (&self.recorded_obs, &self.recorded_ref)
     }
-
-    /// The report so far.
-    pub fn report(&self) -> &RuntimeReport {
-        &self.report
-    }
 }

@@ -98,14 +98,6 @@ impl Observer {
         matches!(self.task, Task::Boxer { .. })
     }
 
-    /// The tracked clip, if tracking.
-    pub fn clip(&self) -> Option<&MotionClip> {
-        match &self.task {
-            Task::Tracker { clip, .. } => Some(clip),
-            Task::Boxer { .. } => None,
-        }
-    }
-
     /// The observation of `state` at reference time `t_ref` into `obs`,
     /// and the reference joint angles at `t_ref` into `ref_q` (tracking;
     /// left empty otherwise). A boxer without `opp` writes nothing past
