@@ -15,28 +15,13 @@
 //! checks). Needs the `mujoco` feature (`scripts/test` has it).
 #![cfg(feature = "mujoco")]
 
+mod common;
+
+use common::league::{striker as run, striker_json as striker};
 use serde_json::Value;
 use std::path::Path;
 use std::process::Command;
 use striker_deploy::DeployPolicy;
-
-fn run(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_striker"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("run striker")
-}
-
-fn striker(args: &[&str]) -> Value {
-    let out = run(args);
-    let (stdout, stderr) = (
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr),
-    );
-    assert!(out.status.success(), "striker {args:?}: {stderr}");
-    serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("striker {args:?}: {e}: {stdout}"))
-}
 
 /// Exports `model`, checks the summary and the metadata, returns the paths.
 fn export(model: &str, dir: &Path, kind: &str) -> (String, String) {

@@ -137,15 +137,6 @@ pub enum ImportError {
     GraphMismatch,
 }
 
-fn activation(name: &str) -> Option<Activation> {
-    match name {
-        "elu" => Some(Activation::Elu),
-        "tanh" => Some(Activation::Tanh),
-        "relu" => Some(Activation::Relu),
-        _ => None,
-    }
-}
-
 /// The meta of a network.
 pub fn net_meta(mlp: &Mlp) -> NetMeta {
     NetMeta {
@@ -247,9 +238,10 @@ impl DeployPolicy {
             }
         }
         let scale = self.meta.action_scale as f32;
+        let reference = self.takes_reference();
         for i in 0..b {
             for j in 0..a_dim {
-                let off = if self.takes_reference() {
+                let off = if reference {
                     ref_joint_pos[i * a_dim + j]
                 } else {
                     self.meta.default_joint_pos[j] as f32
@@ -435,7 +427,7 @@ impl DeployPolicy {
         };
         let net = |m: &NetMeta| -> Result<Mlp, ImportError> {
             let n = m.dims.len();
-            let act = activation(&m.activation)
+            let act = Activation::from_name(&m.activation)
                 .ok_or_else(|| ImportError::Meta(format!("activation `{}`", m.activation)))?;
             let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(0);
             let mut mlp = MlpBuilder::new(m.dims[0])

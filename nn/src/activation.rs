@@ -86,6 +86,18 @@ impl Activation {
         }
     }
 
+    /// The activation a [`name`](Self::name) names, if any.
+    pub fn from_name(name: &str) -> Option<Self> {
+        [
+            Activation::Elu,
+            Activation::Tanh,
+            Activation::Relu,
+            Activation::Identity,
+        ]
+        .into_iter()
+        .find(|a| a.name() == name)
+    }
+
     /// `z += bias; h = σ(z)` over one column of a batch.
     pub(crate) fn forward_column(self, bias: f32, z: &mut [f32], h: &mut [f32]) {
         let h = &mut h[..z.len()];

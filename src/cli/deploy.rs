@@ -282,14 +282,8 @@ fn sim_run(
 ) -> Result<(RuntimeReport, SimStats, Runtime)> {
     let arena = sim_arena(config, policy.meta.kind);
     let mut robot = SimRobot::new(&g1(), arena, seed)?;
-    let rc = config.deploy.clone();
-    let settle = if policy.meta.kind == PolicyKind::Tracker {
-        rc.settle_s
-    } else {
-        0.0
-    };
-    let total = rc.stand_s + rc.blend_s + settle + seconds;
-    let mut rt = Runtime::new(policy, &robot, task, rc)?;
+    let mut rt = Runtime::new(policy, &robot, task, config.deploy.clone())?;
+    let total = rt.start_seconds() + seconds;
     rt.record_inputs(record);
     let mut opp = robot.opponent();
     let watcher = robot.clone();
@@ -302,6 +296,16 @@ fn sim_run(
     Ok((report, robot.stats(), rt))
 }
 
+/// A 4 s simulated run (the tracker on the jab chain, a boxer against
+/// the standing opponent) keeping the first `rows` policy inputs.
+fn recorded_run(policy: &DeployPolicy, config: &Config, seed: u64, rows: usize) -> Result<Runtime> {
+    let task = match policy.meta.kind {
+        PolicyKind::Tracker => tracker_task(policy, "jab", 4.0)?,
+        _ => Observer::boxer_task(&g1())?,
+    };
+    Ok(sim_run(policy.clone(), config, task, 4.0, seed, rows)?.2)
+}
+
 fn check_samples(
     policy: &DeployPolicy,
     bytes: &[u8],
@@ -310,12 +314,7 @@ fn check_samples(
 ) -> Result<Samples> {
     use rand::{Rng, SeedableRng};
     let (o, a) = (policy.obs_dim(), policy.action_dim());
-    let task = match policy.meta.kind {
-        PolicyKind::Tracker => tracker_task(policy, "jab", 4.0)?,
-        _ => Observer::boxer_task(&g1())?,
-    };
-    let recorded_rows = 100;
-    let (_, _, rt) = sim_run(policy.clone(), config, task, 4.0, seed, recorded_rows)?;
+    let rt = recorded_run(policy, config, seed, 100)?;
     let (rec_obs, rec_ref) = rt.recorded();
     // Random observations in the policy's own range: its normaliser's mean
     // plus its scale times a standard normal draw (uniform draws over a
@@ -598,14 +597,8 @@ fn g1_run(
             Some(MocapSource::new(domain, "opponent", robot.clock_origin())?),
         ),
     };
-    let rc = config.deploy.clone();
-    let settle = if kind == PolicyKind::Tracker {
-        rc.settle_s
-    } else {
-        0.0
-    };
-    let total = rc.stand_s + rc.blend_s + settle + seconds;
-    let mut rt = Runtime::new(policy, &robot, task, rc)?;
+    let mut rt = Runtime::new(policy, &robot, task, config.deploy.clone())?;
+    let total = rt.start_seconds() + seconds;
     let poses = opp
         .as_mut()
         .map(|o| o as &mut dyn striker_deploy::runtime::PoseSource);
@@ -657,11 +650,7 @@ fn bench(model: &Path, calls: usize, config: &Config, seed: u64, json: bool) -> 
     let mut policy =
         DeployPolicy::from_onnx(&bytes).with_context(|| format!("{}", model.display()))?;
     policy.set_threading(striker_nn::Threading::Seq);
-    let task = match policy.meta.kind {
-        PolicyKind::Tracker => tracker_task(&policy, "jab", 4.0)?,
-        _ => Observer::boxer_task(&g1())?,
-    };
-    let (_, _, rt) = sim_run(policy.clone(), config, task, 4.0, seed, 200)?;
+    let rt = recorded_run(&policy, config, seed, 200)?;
     let (obs, refs) = rt.recorded();
     let (o, a) = (policy.obs_dim(), policy.action_dim());
     let rows = obs.len() / o;

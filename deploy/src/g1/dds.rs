@@ -10,7 +10,7 @@
 
 use super::msg::*;
 use crate::runtime::{JointCommand, OpponentPose, PoseSource, Robot, RobotError, Stamped};
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Translation3, Vector3};
 use rustdds::{
     CDRDeserializerAdapter, CDRSerializerAdapter, DomainParticipant, QosPolicies, QosPolicyBuilder,
     TopicKind, no_key, policy,
@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
 use striker_sim::arena::{Arena, ArenaConfig, Controller};
 use striker_sim::physics::RobotState;
-use striker_sim::robot::RobotModel;
+use striker_sim::robot::{RobotModel, quat_wxyz, wxyz};
 
 /// A motion-capture sample of one robot: its root and its links (model
 /// order), world frame; quaternions w, x, y, z.
@@ -156,10 +156,6 @@ impl G1Robot {
     }
 }
 
-fn quat(q: [f64; 4]) -> UnitQuaternion<f64> {
-    UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3]))
-}
-
 impl Robot for G1Robot {
     fn model(&self) -> &RobotModel {
         &self.model
@@ -192,7 +188,7 @@ impl Robot for G1Robot {
         let n = self.model.num_joints();
         let imu = &msg.imu_state;
         let q = imu.quaternion.map(f64::from);
-        let root_quat = quat(q);
+        let root_quat = quat_wxyz(q);
         let gyro = Vector3::from(imu.gyroscope.map(f64::from));
         let e = &self.ego_pose;
         Ok(Stamped {
@@ -274,14 +270,14 @@ impl PoseSource for MocapSource {
         let iso = |v: &[f64; 7]| {
             Isometry3::from_parts(
                 Translation3::new(v[0], v[1], v[2]),
-                quat([v[3], v[4], v[5], v[6]]),
+                quat_wxyz([v[3], v[4], v[5], v[6]]),
             )
         };
         Some(OpponentPose {
             stamp: *stamp,
             root: RobotState {
                 root_pos: Vector3::from(p.root_pos),
-                root_quat: quat(p.root_quat),
+                root_quat: quat_wxyz(p.root_quat),
                 root_lin_vel: Vector3::from(p.root_lin_vel),
                 root_ang_vel: Vector3::zeros(),
                 joint_pos: Vec::new(),
@@ -327,7 +323,14 @@ pub fn run_fake_g1(
     arena.set_controller(0, Controller::Command);
     let n = model.num_joints();
     let mut target = arena.default_joint_pos().to_vec();
-    let standing = striker_sim::arena::Gains::from_armature(model, 10.0, 2.0, 3.0);
+    // Until the first command: the arena's standing controller's gains.
+    let pd = arena.config().pd.clone();
+    let standing = striker_sim::arena::Gains::from_armature(
+        model,
+        pd.natural_frequency_hz,
+        pd.damping_ratio,
+        pd.standing_frequency_factor,
+    );
     arena.set_command_gains(0, &standing.kp, &standing.kd);
     let dp = DomainParticipant::new(domain).map_err(err)?;
     let lowstate: Writer<LowState> = writer(&dp, LOWSTATE_TOPIC, LOWSTATE_TYPE)?;
@@ -386,8 +389,8 @@ fn publish(
         tick,
         ..LowState::default()
     };
-    let q = st.root_quat.quaternion();
-    msg.imu_state.quaternion = [q.w, q.i, q.j, q.k].map(|v| v as f32);
+    let q = wxyz(&st.root_quat);
+    msg.imu_state.quaternion = q.map(|v| v as f32);
     let gyro = st.root_quat.inverse() * st.root_ang_vel;
     msg.imu_state.gyroscope = [gyro.x, gyro.y, gyro.z].map(|v| v as f32);
     for (m, (q, dq)) in msg
@@ -417,7 +420,7 @@ fn publish(
         MocapPose {
             tick,
             root_pos: st.root_pos.into(),
-            root_quat: [q.w, q.i, q.j, q.k],
+            root_quat: q,
             root_lin_vel: st.root_lin_vel.into(),
             links,
         },

@@ -570,6 +570,18 @@ impl Runtime {
         self.tracking.mpkpe_root_mm += mm;
     }
 
+    /// Seconds before the task proper begins: the soft start, and for a
+    /// tracker the settle on its clip's first frame.
+    pub fn start_seconds(&self) -> f64 {
+        let c = &self.config;
+        let settle = if self.observer.clip_task() {
+            c.settle_s
+        } else {
+            0.0
+        };
+        c.stand_s + c.blend_s + settle
+    }
+
     /// Keeps the policy inputs of the next `rows` policy evaluations
     /// (observation and `ref_joint_pos` rows), e.g. to check an engine
     /// against ours on what the robot really fed it.

@@ -11,9 +11,9 @@
 //! never saw a reference metres or radians away from the robot.
 
 use super::robot::OpponentPose;
-use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use nalgebra::Isometry3;
 use striker_sim::arena::{BoutConfig, BoutRules};
-use striker_sim::motion::MotionClip;
+use striker_sim::motion::{MotionClip, ground_pose};
 use striker_sim::obs::{ObsLayout, write_proprio, write_reference};
 use striker_sim::physics::RobotState;
 use striker_sim::robot::{Kinematics, RobotModel, RobotPose};
@@ -41,12 +41,6 @@ pub struct Observer {
     frames: Vec<RobotPose>,
     /// The clip's planar placement (identity until anchored).
     anchor: Isometry3<f64>,
-}
-
-/// The horizontal part of a root pose: ground position and heading.
-fn planar(pos: &Vector3<f64>, quat: &UnitQuaternion<f64>) -> Isometry3<f64> {
-    let (_, _, yaw) = quat.euler_angles();
-    Isometry3::new(Vector3::new(pos.x, pos.y, 0.0), Vector3::z() * yaw)
 }
 
 impl Observer {
@@ -93,6 +87,11 @@ impl Observer {
         }
     }
 
+    /// Whether the task tracks a clip.
+    pub fn clip_task(&self) -> bool {
+        matches!(self.task, Task::Tracker { .. })
+    }
+
     /// Whether the task needs an opponent.
     pub fn needs_opponent(&self) -> bool {
         matches!(self.task, Task::Boxer { .. })
@@ -122,8 +121,8 @@ impl Observer {
             } => {
                 if t_ref <= 0.0 {
                     let first = &clip.frames[0];
-                    self.anchor = planar(&state.root_pos, &state.root_quat)
-                        * planar(&first.root_pos, &first.root_quat).inverse();
+                    self.anchor = ground_pose(&state.root_pos, &state.root_quat)
+                        * ground_pose(&first.root_pos, &first.root_quat).inverse();
                 }
                 ref_q.extend(clip.sample(t_ref).joints.iter().map(|&q| q as f32));
                 self.frames.clear();

@@ -103,6 +103,16 @@ pub fn fix_quaternion_signs(quats: &mut [UnitQuaternion<f64>]) -> usize {
     flips
 }
 
+/// The horizontal part of a root pose: its ground position and heading
+/// (yaw), as an isometry of the ground plane.
+pub fn ground_pose(
+    pos: &Vector3<f64>,
+    quat: &nalgebra::UnitQuaternion<f64>,
+) -> nalgebra::Isometry3<f64> {
+    let (_, _, yaw) = quat.euler_angles();
+    nalgebra::Isometry3::new(Vector3::new(pos.x, pos.y, 0.0), Vector3::z() * yaw)
+}
+
 impl MotionClip {
     /// Builds a clip from poses sampled at `fps`, fixing quaternion sign
     /// flips and computing velocities by finite differences (module doc).
@@ -229,13 +239,7 @@ impl MotionClip {
     ) -> Result<MotionClip, MotionError> {
         let first = clips.first().expect("chain of at least one clip");
         let fps = first.fps;
-        let planar = |f: &MotionFrame| {
-            let (_, _, yaw) = f.root_quat.euler_angles();
-            nalgebra::Isometry3::new(
-                Vector3::new(f.root_pos.x, f.root_pos.y, 0.0),
-                Vector3::z() * yaw,
-            )
-        };
+        let planar = |f: &MotionFrame| ground_pose(&f.root_pos, &f.root_quat);
         let mut poses: Vec<RobotPose> = Vec::new();
         let mut prev_name = String::new();
         for clip in clips {

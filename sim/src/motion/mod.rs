@@ -41,7 +41,9 @@ pub use builtin::{
     guard_stance, is_held_out,
 };
 pub use cache::{CACHE_MAGIC, CACHE_VERSION, decode_cache, encode_cache, read_cache, write_cache};
-pub use clip::{CONTROL_FPS, MotionClip, MotionFrame, SEAM_LIMIT_RAD, fix_quaternion_signs};
+pub use clip::{
+    CONTROL_FPS, MotionClip, MotionFrame, SEAM_LIMIT_RAD, fix_quaternion_signs, ground_pose,
+};
 pub use csv::{
     JOINT_LIMIT_TOLERANCE, LAFAN_FPS, QUAT_NORM_TOLERANCE, load_lafan_csv, parse_lafan_csv,
 };

@@ -60,12 +60,9 @@ pub struct LatentManifest {
 
 const MANIFEST_KEY: &str = "latent.manifest";
 
+/// The hidden activation `name` names (ELU for any other name).
 fn activation(name: &str) -> Activation {
-    match name {
-        "tanh" => Activation::Tanh,
-        "relu" => Activation::Relu,
-        _ => Activation::Elu,
-    }
+    Activation::from_name(name).unwrap_or(Activation::Elu)
 }
 
 /// Encoder, decoder, prior and normaliser (see the module docs).

@@ -62,12 +62,9 @@ impl Default for AcWorkspace {
     }
 }
 
+/// The hidden activation `name` names (ELU for any other name).
 fn activation(name: &str) -> Activation {
-    match name {
-        "tanh" => Activation::Tanh,
-        "relu" => Activation::Relu,
-        _ => Activation::Elu,
-    }
+    Activation::from_name(name).unwrap_or(Activation::Elu)
 }
 
 impl Policy {
